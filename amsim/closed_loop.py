@@ -1,0 +1,72 @@
+"""Closed-loop runs of one environment: model + controller stepped together, compiled.
+
+Each ``run_*`` advances ``n`` fixed steps of ``dt`` — control update, then one RK4 step of
+the model with the commands held (zero-order hold) — and returns the final state and
+controller state plus, when ``record`` is true, one history row per step *before* it
+(time 0 is the initial state). Rows are ``[state..., actuator commands..., debug...]``.
+The vehicle loop calls these in chunks between telemetry events; ``amsim paper`` calls
+them once per Table 5 run.
+"""
+
+import numpy as np
+from numba import njit
+
+from amsim.control import drive as drive_ctl
+from amsim.control import fly as fly_ctl
+from amsim.control import sail as sail_ctl
+from amsim.physics import air, ground, water
+
+FLY_COLUMNS = air.N_STATE + 4 + fly_ctl.N_DEBUG
+DRIVE_COLUMNS = ground.N_STATE + 2 + drive_ctl.N_DEBUG
+SAIL_COLUMNS = water.N_STATE + 2 + sail_ctl.N_DEBUG
+
+
+@njit(cache=True)
+def run_fly(x, target, ctrl, wind_ned, k, lim, ap, dt, n, record):
+    """Flying: :func:`amsim.control.fly.control` + :func:`amsim.physics.air.step`."""
+    hist = np.empty((n if record else 0, FLY_COLUMNS))
+    u = np.zeros(air.N_INPUT)
+    u[4:7] = wind_ned
+    for i in range(n):
+        cmd, ctrl, dbg = fly_ctl.control(x, target, ctrl, k, lim, ap, dt)
+        if record:
+            hist[i, 0:16] = x
+            hist[i, 16:20] = cmd
+            hist[i, 20:] = dbg
+        u[0:4] = cmd
+        x = air.step(x, u, ap, dt)
+    return x, ctrl, hist
+
+
+@njit(cache=True)
+def run_drive(x, target, ctrl, k, lim, gp, dt, n, record):
+    """Driving: :func:`amsim.control.drive.control` + :func:`amsim.physics.ground.step`."""
+    hist = np.empty((n if record else 0, DRIVE_COLUMNS))
+    for i in range(n):
+        wheels, ctrl, dbg = drive_ctl.control(x, target, ctrl, k, lim, gp, dt)
+        if record:
+            hist[i, 0:3] = x
+            hist[i, 3:5] = wheels
+            hist[i, 5:] = dbg
+        x = ground.step(x, wheels, gp, dt)
+    return x, ctrl, hist
+
+
+@njit(cache=True)
+def run_sail(x, target, ctrl, disturbance, k, lim, wp, m, Iz, dt, n, record):
+    """Sailing: :func:`amsim.control.sail.control` + :func:`amsim.physics.water.step`.
+
+    ``disturbance`` (5): ``[current_n, current_e, tau_x, tau_y, tau_n]``.
+    """
+    hist = np.empty((n if record else 0, SAIL_COLUMNS))
+    u = np.zeros(water.N_INPUT)
+    u[2:7] = disturbance
+    for i in range(n):
+        pumps, ctrl, dbg = sail_ctl.control(x, target, ctrl, k, lim, wp, dt)
+        if record:
+            hist[i, 0:6] = x
+            hist[i, 6:8] = pumps
+            hist[i, 8:] = dbg
+        u[0:2] = pumps
+        x = water.step(x, u, wp, m, Iz, dt)
+    return x, ctrl, hist

@@ -1,0 +1,60 @@
+"""Step-response metrics of Table 5, with the definitions written down.
+
+For a response ``y(t)`` stepping from ``y0`` to the target ``y_ref`` (normalised
+``s = (y - y0) / (y_ref - y0)``):
+
+- rise time: from the first time ``s >= 0.1`` to the first time ``s >= 0.9`` (10-90 %);
+- delay time: the first time ``s >= 0.5`` (50 %);
+- settling time: the last time ``|s - 1| > 0.02`` (the start of the final 2 % band);
+- overshoot: ``max(0, max(s) - 1)`` in % of the step;
+- final value: ``y`` at the end of the run.
+
+Times are from the start of the run, in s; ``nan`` where the response never gets there.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class StepMetrics:
+    """Table 5's columns for one response."""
+
+    initial: float
+    target: float
+    final: float
+    rise_time_s: float
+    delay_time_s: float
+    settling_time_s: float
+    overshoot_pct: float
+
+
+def _first_crossing(t: np.ndarray, s: np.ndarray, level: float) -> float:
+    above = np.nonzero(s >= level)[0]
+    return float(t[above[0]]) if above.size else math.nan
+
+
+def step_metrics(t_s: np.ndarray, y: np.ndarray, target: float, band: float = 0.02
+                 ) -> StepMetrics:
+    """The :class:`StepMetrics` of ``y(t)`` stepping from ``y[0]`` to ``target``."""
+    t_s, y = np.asarray(t_s, float), np.asarray(y, float)
+    y0 = float(y[0])
+    step = target - y0
+    if step == 0.0:
+        raise ValueError("a step response needs a target different from the start")
+    s = (y - y0) / step
+    t10, t50, t90 = (_first_crossing(t_s, s, lv) for lv in (0.1, 0.5, 0.9))
+    outside = np.nonzero(np.abs(s - 1.0) > band)[0]
+    if outside.size == 0:
+        settle = 0.0
+    elif outside[-1] + 1 < t_s.size:
+        settle = float(t_s[outside[-1] + 1])
+    else:
+        settle = math.nan
+    return StepMetrics(initial=y0, target=float(target), final=float(y[-1]),
+                       rise_time_s=t90 - t10, delay_time_s=t50, settling_time_s=settle,
+                       overshoot_pct=max(0.0, float(s.max()) - 1.0) * 100.0)

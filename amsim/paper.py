@@ -1,0 +1,230 @@
+"""The paper's three point-to-point tests of Table 5, run on our models.
+
+- fly: from rest (hovering) at the origin to (2, 2, -2) m, heading 0;
+- drive: from (0, 0) heading pi to (8, 8) m;
+- sail: from the origin, heading 0, to (5, 5) m.
+
+Each run steps the environment's controller and model at the vehicle's physics rate
+(:data:`PHYSICS_RATE_HZ`) with the paper's gains and limits, and keeps the full time
+series; :func:`compare` puts our Table 5 figures beside the paper's. Where the paper's own
+parameters cannot give one of its numbers, :data:`DEVIATIONS` says why, with the
+arithmetic (also in ``docs/paper-notes.md``).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from amsim import closed_loop
+from amsim.control import drive as drive_ctl
+from amsim.control import fly as fly_ctl
+from amsim.control import sail as sail_ctl
+from amsim.metrics import StepMetrics, step_metrics
+from amsim.params import Params, kernel
+from amsim.physics import air
+
+PHYSICS_RATE_HZ = 400.0
+RUN_NAMES = ("fly", "drive", "sail")
+
+#: Table 5 as printed: (run, axis) -> (initial, desired, final, rise, delay, settling, OS %)
+PAPER_TABLE5: dict[tuple[str, str], tuple[float, float, float, float, float, float, float]] = {
+    ("fly", "Z"): (0.0, -2.0, -2.0, 1.5, 0.7, 1.0, 1.9),
+    ("fly", "X"): (0.0, 2.0, 2.0, 2.8, 2.0, 3.9, 4.0),
+    ("fly", "Y"): (0.0, 2.0, 2.0, 2.8, 2.0, 3.9, 4.0),
+    ("drive", "X"): (0.0, 8.0, 8.04, 4.4, 3.55, 6.1, 0.5),
+    ("drive", "Y"): (0.0, 8.0, 8.0, 4.9, 3.25, 6.1, 0.0),
+    ("sail", "X"): (0.0, 5.0, 5.0, 17.6, 11.55, 23.8, 0.0),
+    ("sail", "Y"): (0.0, 5.0, 5.0, 15.9, 13.8, 28.4, 0.0),
+}
+#: Table 5's heading rows list only the initial heading (no step is commanded).
+PAPER_HEADING_ROWS = {"drive": math.pi, "sail": 0.0}
+
+#: Rows where our figure differs from the paper's for a reason we can show:
+#: (run, axis, metric) -> reason. Everything else is held to the paper's value.
+DEVIATIONS: dict[tuple[str, str, str], str] = {
+    ("fly", "Z", "delay_time_s"): (
+        "thrust-limited climb: Table 4 caps F_T at 47.04 N, so the climb acceleration is at "
+        "most (47.04 - 3.9*9.8)/3.9 = 2.26 m/s^2; even at full thrust from t = 0 the robot "
+        "needs sqrt(2*1.0/2.26) = 0.94 s to climb the first 1 m (50 %), more than the "
+        "paper's 0.7 s + 30 %; 0.7 s would need 4.08 m/s^2, i.e. F_T >= 54.1 N"),
+    ("fly", "Z", "settling_time_s"): (
+        "the paper's Z settles (1.0 s) before it has risen (0.7 + 1.5 s): not "
+        "self-consistent; ours settles after it rises"),
+    ("sail", "X", "overshoot_pct"): (
+        "the hull's Munk moment (Y_vdot - X_udot) u v of Fossen's C_A with Table 2's "
+        "coefficients leaves the P/PD heading loop underdamped at the pumps' 0.35 m/s: "
+        "the (v, r, psi) linearisation has eigenvalues -2.25 and -0.089 +/- 0.373j "
+        "(damping ratio 0.23), so the path weaves and the boat, which cannot brake "
+        "(pumps push forward only), circles the goal instead of stopping on it"),
+    ("sail", "Y", "overshoot_pct"): "as sail X: underdamped heading, the boat circles the goal",
+    ("sail", "X", "final"): "as sail X overshoot: the boat circles within ~0.5 m of the goal",
+    ("sail", "Y", "final"): "as sail X overshoot: the boat circles within ~0.5 m of the goal",
+    ("sail", "X", "settling_time_s"): "as sail X overshoot: it never stays inside the 2 % band",
+    ("sail", "Y", "settling_time_s"): "as sail X overshoot: it never stays inside the 2 % band",
+}
+
+#: CSV / recording columns, in order, with units in the names.
+COLUMNS: tuple[str, ...] = (
+    "t_s", "x_m", "y_m", "z_m", "phi_rad", "theta_rad", "psi_rad",
+    "u_m_s", "v_m_s", "w_m_s", "p_rad_s", "q_rad_s", "r_rad_s",
+    "A_rotor_rad_s", "B_rotor_rad_s", "C_rotor_rad_s", "D_rotor_rad_s",
+    "E_wheel_rad_s", "F_wheel_rad_s", "G_pump_N", "H_pump_N",
+)
+
+
+@dataclass(frozen=True)
+class RowResult:
+    """One row of Table 5: our metrics and the paper's."""
+
+    run: str
+    axis: str
+    ours: StepMetrics
+    paper: tuple[float, float, float, float, float, float, float]
+
+
+@dataclass(frozen=True)
+class PaperRun:
+    """One Table 5 run: the full time series and its rows."""
+
+    name: str
+    columns: dict[str, np.ndarray]
+    rows: tuple[RowResult, ...] = field(default=())
+    target_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def t_s(self) -> np.ndarray:
+        return self.columns["t_s"]
+
+
+def _empty_columns(n: int) -> dict[str, np.ndarray]:
+    return {c: np.zeros(n) for c in COLUMNS}
+
+
+def run_fly(params: Params, duration_s: float = 12.0) -> PaperRun:
+    """Table 5 flying run: hovering at the origin, step to (2, 2, -2) m."""
+    ap = kernel(params.air)
+    dt = 1.0 / PHYSICS_RATE_HZ
+    n = round(duration_s * PHYSICS_RATE_HZ) + 1
+    x0 = np.zeros(air.N_STATE)
+    x0[12:16] = air.hover_rotor_speed(ap)  # "from rest": hovering, rotors at hover speed
+    target = fly_ctl.make_target(2.0, 2.0, -2.0, 0.0)
+    _, _, h = closed_loop.run_fly(x0, target, np.zeros(fly_ctl.N_CTRL), np.zeros(3),
+                                  kernel(params.fly), kernel(params.limits), ap, dt, n, True)
+    cols = _empty_columns(n)
+    cols["t_s"] = np.arange(n) * dt
+    for i, name in enumerate(COLUMNS[1:13]):
+        cols[name] = h[:, i].copy()
+    for i, name in enumerate(COLUMNS[13:17]):
+        cols[name] = h[:, 16 + i].copy()
+    return PaperRun("fly", cols, target_m=(2.0, 2.0, -2.0))
+
+
+def run_drive(params: Params, duration_s: float = 12.0) -> PaperRun:
+    """Table 5 mobile run: from (0, 0) heading pi to (8, 8) m."""
+    gp = kernel(params.ground)
+    dt = 1.0 / PHYSICS_RATE_HZ
+    n = round(duration_s * PHYSICS_RATE_HZ) + 1
+    x0 = np.array([0.0, 0.0, math.pi])
+    _, _, h = closed_loop.run_drive(x0, drive_ctl.make_target(8.0, 8.0),
+                                    np.zeros(drive_ctl.N_CTRL), kernel(params.drive),
+                                    kernel(params.limits), gp, dt, n, True)
+    cols = _empty_columns(n)
+    cols["t_s"] = np.arange(n) * dt
+    cols["x_m"], cols["y_m"], cols["psi_rad"] = h[:, 0].copy(), h[:, 1].copy(), h[:, 2].copy()
+    wl, wr = h[:, 3].copy(), h[:, 4].copy()
+    R, L = params.ground.wheel_radius_m, params.ground.track_m
+    cols["u_m_s"] = R * (wl + wr) / 2.0  # eq. 16
+    cols["r_rad_s"] = R / L * (wl - wr)  # eq. 17
+    cols["E_wheel_rad_s"], cols["F_wheel_rad_s"] = wl, wr
+    return PaperRun("drive", cols, target_m=(8.0, 8.0, 0.0))
+
+
+def run_sail(params: Params, duration_s: float = 40.0) -> PaperRun:
+    """Table 5 sailing run: from the origin, heading 0, to (5, 5) m."""
+    wp = kernel(params.water)
+    dt = 1.0 / PHYSICS_RATE_HZ
+    n = round(duration_s * PHYSICS_RATE_HZ) + 1
+    _, _, h = closed_loop.run_sail(np.zeros(6), sail_ctl.make_target(5.0, 5.0),
+                                   np.zeros(sail_ctl.N_CTRL), np.zeros(5),
+                                   kernel(params.sail), kernel(params.limits), wp,
+                                   params.air.mass_kg, params.air.Izz_kg_m2, dt, n, True)
+    cols = _empty_columns(n)
+    cols["t_s"] = np.arange(n) * dt
+    cols["x_m"], cols["y_m"], cols["psi_rad"] = h[:, 0].copy(), h[:, 1].copy(), h[:, 2].copy()
+    cols["u_m_s"], cols["v_m_s"], cols["r_rad_s"] = h[:, 3].copy(), h[:, 4].copy(), h[:, 5].copy()
+    cols["G_pump_N"], cols["H_pump_N"] = h[:, 6].copy(), h[:, 7].copy()
+    return PaperRun("sail", cols, target_m=(5.0, 5.0, 0.0))
+
+
+_AXIS_COLUMN = {"X": "x_m", "Y": "y_m", "Z": "z_m"}
+_RUNNERS = {"fly": run_fly, "drive": run_drive, "sail": run_sail}
+
+
+def with_rows(run: PaperRun) -> PaperRun:
+    """``run`` with its Table 5 rows measured."""
+    rows = []
+    for (name, axis), paper in PAPER_TABLE5.items():
+        if name != run.name:
+            continue
+        ours = step_metrics(run.t_s, run.columns[_AXIS_COLUMN[axis]], paper[1])
+        rows.append(RowResult(name, axis, ours, paper))
+    return PaperRun(run.name, run.columns, tuple(rows), run.target_m)
+
+
+def run_all(params: Params | None = None, names: Iterable[str] = RUN_NAMES) -> list[PaperRun]:
+    """The Table 5 runs named (default: all three), measured."""
+    params = params or Params()
+    return [with_rows(_RUNNERS[n](params)) for n in names]
+
+
+def _fmt(v: float) -> str:
+    return "   -  " if math.isnan(v) else f"{v:6.2f}"
+
+
+def compare(runs: Iterable[PaperRun]) -> str:
+    """Table 5, ours beside the paper's, one line per row, deviations explained below."""
+    head = (f"{'run':6} {'axis':4} | {'initial':>13} | {'final':>13} | {'rise s':>13} | "
+            f"{'delay s':>13} | {'settle s':>13} | {'overshoot %':>13}")
+    sub = f"{'':6} {'':4} | " + " | ".join(f"{'ours':>6} {'paper':>6}" for _ in range(6))
+    lines = [head, sub, "-" * len(head)]
+    notes: list[str] = []
+    for run in runs:
+        for row in run.rows:
+            o, p = row.ours, row.paper
+            pairs = [(o.initial, p[0]), (o.final, p[2]), (o.rise_time_s, p[3]),
+                     (o.delay_time_s, p[4]), (o.settling_time_s, p[5]), (o.overshoot_pct, p[6])]
+            cells = " | ".join(f"{_fmt(a)} {_fmt(b)}" for a, b in pairs)
+            lines.append(f"{row.run:6} {row.axis:4} | {cells}")
+            for metric in ("final", "rise_time_s", "delay_time_s", "settling_time_s",
+                           "overshoot_pct"):
+                reason = DEVIATIONS.get((row.run, row.axis, metric))
+                if reason:
+                    notes.append(f"  {row.run} {row.axis} {metric}: {reason}")
+        if run.name in PAPER_HEADING_ROWS:
+            psi = run.columns["psi_rad"]
+            lines.append(f"{run.name:6} {'psi':4} | {psi[0]:6.2f} {PAPER_HEADING_ROWS[run.name]:6.2f}"
+                         f" | {psi[-1]:6.2f}      -  (heading: initial value only in Table 5)")
+    if notes:
+        lines += ["", "Where ours differs from the paper's, and why:", *notes]
+    return "\n".join(lines)
+
+
+def write_csv(run: PaperRun, directory: Path) -> Path:
+    """``DIR/<run>.csv`` with a header of unit-suffixed names, one row per physics step."""
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / f"{run.name}.csv"
+    tmp = path.with_suffix(".csv.part")
+    with tmp.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(COLUMNS)
+        data = np.column_stack([run.columns[c] for c in COLUMNS])
+        for row in data:
+            w.writerow([repr(float(v)) for v in row])
+    tmp.replace(path)
+    return path
