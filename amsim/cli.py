@@ -53,5 +53,53 @@ def paper(csv_dir: Path | None, rrd_path: Path | None, params_path: Path | None,
         click.echo(f"wrote {rrd_path}")
 
 
+@main.command()
+@click.option("--out", "outs", multiple=True, metavar="URL",
+              help="udpout:HOST:PORT or udpin:HOST:PORT (repeatable; replaces the default "
+                   "udpout:127.0.0.1:14550)")
+@click.option("--tcp", "tcp", default="127.0.0.1:5760", show_default=True, metavar="HOST:PORT",
+              help="TCP server for ground stations, or 'off'")
+@click.option("--sysid", type=click.IntRange(1, 255), default=1, show_default=True,
+              help="MAVLink system id")
+@click.option("--home", "home_text", default="47.397742,8.545594,488.0,0", show_default=True,
+              metavar="LAT,LON,ALT_M,HEADING_DEG", help="start position")
+@click.option("--speedup", type=click.FloatRange(min=0.0), default=1.0, show_default=True,
+              help="sim time per wall time (0 = as fast as the machine allows)")
+@click.option("--params", "params_path", type=click.Path(dir_okay=False, path_type=Path),
+              help="TOML parameter file: loaded at start, written by MAV_CMD_PREFLIGHT_STORAGE")
+@click.option("--duration", type=click.FloatRange(min=0.0), default=None,
+              help="stop after this many seconds of sim time")
+def run(outs: tuple[str, ...], tcp: str, sysid: int, home_text: str, speedup: float,
+        params_path: Path | None, duration: float | None) -> None:
+    """Run the vehicle as a MAVLink SITL (starts on the ground, disarmed, in DRIVE)."""
+    from amsim.geo import Home
+    from amsim.mavlink.links import LinkError
+    from amsim.sitl import Sitl, SitlConfig, install_signal_handlers
+
+    try:
+        home = Home.parse(home_text)
+    except ValueError as exc:
+        raise click.ClickException(str(exc)) from None
+    params = Params()
+    if params_path is not None and params_path.exists():
+        params = _load_params(params_path)
+    urls = list(outs) if outs else ["udpout:127.0.0.1:14550"]
+    if tcp.lower() != "off":
+        urls.append(f"tcpin:{tcp}")
+    config = SitlConfig(urls=urls, system_id=sysid, home=home, speedup=speedup, params=params,
+                        params_path=params_path, duration_s=duration)
+    try:
+        sitl = Sitl(config)
+    except LinkError as exc:
+        raise click.ClickException(str(exc)) from None
+    for line in sitl.describe():
+        click.echo(f"amsim: {line}")
+    click.echo(f"amsim: system {sysid}, home {home.lat_deg:.6f},{home.lon_deg:.6f},"
+               f"{home.alt_m:.1f} m, speedup {speedup:g}", err=False)
+    install_signal_handlers(sitl)
+    sitl.run()
+    click.echo("amsim: stopped")
+
+
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())

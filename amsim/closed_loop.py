@@ -15,6 +15,7 @@ from amsim.control import drive as drive_ctl
 from amsim.control import fly as fly_ctl
 from amsim.control import sail as sail_ctl
 from amsim.physics import air, ground, water
+from amsim.physics.frames import R_BE
 
 FLY_COLUMNS = air.N_STATE + 4 + fly_ctl.N_DEBUG
 DRIVE_COLUMNS = ground.N_STATE + 2 + drive_ctl.N_DEBUG
@@ -22,20 +23,37 @@ SAIL_COLUMNS = water.N_STATE + 2 + sail_ctl.N_DEBUG
 
 
 @njit(cache=True)
-def run_fly(x, target, ctrl, wind_ned, k, lim, ap, dt, n, record):
-    """Flying: :func:`amsim.control.fly.control` + :func:`amsim.physics.air.step`."""
+def run_fly(x, target, ctrl, wind_ned, k, lim, ap, dt, n, record, floor_d=np.inf, armed=True):
+    """Flying: :func:`amsim.control.fly.control` + :func:`amsim.physics.air.step`.
+
+    ``floor_d`` is the surface below (NED down, m): the robot rests on it and never goes
+    through it (contact zeroes the velocity into the surface and levels the body).
+    Disarmed, the rotors are commanded to 0. Returns ``(x, ctrl, hist, touchdown_speed)``
+    where ``touchdown_speed`` is the largest downward speed at contact (m/s, 0 if none).
+    """
     hist = np.empty((n if record else 0, FLY_COLUMNS))
     u = np.zeros(air.N_INPUT)
     u[4:7] = wind_ned
+    impact = 0.0
     for i in range(n):
         cmd, ctrl, dbg = fly_ctl.control(x, target, ctrl, k, lim, ap, dt)
+        if not armed:
+            cmd[:] = 0.0
         if record:
             hist[i, 0:16] = x
             hist[i, 16:20] = cmd
             hist[i, 20:] = dbg
         u[0:4] = cmd
         x = air.step(x, u, ap, dt)
-    return x, ctrl, hist
+        if x[2] >= floor_d:
+            vd = R_BE(x[3], x[4], x[5])[2, :] @ x[6:9]
+            if vd > 0.0:
+                impact = max(impact, vd)
+                x[3] = 0.0
+                x[4] = 0.0
+                x[6:12] = 0.0
+            x[2] = floor_d
+    return x, ctrl, hist, impact
 
 
 @njit(cache=True)

@@ -114,7 +114,7 @@ def run_fly(params: Params, duration_s: float = 12.0) -> PaperRun:
     x0 = np.zeros(air.N_STATE)
     x0[12:16] = air.hover_rotor_speed(ap)  # "from rest": hovering, rotors at hover speed
     target = fly_ctl.make_target(2.0, 2.0, -2.0, 0.0)
-    _, _, h = closed_loop.run_fly(x0, target, np.zeros(fly_ctl.N_CTRL), np.zeros(3),
+    _, _, h, _ = closed_loop.run_fly(x0, target, np.zeros(fly_ctl.N_CTRL), np.zeros(3),
                                   kernel(params.fly), kernel(params.limits), ap, dt, n, True)
     cols = _empty_columns(n)
     cols["t_s"] = np.arange(n) * dt

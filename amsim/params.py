@@ -218,7 +218,51 @@ class Limits:
                              "max commanded roll/pitch (not in paper)", 0.0, 1.5)
 
 
-SECTIONS: tuple[str, ...] = ("air", "ground", "water", "fly", "drive", "sail", "limits")
+@dataclass(frozen=True)
+class NavParams:
+    """Navigation defaults of the vehicle (not in the paper; ArduPilot/PX4-like)."""
+
+    takeoff_alt_m: float = _p(2.5, "NAV_TKO_ALT", "m", "takeoff altitude above the surface", 0.2, 100.0)
+    land_speed_m_s: float = _p(0.5, "NAV_LAND_SPD", "m/s", "final descent speed", 0.05, 5.0)
+    climb_speed_m_s: float = _p(1.5, "NAV_CLIMB_SPD", "m/s", "max climb/descent speed", 0.1, 10.0)
+    rtl_alt_m: float = _p(3.0, "NAV_RTL_ALT", "m", "altitude of a return by air", 0.5, 100.0)
+    wp_radius_m: float = _p(0.5, "NAV_WP_RADIUS", "m", "default waypoint acceptance radius",
+                            0.05, 100.0)
+    fly_speed_m_s: float = _p(2.0, "NAV_FLY_SPD", "m/s", "default horizontal flying speed", 0.1, 20.0)
+    arrive_alt_m: float = _p(0.3, "NAV_ALT_ACC", "m", "altitude acceptance of takeoff/waypoints",
+                             0.05, 10.0)
+
+
+@dataclass(frozen=True)
+class FailsafeParams:
+    """Failsafe settings, on sim time. Actions: 0 none, 1 HOLD, 2 RTL, 3 LAND."""
+
+    gcs_timeout_s: float = _p(0.0, "FS_GCS_TIMEOUT", "s", "GCS heartbeat loss after (0 = off)",
+                              0.0, 3600.0)
+    gcs_action: float = _p(2.0, "FS_GCS_ACTION", "-", "on GCS loss: 1 HOLD, 2 RTL, 3 LAND", 0.0, 3.0)
+    batt_low_pct: float = _p(25.0, "FS_BATT_LOW", "%", "battery low level", 0.0, 100.0)
+    batt_low_action: float = _p(2.0, "FS_BATT_LOW_ACT", "-", "on battery low: 2 RTL", 0.0, 3.0)
+    batt_crit_pct: float = _p(10.0, "FS_BATT_CRIT", "%", "battery critical level", 0.0, 100.0)
+    batt_crit_action: float = _p(3.0, "FS_BATT_CRT_ACT", "-", "on battery critical: 3 LAND",
+                                 0.0, 3.0)
+
+
+@dataclass(frozen=True)
+class StreamParams:
+    """Default telemetry rates (Hz) per group; SET_MESSAGE_INTERVAL overrides per message."""
+
+    position_hz: float = _p(25.0, "SR_POSITION", "Hz", "GLOBAL_POSITION_INT, LOCAL_POSITION_NED",
+                            0.0, 400.0)
+    attitude_hz: float = _p(25.0, "SR_ATTITUDE", "Hz", "ATTITUDE, ATTITUDE_QUATERNION", 0.0, 400.0)
+    status_hz: float = _p(1.0, "SR_STATUS", "Hz", "SYS_STATUS, BATTERY_STATUS, EXT_SYS_STATE ...",
+                          0.0, 50.0)
+    sensors_hz: float = _p(10.0, "SR_SENSORS", "Hz", "SCALED_IMU, SCALED_PRESSURE, VFR_HUD, SERVO",
+                           0.0, 400.0)
+    gps_hz: float = _p(5.0, "SR_GPS", "Hz", "GPS_RAW_INT (NEO-6M: 5 Hz)", 0.0, 50.0)
+
+
+SECTIONS: tuple[str, ...] = ("air", "ground", "water", "fly", "drive", "sail", "limits", "nav",
+                             "failsafe", "streams")
 
 
 @dataclass(frozen=True)
@@ -232,6 +276,9 @@ class Params:
     drive: DriveGains = field(default_factory=DriveGains)
     sail: SailGains = field(default_factory=SailGains)
     limits: Limits = field(default_factory=Limits)
+    nav: NavParams = field(default_factory=NavParams)
+    failsafe: FailsafeParams = field(default_factory=FailsafeParams)
+    streams: StreamParams = field(default_factory=StreamParams)
 
 
 @dataclass(frozen=True)
@@ -319,6 +366,13 @@ def load_toml(path: str | Path, base: Params | None = None) -> Params:
     return from_mapping(data, base, source=str(path))
 
 
+def _require_number(value: Any, where: str) -> None:
+    """A file's value must be a TOML integer or float: ``float()`` alone would take
+    ``true`` as 1.0 and the string ``"3"`` as 3.0."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ParamsError(f"{where}: {value!r} is not a number")
+
+
 def from_mapping(data: dict[str, Any], base: Params | None = None, source: str = "params"
                  ) -> Params:
     """Like :func:`load_toml` for an already parsed mapping."""
@@ -331,6 +385,7 @@ def from_mapping(data: dict[str, Any], base: Params | None = None, source: str =
             for name, v in table.items():
                 if name not in _INFO_BY_NAME:
                     raise ParamsError(f"{source}: [params] {name}: unknown parameter")
+                _require_number(v, f"{source}: [params] {name}")
                 values[name] = v
             continue
         if key not in SECTIONS:
@@ -339,6 +394,7 @@ def from_mapping(data: dict[str, Any], base: Params | None = None, source: str =
             meta = _INFO_BY_ATTR.get((key, attr))
             if meta is None:
                 raise ParamsError(f"{source}: [{key}] {attr}: unknown parameter")
+            _require_number(v, f"{source}: [{key}] {attr}")
             values[meta.name] = v
     try:
         return with_values(base, values)

@@ -111,7 +111,7 @@ def test_cli_rejects_bad_params_file(tmp_path):
     res = subprocess.run([sys.executable, "-m", "amsim.cli", "paper", "--params", str(bad)],
                          capture_output=True, text=True)
     assert res.returncode != 0
-    assert "bad.toml" in res.stderr and "FLY_KP_Z" in res.stderr
+    assert "bad.toml" in res.stderr and "K_pz" in res.stderr
     assert "Traceback" not in res.stderr
 
 

@@ -51,10 +51,14 @@ def control(x, target, ctrl, k, lim, air, dt):
     new = ctrl.copy()
     big = 1e9
 
-    # position setpoints inside Table 4's box (relative to the origin, NED)
-    x_des = clip(target[0], -lim.xy_max_m, lim.xy_max_m)
-    y_des = clip(target[1], -lim.xy_max_m, lim.xy_max_m)
-    z_des = clip(target[2], -lim.altitude_max_m, 0.0)
+    # Table 4: X_des, Y_des within +/-10 m, read as the step the loop is given (a goal
+    # further away is approached through a carrot 10 m ahead: the paper's runs start at
+    # the origin, where both readings agree); Z_des from 0 to -5 m is a ceiling 5 m above
+    # the origin (home). The floor is the surface itself: a landing aims below it and the
+    # contact stops the robot, so it descends at the landing speed until touchdown.
+    x_des = clip(target[0], x[0] - lim.xy_max_m, x[0] + lim.xy_max_m)
+    y_des = clip(target[1], x[1] - lim.xy_max_m, x[1] + lim.xy_max_m)
+    z_des = max(target[2], -lim.altitude_max_m)
 
     # altitude, eq. 39 (Fig. 7)
     zdot_des = k.K_pz * (z_des - x[2])

@@ -49,7 +49,10 @@ def J_euler(phi, theta):
 @njit(cache=True)
 def ssa(angle):
     """Smallest signed angle: ``angle`` wrapped to [-pi, pi)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+    a = (angle + math.pi) % (2.0 * math.pi) - math.pi
+    if a >= math.pi:  # just below -pi, the modulo rounds up to exactly 2 pi
+        a -= 2.0 * math.pi
+    return a
 
 
 def euler_from_quaternion(q):

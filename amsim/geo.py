@@ -1,0 +1,61 @@
+"""Home and the flat-earth conversion between local NED (m) and latitude/longitude.
+
+The robot's world spans at most a few km, where a flat earth tangent at home is
+accurate to centimetres (WGS-84 radii at home's latitude).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+_A = 6378137.0  # WGS-84 semi-major axis, m
+_E2 = 6.69437999014e-3  # WGS-84 first eccentricity squared
+
+
+@dataclass(frozen=True)
+class Home:
+    """Where the vehicle starts: latitude, longitude (deg), altitude AMSL (m), heading (deg)."""
+
+    lat_deg: float = 47.397742
+    lon_deg: float = 8.545594
+    alt_m: float = 488.0
+    heading_deg: float = 0.0
+
+    @classmethod
+    def parse(cls, text: str) -> Home:
+        """``LAT,LON,ALT_M,HEADING_DEG`` as given to ``--home``; ValueError if malformed."""
+        parts = [p.strip() for p in text.split(",")]
+        if len(parts) != 4:
+            raise ValueError(f"--home wants LAT,LON,ALT_M,HEADING_DEG, got {text!r}")
+        try:
+            lat, lon, alt, hdg = (float(p) for p in parts)
+        except ValueError:
+            raise ValueError(f"--home wants four numbers, got {text!r}") from None
+        if not all(math.isfinite(v) for v in (lat, lon, alt, hdg)):
+            raise ValueError(f"--home values must be finite, got {text!r}")
+        if not (-90.0 < lat < 90.0 and -180.0 <= lon <= 180.0):
+            raise ValueError(f"--home latitude/longitude out of range: {lat}, {lon}")
+        return cls(lat, lon, alt, hdg % 360.0)
+
+    def _radii(self) -> tuple[float, float]:
+        s = math.sin(math.radians(self.lat_deg))
+        w = math.sqrt(1.0 - _E2 * s * s)
+        r_n = _A * (1.0 - _E2) / (w ** 3)  # meridian radius
+        r_e = _A / w  # prime vertical radius
+        return r_n, r_e * math.cos(math.radians(self.lat_deg))
+
+    def ned_from_lla(self, lat_deg: float, lon_deg: float, alt_m: float
+                     ) -> tuple[float, float, float]:
+        """Local NED (m) of a point given by latitude, longitude (deg), altitude AMSL (m)."""
+        r_n, r_e = self._radii()
+        return (math.radians(lat_deg - self.lat_deg) * r_n,
+                math.radians(lon_deg - self.lon_deg) * r_e,
+                self.alt_m - alt_m)
+
+    def lla_from_ned(self, n_m: float, e_m: float, d_m: float) -> tuple[float, float, float]:
+        """Latitude, longitude (deg), altitude AMSL (m) of a local NED point."""
+        r_n, r_e = self._radii()
+        return (self.lat_deg + math.degrees(n_m / r_n),
+                self.lon_deg + math.degrees(e_m / r_e),
+                self.alt_m - d_m)

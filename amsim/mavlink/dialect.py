@@ -1,0 +1,216 @@
+"""The one module that imports pymavlink.
+
+Uses the ``all`` dialect (MAVLink 2), which carries the standard-modes messages
+AVAILABLE_MODES (435), CURRENT_MODE (436) and AVAILABLE_MODES_MONITOR (437).
+
+Examples
+--------
+>>> from amsim.mavlink.dialect import Codec, mavlink
+>>> gcs, vehicle = Codec(255, 190), Codec(1, 1)
+>>> data = gcs.encode(mavlink.MAVLink_param_request_list_message(1, 1))
+>>> [m.get_type() for m in vehicle.parse(data)]
+['PARAM_REQUEST_LIST']
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Iterable
+
+from pymavlink.dialects.v20 import all as mavlink
+
+__all__ = ["Codec", "MAVLinkMessage", "encode_text", "mavlink", "roundtrip"]
+
+MAVLinkMessage = mavlink.MAVLink_message
+"""Base class of every decoded or built message."""
+
+_PREFIX_REASON = "Bad prefix"
+_PARSE_ERRORS = (mavlink.MAVError, struct.error, ValueError, TypeError, IndexError)
+
+
+def encode_text(text: str, size: int) -> bytes:
+    """Encode ``text`` for a MAVLink ``char[size]`` field.
+
+    Parameters
+    ----------
+    text : str
+        Text to send; non-ASCII characters become ``?``.
+    size : int
+        Length of the field; longer text is cut.
+
+    Returns
+    -------
+    bytes
+        ASCII bytes, at most ``size`` long (pymavlink pads with NULs).
+    """
+    return text.encode("ascii", errors="replace")[:size]
+
+
+class Codec:
+    """MAVLink 2 encoder and stream parser for one peer.
+
+    Encoding stamps this codec's system/component ids and its own sequence
+    number.  Parsing keeps a byte buffer, so use one codec per connection (per
+    peer) for receiving.  Garbage never raises: frames with a bad CRC, truncated
+    frames and random bytes are dropped and counted in :attr:`bad_frames`, and the
+    parser resynchronises on the next start byte inside a rejected frame.
+
+    Parameters
+    ----------
+    src_system : int
+        System id written into encoded frames.
+    src_component : int
+        Component id written into encoded frames.
+
+    Attributes
+    ----------
+    bad_frames : int
+        Number of rejected chunks (bad prefix bytes, bad CRC, bad length).
+    unknown_frames : int
+        Frames with a valid layout but a message id outside the dialect.
+    frames_in : int
+        Messages decoded and returned by :meth:`parse`.
+    """
+
+    def __init__(self, src_system: int = 1, src_component: int = 1) -> None:
+        self._mav = mavlink.MAVLink(None, srcSystem=src_system, srcComponent=src_component)
+        self._mav.robust_parsing = True
+        self.bad_frames = 0
+        self.unknown_frames = 0
+        self.frames_in = 0
+
+    @property
+    def src_system(self) -> int:
+        """System id used when encoding."""
+        return self._mav.srcSystem
+
+    @property
+    def src_component(self) -> int:
+        """Component id used when encoding."""
+        return self._mav.srcComponent
+
+    @property
+    def seq(self) -> int:
+        """Sequence number the next encoded frame will carry."""
+        return self._mav.seq
+
+    def encode(self, msg: MAVLinkMessage) -> bytes:
+        """Encode one message as a MAVLink 2 frame and advance the sequence.
+
+        Parameters
+        ----------
+        msg : MAVLinkMessage
+            A message built from :data:`mavlink` classes (or a decoded one).
+
+        Returns
+        -------
+        bytes
+            The complete frame.
+        """
+        data = msg.pack(self._mav)
+        self._mav.seq = (self._mav.seq + 1) % 256
+        self._mav.total_packets_sent += 1
+        self._mav.total_bytes_sent += len(data)
+        return data
+
+    def encode_all(self, msgs: Iterable[MAVLinkMessage]) -> bytes:
+        """Encode several messages back to back."""
+        return b"".join(self.encode(m) for m in msgs)
+
+    def parse(self, data: bytes, datagram: bool = False) -> list[MAVLinkMessage]:
+        """Feed received bytes; return the messages completed by them.
+
+        Parameters
+        ----------
+        data : bytes
+            Any bytes: a datagram, a chunk of a TCP stream, or garbage.
+        datagram : bool
+            True when ``data`` is a whole UDP datagram.  Frames never span
+            datagrams, so bytes left over at its end are garbage: they are
+            dropped (and rescanned for frames) instead of waiting for more.
+
+        Returns
+        -------
+        list of MAVLinkMessage
+            Valid messages in arrival order (never bad-data placeholders).
+        """
+        out = self._parse_stream(bytes(data))
+        if datagram:
+            while self._mav.buf_len() > 0:
+                self.bad_frames += 1
+                self._resync(bytes(self._mav.buf[self._mav.buf_index :]), keep_rest=False)
+                out.extend(self._parse_stream(b""))
+        return out
+
+    def _parse_stream(self, chunk: bytes) -> list[MAVLinkMessage]:
+        out: list[MAVLinkMessage] = []
+        mav = self._mav
+        while True:
+            try:
+                msg = mav.parse_char(chunk)
+            except _PARSE_ERRORS:
+                self.bad_frames += 1
+                self._reset()
+                return out
+            chunk = b""
+            if msg is None:
+                return out
+            if isinstance(msg, mavlink.MAVLink_bad_data):
+                self.bad_frames += 1
+                if msg.reason != _PREFIX_REASON:
+                    self._resync(bytes(msg.data))
+            elif isinstance(msg, mavlink.MAVLink_unknown):
+                # Its CRC cannot be checked (no CRC_EXTRA): it may be a fake header
+                # hiding real frames, so scan its bytes again.
+                self.unknown_frames += 1
+                self._resync(bytes(msg.get_msgbuf()))
+            else:
+                self.frames_in += 1
+                out.append(msg)
+
+    def _resync(self, rejected: bytes, keep_rest: bool = True) -> None:
+        """Put back all but the first byte of a rejected frame.
+
+        A frame with a bad CRC may hide the start of a real frame; scanning again
+        from the byte after its start marker finds it.
+        """
+        mav = self._mav
+        rest = mav.buf[mav.buf_index :] if keep_rest else bytearray()
+        mav.buf = bytearray(rejected[1:]) + rest
+        mav.buf_index = 0
+        mav.expected_length = mavlink.HEADER_LEN_V1 + 2
+
+    def _reset(self) -> None:
+        mav = self._mav
+        mav.buf = bytearray()
+        mav.buf_index = 0
+        mav.expected_length = mavlink.HEADER_LEN_V1 + 2
+
+
+def roundtrip(msg: MAVLinkMessage, src_system: int = 255, src_component: int = 190) -> MAVLinkMessage:
+    """Encode ``msg`` as a peer would and decode it again.
+
+    Gives a message exactly as a real link delivers it (header, source ids,
+    decoded strings).  Meant for tests and for loopback wiring.
+
+    Parameters
+    ----------
+    msg : MAVLinkMessage
+        Message to send.
+    src_system, src_component : int
+        Ids of the pretend sender.
+
+    Returns
+    -------
+    MAVLinkMessage
+        The decoded copy.
+
+    Raises
+    ------
+    ValueError
+        If the frame does not decode (cannot happen for a well-formed message).
+    """
+    decoded = Codec(0, 0).parse(Codec(src_system, src_component).encode(msg))
+    if len(decoded) != 1:
+        raise ValueError(f"{msg.get_type()} did not survive encoding")
+    return decoded[0]

@@ -1,0 +1,345 @@
+"""Mission items as stored by the vehicle, their wire forms, and validation."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from amsim.mavlink.dialect import MAVLinkMessage, mavlink
+from amsim.mavlink.modes import Mode
+
+__all__ = [
+    "GLOBAL_FRAMES",
+    "MISSION_COMMANDS",
+    "MissionItem",
+    "ValidationResult",
+    "validate_items",
+]
+
+ValidationResult = tuple[int, int | None, str]
+"""(MAV_MISSION_RESULT, index of the bad item or None, human reason)."""
+
+GLOBAL_FRAMES = frozenset(
+    {
+        mavlink.MAV_FRAME_GLOBAL,
+        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+        mavlink.MAV_FRAME_GLOBAL_INT,
+        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+    }
+)
+"""Frames whose x/y are latitude/longitude (degE7 in :class:`MissionItem`)."""
+
+_MISSION_FRAME = mavlink.MAV_FRAME_MISSION
+_ANY_FRAME = GLOBAL_FRAMES | {_MISSION_FRAME}
+_INT32_MAX = 2**31 - 1
+_INT32_MIN = -(2**31)
+
+_MISSION_TYPE = mavlink.MAV_MISSION_TYPE_MISSION
+_FENCE_TYPE = mavlink.MAV_MISSION_TYPE_FENCE
+_RALLY_TYPE = mavlink.MAV_MISSION_TYPE_RALLY
+
+MISSION_COMMANDS: dict[int, dict[int, frozenset[int]]] = {
+    _MISSION_TYPE: {
+        mavlink.MAV_CMD_NAV_WAYPOINT: GLOBAL_FRAMES,
+        mavlink.MAV_CMD_NAV_LOITER_TIME: GLOBAL_FRAMES,
+        mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH: _ANY_FRAME,
+        mavlink.MAV_CMD_NAV_LAND: GLOBAL_FRAMES,
+        mavlink.MAV_CMD_NAV_TAKEOFF: GLOBAL_FRAMES,
+        mavlink.MAV_CMD_NAV_DELAY: _ANY_FRAME,
+        mavlink.MAV_CMD_DO_JUMP: _ANY_FRAME,
+        mavlink.MAV_CMD_DO_CHANGE_SPEED: _ANY_FRAME,
+        mavlink.MAV_CMD_DO_SET_MODE: _ANY_FRAME,
+    },
+    _FENCE_TYPE: {
+        mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION: GLOBAL_FRAMES,
+        mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION: GLOBAL_FRAMES,
+        mavlink.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION: GLOBAL_FRAMES,
+        mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION: GLOBAL_FRAMES,
+    },
+    _RALLY_TYPE: {
+        mavlink.MAV_CMD_NAV_RALLY_POINT: GLOBAL_FRAMES,
+    },
+}
+"""Supported commands per mission type, each with the frames it accepts."""
+
+_POLYGON_COMMANDS = frozenset(
+    {
+        mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+        mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+    }
+)
+_CIRCLE_COMMANDS = frozenset(
+    {mavlink.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION}
+)
+
+
+def _position_scale(frame: int) -> float:
+    """Factor from the float (MISSION_ITEM) x/y to the int (MISSION_ITEM_INT) x/y."""
+    if frame in GLOBAL_FRAMES:
+        return 1e7
+    if frame == _MISSION_FRAME:
+        return 1.0
+    return 1e4
+
+
+def _to_int32(value: float) -> int:
+    """Round to int32; NaN and out-of-range values saturate (and then fail validation)."""
+    if math.isnan(value):
+        return _INT32_MAX
+    if value >= _INT32_MAX:
+        return _INT32_MAX
+    if value <= _INT32_MIN:
+        return _INT32_MIN
+    return round(value)
+
+
+@dataclass(frozen=True)
+class MissionItem:
+    """One stored mission, fence or rally item.
+
+    Attributes
+    ----------
+    seq : int
+        Index in its list; 0 is the first real item (no home item).
+    frame : int
+        MAV_FRAME.
+    command : int
+        MAV_CMD.
+    current : int
+        1 for the item to start at.
+    autocontinue : int
+        1 to continue to the next item when done.
+    param1, param2, param3, param4 : float
+        Command parameters (NaN allowed where MAVLink means "unchanged").
+    x, y : int
+        Latitude/longitude in degE7 for global frames, otherwise the
+        MISSION_ITEM_INT integer encoding (metres * 1e4 for local frames).
+    z : float
+        Altitude in metres (or param7).
+    mission_type : int
+        MAV_MISSION_TYPE (MISSION, FENCE or RALLY).
+    """
+
+    seq: int
+    frame: int
+    command: int
+    current: int = 0
+    autocontinue: int = 1
+    param1: float = 0.0
+    param2: float = 0.0
+    param3: float = 0.0
+    param4: float = 0.0
+    x: int = 0
+    y: int = 0
+    z: float = 0.0
+    mission_type: int = _MISSION_TYPE
+
+    @property
+    def is_global(self) -> bool:
+        """True when x/y are latitude/longitude."""
+        return self.frame in GLOBAL_FRAMES
+
+    @property
+    def lat_deg(self) -> float:
+        """Latitude in degrees (global frames)."""
+        return self.x * 1e-7
+
+    @property
+    def lon_deg(self) -> float:
+        """Longitude in degrees (global frames)."""
+        return self.y * 1e-7
+
+    @classmethod
+    def from_mission_item_int(cls, msg: MAVLinkMessage) -> MissionItem:
+        """Build from a decoded MISSION_ITEM_INT."""
+        return cls(
+            seq=int(msg.seq),
+            frame=int(msg.frame),
+            command=int(msg.command),
+            current=int(msg.current),
+            autocontinue=int(msg.autocontinue),
+            param1=float(msg.param1),
+            param2=float(msg.param2),
+            param3=float(msg.param3),
+            param4=float(msg.param4),
+            x=int(msg.x),
+            y=int(msg.y),
+            z=float(msg.z),
+            mission_type=int(msg.mission_type),
+        )
+
+    @classmethod
+    def from_mission_item(cls, msg: MAVLinkMessage) -> MissionItem:
+        """Build from a decoded legacy MISSION_ITEM (float lat/lon in degrees)."""
+        scale = _position_scale(int(msg.frame))
+        return cls(
+            seq=int(msg.seq),
+            frame=int(msg.frame),
+            command=int(msg.command),
+            current=int(msg.current),
+            autocontinue=int(msg.autocontinue),
+            param1=float(msg.param1),
+            param2=float(msg.param2),
+            param3=float(msg.param3),
+            param4=float(msg.param4),
+            x=_to_int32(float(msg.x) * scale),
+            y=_to_int32(float(msg.y) * scale),
+            z=float(msg.z),
+            mission_type=int(msg.mission_type),
+        )
+
+    @classmethod
+    def from_message(cls, msg: MAVLinkMessage) -> MissionItem:
+        """Build from either MISSION_ITEM_INT or MISSION_ITEM."""
+        if msg.get_type() == "MISSION_ITEM":
+            return cls.from_mission_item(msg)
+        return cls.from_mission_item_int(msg)
+
+    def to_mission_item_int(self, target_system: int = 0, target_component: int = 0) -> MAVLinkMessage:
+        """MISSION_ITEM_INT carrying this item."""
+        return mavlink.MAVLink_mission_item_int_message(
+            target_system,
+            target_component,
+            self.seq,
+            self.frame,
+            self.command,
+            self.current,
+            self.autocontinue,
+            self.param1,
+            self.param2,
+            self.param3,
+            self.param4,
+            self.x,
+            self.y,
+            self.z,
+            self.mission_type,
+        )
+
+    def to_mission_item(self, target_system: int = 0, target_component: int = 0) -> MAVLinkMessage:
+        """Legacy MISSION_ITEM carrying this item (x/y as float degrees)."""
+        scale = _position_scale(self.frame)
+        return mavlink.MAVLink_mission_item_message(
+            target_system,
+            target_component,
+            self.seq,
+            self.frame,
+            self.command,
+            self.current,
+            self.autocontinue,
+            self.param1,
+            self.param2,
+            self.param3,
+            self.param4,
+            self.x / scale,
+            self.y / scale,
+            self.z,
+            self.mission_type,
+        )
+
+
+_SPEED_SENTINELS = (-1.0, -2.0)  # DO_CHANGE_SPEED: -1 no change, -2 default speed
+_OK: ValidationResult = (mavlink.MAV_MISSION_ACCEPTED, None, "")
+
+
+def _is_whole(value: float) -> bool:
+    return math.isfinite(value) and value == int(value)
+
+
+def _check_position(item: MissionItem, i: int) -> ValidationResult | None:
+    if not item.is_global:
+        return None
+    if not -900_000_000 <= item.x <= 900_000_000:
+        return (mavlink.MAV_MISSION_INVALID_PARAM5_X, i, f"item {i}: latitude out of range")
+    if not -1_800_000_000 <= item.y <= 1_800_000_000:
+        return (mavlink.MAV_MISSION_INVALID_PARAM6_Y, i, f"item {i}: longitude out of range")
+    return None
+
+
+def _check_mission_item(item: MissionItem, i: int, count: int) -> ValidationResult | None:
+    cmd = item.command
+    if cmd == mavlink.MAV_CMD_DO_JUMP:
+        target = item.param1
+        if not _is_whole(target) or not 0 <= target < count:
+            return (mavlink.MAV_MISSION_INVALID_PARAM1, i, f"item {i}: DO_JUMP to missing item")
+        if int(target) == i:
+            return (mavlink.MAV_MISSION_INVALID_PARAM1, i, f"item {i}: DO_JUMP to itself")
+        if not _is_whole(item.param2) or item.param2 < -1:
+            return (mavlink.MAV_MISSION_INVALID_PARAM2, i, f"item {i}: bad DO_JUMP repeat count")
+    elif cmd == mavlink.MAV_CMD_DO_CHANGE_SPEED:
+        speed = item.param2
+        if not math.isfinite(speed) or (speed < 0 and speed not in _SPEED_SENTINELS):
+            return (mavlink.MAV_MISSION_INVALID_PARAM2, i, f"item {i}: negative or non-finite speed")
+    elif cmd in (mavlink.MAV_CMD_NAV_DELAY, mavlink.MAV_CMD_NAV_LOITER_TIME):
+        delay_s = item.param1
+        by_clock = cmd == mavlink.MAV_CMD_NAV_DELAY and delay_s == -1
+        if not by_clock and (not math.isfinite(delay_s) or delay_s < 0):
+            return (mavlink.MAV_MISSION_INVALID_PARAM1, i, f"item {i}: negative time")
+    elif cmd == mavlink.MAV_CMD_DO_SET_MODE and Mode.from_do_set_mode(item.param2, item.param3) is None:
+        return (mavlink.MAV_MISSION_INVALID_PARAM2, i, f"item {i}: unknown mode")
+    return None
+
+
+def _check_fence(items: Sequence[MissionItem]) -> ValidationResult | None:
+    i = 0
+    while i < len(items):
+        item = items[i]
+        if item.command in _CIRCLE_COMMANDS:
+            if not math.isfinite(item.param1) or item.param1 <= 0:
+                return (mavlink.MAV_MISSION_INVALID_PARAM1, i, f"item {i}: bad circle radius")
+            i += 1
+            continue
+        n = item.param1
+        if not _is_whole(n) or n < 3:
+            return (mavlink.MAV_MISSION_INVALID_PARAM1, i, f"item {i}: polygon needs >= 3 vertices")
+        for j in range(i, i + int(n)):
+            if j >= len(items) or items[j].command != item.command or items[j].param1 != n:
+                bad = min(j, len(items) - 1)
+                return (
+                    mavlink.MAV_MISSION_INVALID_PARAM1,
+                    bad,
+                    f"item {bad}: polygon of {int(n)} vertices starting at item {i} is incomplete",
+                )
+        i += int(n)
+    return None
+
+
+def validate_items(items: Sequence[MissionItem], mission_type: int) -> ValidationResult:
+    """Check a complete list against what the vehicle can execute.
+
+    Parameters
+    ----------
+    items : sequence of MissionItem
+        The whole list, in seq order.
+    mission_type : int
+        MAV_MISSION_TYPE of the list.
+
+    Returns
+    -------
+    tuple
+        ``(MAV_MISSION_RESULT, bad_index or None, reason)``; ACCEPTED with
+        index None and an empty reason when valid.
+    """
+    supported = MISSION_COMMANDS.get(mission_type)
+    if supported is None:
+        return (mavlink.MAV_MISSION_INVALID, None, f"unsupported mission type {mission_type}")
+    for i, item in enumerate(items):
+        frames = supported.get(item.command)
+        if frames is None:
+            return (mavlink.MAV_MISSION_UNSUPPORTED, i, f"item {i}: command {item.command} unsupported")
+        if item.frame not in frames:
+            return (
+                mavlink.MAV_MISSION_UNSUPPORTED_FRAME,
+                i,
+                f"item {i}: frame {item.frame} unsupported for command {item.command}",
+            )
+        bad = _check_position(item, i)
+        if bad is None and not math.isfinite(item.z):
+            bad = (mavlink.MAV_MISSION_INVALID_PARAM7, i, f"item {i}: altitude not finite")
+        if bad is None and mission_type == _MISSION_TYPE:
+            bad = _check_mission_item(item, i, len(items))
+        if bad is not None:
+            return bad
+    if mission_type == _FENCE_TYPE:
+        return _check_fence(items) or _OK
+    return _OK

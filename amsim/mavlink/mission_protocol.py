@@ -1,0 +1,401 @@
+"""Server side of the MAVLink mission protocol, as a pure state machine.
+
+https://mavlink.io/en/services/mission.html — upload (MISSION_COUNT, then the
+vehicle requests every item with MISSION_REQUEST_INT and answers MISSION_ACK),
+download (MISSION_REQUEST_LIST, MISSION_COUNT, the GCS requests items, MISSION_ACK),
+and MISSION_CLEAR_ALL, for the three mission types MISSION, FENCE and RALLY, each
+with its own stored list.
+
+No I/O and no clock: :meth:`MissionServer.handle` and :meth:`MissionServer.tick`
+take ``now_s`` (wall time for re-request timers) and return the messages to send.
+A stored list is replaced only when an upload is complete and valid.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Callable, Hashable, Sequence
+from dataclasses import dataclass, replace
+
+from amsim.mavlink.dialect import MAVLinkMessage, mavlink
+from amsim.mavlink.mission_items import MissionItem, ValidationResult, validate_items
+
+__all__ = [
+    "MISSION_TYPES",
+    "MissionServer",
+    "TransferState",
+    "Validator",
+    "mission_current_message",
+    "mission_item_reached_message",
+]
+
+MISSION_TYPES = (
+    mavlink.MAV_MISSION_TYPE_MISSION,
+    mavlink.MAV_MISSION_TYPE_FENCE,
+    mavlink.MAV_MISSION_TYPE_RALLY,
+)
+"""Mission types served, each with its own list."""
+
+Validator = Callable[[Sequence[MissionItem], int], ValidationResult]
+"""``validate(items, mission_type) -> (MAV_MISSION_RESULT, bad_index, reason)``."""
+
+ChangedCallback = Callable[[int, tuple[MissionItem, ...]], None]
+
+_MISSION_MESSAGES = frozenset(
+    {
+        "MISSION_COUNT",
+        "MISSION_ITEM_INT",
+        "MISSION_ITEM",
+        "MISSION_REQUEST_LIST",
+        "MISSION_REQUEST_INT",
+        "MISSION_REQUEST",
+        "MISSION_ACK",
+        "MISSION_CLEAR_ALL",
+    }
+)
+
+
+class TransferState(enum.Enum):
+    """State of the upload slot of one mission type."""
+
+    IDLE = "idle"
+    RECEIVING = "receiving"
+
+
+@dataclass(frozen=True)
+class _Upload:
+    """An upload in progress for one mission type."""
+
+    sender: Hashable
+    target_system: int
+    target_component: int
+    mission_type: int
+    count: int
+    items: tuple[MissionItem, ...]
+    last_request_s: float
+    retries: int
+    legacy: bool
+
+    @property
+    def next_seq(self) -> int:
+        return len(self.items)
+
+
+@dataclass(frozen=True)
+class _LastAck:
+    """What the last finished upload answered, to repeat it if the ACK was lost."""
+
+    sender: Hashable
+    last_seq: int
+    result: int
+
+
+def mission_current_message(
+    seq: int, total: int, mission_state: int = 0, mission_mode: int = 0
+) -> MAVLinkMessage:
+    """MISSION_CURRENT (42).
+
+    Parameters
+    ----------
+    seq : int
+        Current item.
+    total : int
+        Number of items in the mission.
+    mission_state : int
+        MISSION_STATE (0 unknown, 1 no mission, 2 not started, 3 active, 4 paused,
+        5 complete).
+    mission_mode : int
+        1 when the vehicle is executing the mission (AUTO).
+    """
+    return mavlink.MAVLink_mission_current_message(
+        seq=seq, total=total, mission_state=mission_state, mission_mode=mission_mode
+    )
+
+
+def mission_item_reached_message(seq: int) -> MAVLinkMessage:
+    """MISSION_ITEM_REACHED (46)."""
+    return mavlink.MAVLink_mission_item_reached_message(seq=seq)
+
+
+class MissionServer:
+    """Stores the mission, fence and rally lists and runs their transfers.
+
+    Parameters
+    ----------
+    validate : callable, optional
+        ``validate(items, mission_type) -> (MAV_MISSION_RESULT, bad_index, reason)``;
+        default :func:`amsim.mavlink.mission_items.validate_items`.
+    on_changed : callable, optional
+        ``on_changed(mission_type, items)`` after a list was replaced or cleared.
+    system_id, component_id : int
+        The vehicle's ids; messages addressed elsewhere are ignored.
+    max_items : int
+        Largest accepted MISSION_COUNT (more answers MAV_MISSION_NO_SPACE).
+    retry_interval_s : float
+        Time without the requested item before it is requested again.
+    max_retries : int
+        Re-requests of one item before the upload is cancelled.
+
+    Attributes
+    ----------
+    last_rejection : tuple or None
+        ``(mission_type, result, bad_index, reason)`` of the last upload refused by
+        validation, for a STATUSTEXT.
+    """
+
+    def __init__(
+        self,
+        validate: Validator = validate_items,
+        on_changed: ChangedCallback | None = None,
+        system_id: int = 1,
+        component_id: int = 1,
+        max_items: int = 10000,
+        retry_interval_s: float = 0.5,
+        max_retries: int = 5,
+    ) -> None:
+        self._validate = validate
+        self._on_changed = on_changed
+        self.system_id = system_id
+        self.component_id = component_id
+        self.max_items = max_items
+        self.retry_interval_s = retry_interval_s
+        self.max_retries = max_retries
+        self._lists: dict[int, tuple[MissionItem, ...]] = {t: () for t in MISSION_TYPES}
+        self._uploads: dict[int, _Upload] = {}
+        self._last_acks: dict[int, _LastAck] = {}
+        self.last_rejection: tuple[int, int, int | None, str] | None = None
+
+    # ------------------------------------------------------------------ queries
+    def items(self, mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION) -> tuple[MissionItem, ...]:
+        """The stored list of ``mission_type``."""
+        return self._lists[mission_type]
+
+    def state(self, mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION) -> TransferState:
+        """Whether an upload of ``mission_type`` is in progress."""
+        return TransferState.RECEIVING if mission_type in self._uploads else TransferState.IDLE
+
+    # ------------------------------------------------------------ local changes
+    def replace(self, mission_type: int, items: Sequence[MissionItem]) -> ValidationResult:
+        """Replace a list locally (e.g. from a file at start-up), if valid.
+
+        Items are renumbered 0..n-1 and given ``mission_type``.
+
+        Returns
+        -------
+        tuple
+            The validation result; the list changes only when ACCEPTED.
+        """
+        fixed = tuple(replace(item, seq=i, mission_type=mission_type) for i, item in enumerate(items))
+        result = self._validate(fixed, mission_type)
+        if result[0] == mavlink.MAV_MISSION_ACCEPTED:
+            self._store(mission_type, fixed)
+        return result
+
+    # ----------------------------------------------------------------- protocol
+    def handle(
+        self, msg: MAVLinkMessage, now_s: float, sender: Hashable | None = None
+    ) -> list[MAVLinkMessage]:
+        """Process one received message.
+
+        Parameters
+        ----------
+        msg : MAVLinkMessage
+            A decoded message (non-mission messages are ignored).
+        now_s : float
+            Current time for the re-request timer.
+        sender : hashable, optional
+            Identity of the peer (default: the message's system and component id).
+
+        Returns
+        -------
+        list of MAVLinkMessage
+            Replies, addressed to the sender.
+        """
+        kind = msg.get_type()
+        if kind not in _MISSION_MESSAGES or not self._is_for_me(msg):
+            return []
+        if sender is None:
+            sender = (msg.get_srcSystem(), msg.get_srcComponent())
+        mission_type = int(getattr(msg, "mission_type", 0))
+        reply_to = (msg.get_srcSystem(), msg.get_srcComponent())
+        if kind == "MISSION_CLEAR_ALL":
+            return self._on_clear_all(mission_type, sender, reply_to)
+        if kind == "MISSION_ACK":
+            return self._on_gcs_ack(mission_type, sender)
+        if mission_type not in MISSION_TYPES:
+            return [self._ack(reply_to, mavlink.MAV_MISSION_UNSUPPORTED, mission_type)]
+        if kind == "MISSION_COUNT":
+            return self._on_count(msg, mission_type, now_s, sender, reply_to)
+        if kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
+            return self._on_item(msg, mission_type, now_s, sender, reply_to)
+        if kind == "MISSION_REQUEST_LIST":
+            count = len(self._lists[mission_type])
+            return [mavlink.MAVLink_mission_count_message(*reply_to, count, mission_type)]
+        if kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+            return self._on_request(msg, mission_type, reply_to)
+        return []
+
+    def tick(self, now_s: float) -> list[MAVLinkMessage]:
+        """Re-request overdue items; cancel uploads that ran out of retries.
+
+        Parameters
+        ----------
+        now_s : float
+            Current time (same clock as :meth:`handle`).
+
+        Returns
+        -------
+        list of MAVLinkMessage
+            Re-requests and cancellation ACKs.
+        """
+        out: list[MAVLinkMessage] = []
+        for mission_type, up in list(self._uploads.items()):
+            if now_s - up.last_request_s < self.retry_interval_s:
+                continue
+            target = (up.target_system, up.target_component)
+            if up.retries >= self.max_retries:
+                del self._uploads[mission_type]
+                out.append(self._ack(target, mavlink.MAV_MISSION_OPERATION_CANCELLED, mission_type))
+                continue
+            self._uploads[mission_type] = replace(up, last_request_s=now_s, retries=up.retries + 1)
+            out.append(self._request(self._uploads[mission_type]))
+        return out
+
+    # ---------------------------------------------------------------- handlers
+    def _on_count(
+        self,
+        msg: MAVLinkMessage,
+        mission_type: int,
+        now_s: float,
+        sender: Hashable,
+        reply_to: tuple[int, int],
+    ) -> list[MAVLinkMessage]:
+        busy = self._uploads.get(mission_type)
+        if busy is not None and busy.sender != sender:
+            return [self._ack(reply_to, mavlink.MAV_MISSION_DENIED, mission_type)]
+        self._uploads.pop(mission_type, None)
+        count = int(msg.count)
+        if count > self.max_items:
+            return [self._ack(reply_to, mavlink.MAV_MISSION_NO_SPACE, mission_type)]
+        if count == 0:
+            return [self._finish(mission_type, (), sender, reply_to, last_seq=-1)]
+        up = _Upload(
+            sender=sender,
+            target_system=reply_to[0],
+            target_component=reply_to[1],
+            mission_type=mission_type,
+            count=count,
+            items=(),
+            last_request_s=now_s,
+            retries=0,
+            legacy=False,
+        )
+        self._uploads[mission_type] = up
+        return [self._request(up)]
+
+    def _on_item(
+        self,
+        msg: MAVLinkMessage,
+        mission_type: int,
+        now_s: float,
+        sender: Hashable,
+        reply_to: tuple[int, int],
+    ) -> list[MAVLinkMessage]:
+        up = self._uploads.get(mission_type)
+        seq = int(msg.seq)
+        if up is None:
+            last = self._last_acks.get(mission_type)
+            if last is not None and last.sender == sender and last.last_seq == seq:
+                return [self._ack(reply_to, last.result, mission_type)]
+            return []
+        if up.sender != sender:
+            return []
+        legacy = msg.get_type() == "MISSION_ITEM"
+        if seq != up.next_seq:
+            up = replace(up, last_request_s=now_s, legacy=legacy)
+            self._uploads[mission_type] = up
+            return [self._request(up)]
+        item = replace(MissionItem.from_message(msg), seq=seq, mission_type=mission_type)
+        up = replace(up, items=(*up.items, item), last_request_s=now_s, retries=0, legacy=legacy)
+        if up.next_seq < up.count:
+            self._uploads[mission_type] = up
+            return [self._request(up)]
+        del self._uploads[mission_type]
+        return [self._finish(mission_type, up.items, sender, reply_to, last_seq=seq)]
+
+    def _finish(
+        self,
+        mission_type: int,
+        items: tuple[MissionItem, ...],
+        sender: Hashable,
+        reply_to: tuple[int, int],
+        last_seq: int,
+    ) -> MAVLinkMessage:
+        result, bad_index, reason = self._validate(items, mission_type)
+        if result == mavlink.MAV_MISSION_ACCEPTED:
+            self._store(mission_type, items)
+        else:
+            self.last_rejection = (mission_type, result, bad_index, reason)
+        self._last_acks[mission_type] = _LastAck(sender, last_seq, result)
+        return self._ack(reply_to, result, mission_type)
+
+    def _on_request(
+        self, msg: MAVLinkMessage, mission_type: int, reply_to: tuple[int, int]
+    ) -> list[MAVLinkMessage]:
+        stored = self._lists[mission_type]
+        seq = int(msg.seq)
+        if not 0 <= seq < len(stored):
+            return [self._ack(reply_to, mavlink.MAV_MISSION_INVALID_SEQUENCE, mission_type)]
+        item = stored[seq]
+        if msg.get_type() == "MISSION_REQUEST":
+            return [item.to_mission_item(*reply_to)]
+        return [item.to_mission_item_int(*reply_to)]
+
+    def _on_gcs_ack(self, mission_type: int, sender: Hashable) -> list[MAVLinkMessage]:
+        up = self._uploads.get(mission_type)
+        if up is not None and up.sender == sender:
+            del self._uploads[mission_type]  # the GCS cancelled its upload
+        return []
+
+    def _on_clear_all(
+        self, mission_type: int, sender: Hashable, reply_to: tuple[int, int]
+    ) -> list[MAVLinkMessage]:
+        if mission_type == mavlink.MAV_MISSION_TYPE_ALL:
+            types: tuple[int, ...] = MISSION_TYPES
+        elif mission_type in MISSION_TYPES:
+            types = (mission_type,)
+        else:
+            return [self._ack(reply_to, mavlink.MAV_MISSION_UNSUPPORTED, mission_type)]
+        if any(t in self._uploads and self._uploads[t].sender != sender for t in types):
+            return [self._ack(reply_to, mavlink.MAV_MISSION_DENIED, mission_type)]
+        for t in types:
+            self._uploads.pop(t, None)
+            self._store(t, ())
+        return [self._ack(reply_to, mavlink.MAV_MISSION_ACCEPTED, mission_type)]
+
+    # ----------------------------------------------------------------- helpers
+    def _store(self, mission_type: int, items: tuple[MissionItem, ...]) -> None:
+        self._lists[mission_type] = items
+        if self._on_changed is not None:
+            self._on_changed(mission_type, items)
+
+    def _is_for_me(self, msg: MAVLinkMessage) -> bool:
+        target_system = getattr(msg, "target_system", 0)
+        target_component = getattr(msg, "target_component", 0)
+        return target_system in (0, self.system_id) and target_component in (
+            0,
+            self.component_id,
+        )
+
+    @staticmethod
+    def _ack(target: tuple[int, int], result: int, mission_type: int) -> MAVLinkMessage:
+        return mavlink.MAVLink_mission_ack_message(target[0], target[1], result, mission_type)
+
+    @staticmethod
+    def _request(up: _Upload) -> MAVLinkMessage:
+        cls = (
+            mavlink.MAVLink_mission_request_message
+            if up.legacy
+            else (mavlink.MAVLink_mission_request_int_message)
+        )
+        return cls(up.target_system, up.target_component, up.next_seq, up.mission_type)

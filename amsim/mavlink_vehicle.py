@@ -1,0 +1,556 @@
+"""The vehicle's MAVLink side, without I/O: messages in, messages out, on given clocks.
+
+:class:`MavlinkVehicle` wraps a :class:`amsim.vehicle.Vehicle` and answers what a ground
+station sends (commands, mission, parameters, rates, TIMESYNC) and produces telemetry
+when it is due on sim time. Protocol re-send timers run on the wall clock passed in
+(DESIGN §1). :mod:`amsim.sitl` moves the bytes.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from amsim import __version__
+from amsim.actuators import Environment, pwm_us
+from amsim.geo import Home
+from amsim.mavlink import modes
+from amsim.mavlink.commands import Command, CommandDedup, command_ack
+from amsim.mavlink.dialect import MAVLinkMessage, encode_text, mavlink
+from amsim.mavlink.mission_items import MissionItem
+from amsim.mavlink.mission_protocol import MissionServer, mission_item_reached_message
+from amsim.mavlink.modes import Mode
+from amsim.mavlink.param_protocol import ParamServer
+from amsim.mavlink.streams import StreamScheduler
+from amsim.params import ParamsError, dump_toml, flatten, with_values
+from amsim.physics import air
+from amsim.physics.frames import quaternion_from_euler
+from amsim.vehicle import LandedState, Outcome, Result, Severity, Vehicle
+
+M = mavlink
+_RESULT = {Result.ACCEPTED: M.MAV_RESULT_ACCEPTED, Result.DENIED: M.MAV_RESULT_DENIED,
+           Result.TEMPORARILY_REJECTED: M.MAV_RESULT_TEMPORARILY_REJECTED,
+           Result.UNSUPPORTED: M.MAV_RESULT_UNSUPPORTED, Result.FAILED: M.MAV_RESULT_FAILED}
+_MAV_TYPE = {Environment.AIR: M.MAV_TYPE_QUADROTOR, Environment.GROUND: M.MAV_TYPE_GROUND_ROVER,
+             Environment.WATER: M.MAV_TYPE_SURFACE_BOAT}
+CAPABILITIES = (M.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+                | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+                | M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE | M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+                | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT)
+# SYS_STATUS sensors the robot has (Fig. 3): gyro, accel, mag, baro, GPS, motors, battery
+SENSORS = (M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+           | M.MAV_SYS_STATUS_SENSOR_3D_MAG | M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+           | M.MAV_SYS_STATUS_SENSOR_GPS | M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+           | M.MAV_SYS_STATUS_SENSOR_BATTERY | M.MAV_SYS_STATUS_PREARM_CHECK)
+_SEVERITY = {Severity.CRITICAL: M.MAV_SEVERITY_CRITICAL, Severity.ERROR: M.MAV_SEVERITY_ERROR,
+             Severity.WARNING: M.MAV_SEVERITY_WARNING, Severity.NOTICE: M.MAV_SEVERITY_NOTICE,
+             Severity.INFO: M.MAV_SEVERITY_INFO}
+FORCE_MAGIC = 21196
+
+
+def default_intervals(params) -> dict[int, float]:
+    """Default stream intervals (s) from the SR_* parameters (0 Hz = not streamed)."""
+    sr = params.streams
+    groups = (
+        (sr.position_hz, (M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED)),
+        (sr.attitude_hz, (M.MAVLINK_MSG_ID_ATTITUDE, M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION)),
+        (sr.status_hz, (M.MAVLINK_MSG_ID_SYS_STATUS, M.MAVLINK_MSG_ID_BATTERY_STATUS,
+                        M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, M.MAVLINK_MSG_ID_MISSION_CURRENT,
+                        M.MAVLINK_MSG_ID_CURRENT_MODE, M.MAVLINK_MSG_ID_SYSTEM_TIME)),
+        (sr.sensors_hz, (M.MAVLINK_MSG_ID_SCALED_IMU, M.MAVLINK_MSG_ID_SCALED_PRESSURE,
+                         M.MAVLINK_MSG_ID_VFR_HUD, M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW)),
+        (sr.gps_hz, (M.MAVLINK_MSG_ID_GPS_RAW_INT,)),
+    )
+    out = {M.MAVLINK_MSG_ID_HEARTBEAT: 1.0, M.MAVLINK_MSG_ID_HOME_POSITION: 2.0}
+    for rate_hz, ids in groups:
+        if rate_hz > 0:
+            out.update(dict.fromkeys(ids, 1.0 / rate_hz))
+    return out
+
+
+def _finite(v: float) -> bool:
+    return v is not None and math.isfinite(v)
+
+
+class MavlinkVehicle:
+    """Autopilot side of MAVLink for one :class:`Vehicle`.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The simulated robot.
+    system_id : int
+        MAVLink system id (component is always 1, as MAVSDK requires).
+    params_path : Path, optional
+        Where MAV_CMD_PREFLIGHT_STORAGE saves the parameters (TOML).
+    wall_clock : callable
+        Wall time in seconds, for protocol re-send timers (tests pass their own).
+    """
+
+    def __init__(self, vehicle: Vehicle, system_id: int = 1, params_path: Path | None = None,
+                 wall_clock: Callable[[], float] = time.monotonic) -> None:
+        self.vehicle = vehicle
+        self.system_id = system_id
+        self.component_id = 1
+        self.params_path = params_path
+        self._wall = wall_clock
+        self.missions = MissionServer(on_changed=self._mission_changed, system_id=system_id,
+                                      component_id=1)
+        self.param_server = ParamServer(lambda: flatten(self.vehicle.params), self._set_param,
+                                        system_id=system_id, component_id=1)
+        self.streams = StreamScheduler(default_intervals(vehicle.params))
+        self.dedup = CommandDedup()
+        self._events_sent = 0
+        self._reached_sent = 0
+        self._modes_seq = 0
+        self.gcs_last_heartbeat_s: float | None = None
+        self._gcs_lost = False
+        self.commands_handled = 0
+
+    # ------------------------------------------------------------------ inbound
+    def handle(self, msg: MAVLinkMessage) -> list[MAVLinkMessage]:
+        """Answer one message from a ground station."""
+        kind = msg.get_type()
+        now = self._wall()
+        if kind == "HEARTBEAT":
+            if msg.type == M.MAV_TYPE_GCS:
+                self.gcs_last_heartbeat_s = self.vehicle.time_s
+            return []
+        if kind.startswith("MISSION_"):
+            out = self.missions.handle(msg, now)
+            if self.missions.last_rejection is not None:
+                _, _, idx, reason = self.missions.last_rejection
+                self.missions.last_rejection = None
+                where = f"item {idx}: " if idx is not None else ""
+                self.vehicle.say(f"Mission upload rejected: {where}{reason}", Severity.WARNING)
+            if kind == "MISSION_SET_CURRENT" and self._for_me(msg):
+                out += self._set_current(int(msg.seq))
+            return out
+        if kind.startswith("PARAM_"):
+            reply = self.param_server.handle(msg, now)
+            if reply.error:
+                self.vehicle.say(reply.error, Severity.WARNING)
+            return list(reply.messages)
+        if kind in ("COMMAND_LONG", "COMMAND_INT"):
+            return self._on_command(Command.from_message(msg))
+        if kind == "SET_POSITION_TARGET_GLOBAL_INT" and self._for_me(msg):
+            return self._on_position_target_global(msg)
+        if kind == "SET_POSITION_TARGET_LOCAL_NED" and self._for_me(msg):
+            d = msg.z if not (msg.type_mask & 0b100) else None
+            self.vehicle.goto(float(msg.x), float(msg.y), d)
+            return []
+        if kind == "REQUEST_DATA_STREAM" and self._for_me(msg):
+            self.streams.request_data_stream(msg.req_stream_id, msg.req_message_rate,
+                                             bool(msg.start_stop))
+            return []
+        if kind == "TIMESYNC" and msg.tc1 == 0:
+            return [M.MAVLink_timesync_message(tc1=int(self._wall() * 1e9), ts1=msg.ts1)]
+        if kind == "SET_MODE" and msg.target_system == self.system_id:
+            mode = Mode.from_custom_mode(msg.custom_mode)
+            if mode is not None:
+                self.vehicle.set_mode(mode)
+            return []
+        return []
+
+    def _for_me(self, msg: MAVLinkMessage) -> bool:
+        return getattr(msg, "target_system", 0) in (0, self.system_id)
+
+    def _mission_changed(self, mission_type: int, items: tuple[MissionItem, ...]) -> None:
+        if mission_type == M.MAV_MISSION_TYPE_MISSION:
+            self.vehicle.set_mission(items)
+            self.vehicle.say(f"Mission of {len(items)} items stored" if items else "Mission cleared")
+
+    def _set_current(self, seq: int) -> list[MAVLinkMessage]:
+        self.vehicle.set_mission_current(seq)
+        return [self._mission_current()]
+
+    def _set_param(self, name: str, value: float) -> tuple[bool, float, str | None]:
+        try:
+            self.vehicle.set_params(with_values(self.vehicle.params, {name: value}))
+        except ParamsError as exc:
+            old = flatten(self.vehicle.params).get(name, math.nan)
+            return False, old, str(exc)
+        return True, flatten(self.vehicle.params)[name], None
+
+    def _on_position_target_global(self, msg: MAVLinkMessage) -> list[MAVLinkMessage]:
+        lat, lon = msg.lat_int / 1e7, msg.lon_int / 1e7
+        if not (-90 <= lat <= 90 and -180 <= lon <= 180):
+            return []
+        v = self.vehicle
+        alt_amsl = msg.alt + (v.home.alt_m if msg.coordinate_frame in (
+            M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT) else 0.0)
+        n, e, d = v.origin.ned_from_lla(lat, lon, alt_amsl)
+        v.goto(n, e, None if msg.type_mask & 0b100 else d)
+        return []
+
+    # ----------------------------------------------------------------- commands
+    def _on_command(self, cmd: Command) -> list[MAVLinkMessage]:
+        if not cmd.is_for(self.system_id, self.component_id):
+            return []
+        now = self.vehicle.time_s
+        previous = self.dedup.lookup(cmd, now)
+        if previous is not None:
+            return [command_ack(cmd, previous[0], previous[1])]
+        self.commands_handled += 1
+        extra: list[MAVLinkMessage] = []
+        outcome = self._execute(cmd, extra)
+        result = _RESULT[outcome.result]
+        self.dedup.remember(cmd, result, now)
+        return [command_ack(cmd, result), *extra]
+
+    def _execute(self, cmd: Command, extra: list[MAVLinkMessage]) -> Outcome:
+        v, c, p = self.vehicle, cmd.command, cmd.params
+        if c == M.MAV_CMD_COMPONENT_ARM_DISARM:
+            force = round(p[1]) == FORCE_MAGIC
+            return v.arm(force) if p[0] >= 0.5 else v.disarm(force)
+        if c == M.MAV_CMD_NAV_TAKEOFF:
+            return v.takeoff(self._takeoff_alt(cmd))
+        if c == M.MAV_CMD_NAV_LAND:
+            return v.land()
+        if c == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            return v.return_to_launch()
+        if c == M.MAV_CMD_MISSION_START:
+            first = int(p[0]) if _finite(p[0]) and p[0] > 0 else None
+            return v.start_mission(first)
+        if c == M.MAV_CMD_DO_SET_MODE:
+            mode = Mode.from_do_set_mode(p[1], p[2]) if _finite(p[1]) else None
+            if mode is None:
+                v.say(f"Unknown mode {p[1]:g}/{p[2]:g}", Severity.WARNING)
+                return Outcome(Result.DENIED, "unknown mode")
+            return v.set_mode(mode)
+        if c == M.MAV_CMD_DO_SET_STANDARD_MODE:
+            mode = Mode.from_standard_mode(int(p[0])) if _finite(p[0]) else None
+            if mode is None:
+                return Outcome(Result.DENIED, "standard mode not offered")
+            return v.set_mode(mode)
+        if c == M.MAV_CMD_DO_REPOSITION:
+            return self._reposition(cmd)
+        if c == M.MAV_CMD_DO_CHANGE_SPEED:
+            return v.set_speed(p[1])
+        if c == M.MAV_CMD_DO_SET_HOME:
+            return self._set_home(cmd)
+        if c == M.MAV_CMD_DO_SET_MISSION_CURRENT:
+            return v.set_mission_current(int(p[0])) if _finite(p[0]) else Outcome(Result.DENIED)
+        if c == M.MAV_CMD_REQUEST_MESSAGE:
+            msg = self.build(int(p[0])) if _finite(p[0]) else None
+            if msg is None:
+                return Outcome(Result.UNSUPPORTED if _finite(p[0]) else Result.DENIED)
+            extra.extend(msg if isinstance(msg, list) else [msg])
+            return Outcome(Result.ACCEPTED)
+        if c == M.MAV_CMD_SET_MESSAGE_INTERVAL:
+            ok = _finite(p[0]) and _finite(p[1]) and self.streams.set_interval(int(p[0]), p[1])
+            return Outcome(Result.ACCEPTED if ok else Result.DENIED)
+        if c == M.MAV_CMD_GET_MESSAGE_INTERVAL:
+            mid = int(p[0]) if _finite(p[0]) else -1
+            extra.append(M.MAVLink_message_interval_message(mid, self.streams.interval_of(mid)))
+            return Outcome(Result.ACCEPTED)
+        if c == M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+            extra.append(self._autopilot_version())
+            return Outcome(Result.ACCEPTED)
+        if c == M.MAV_CMD_PREFLIGHT_STORAGE:
+            return self._storage(p[0])
+        return Outcome(Result.UNSUPPORTED, "command not supported")
+
+    def _takeoff_alt(self, cmd: Command) -> float | None:
+        alt = cmd.params[6]
+        if not _finite(alt):
+            return None
+        home = self.vehicle.home.alt_m
+        # COMMAND_LONG carries AMSL (MAVSDK sends home + relative); small values are
+        # relative, as MAVProxy's "takeoff 3" sends them
+        if cmd.frame in (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT):
+            return alt
+        return alt - home if home > 50.0 and alt > home - 50.0 else alt
+
+    def _reposition(self, cmd: Command) -> Outcome:
+        v, p = self.vehicle, cmd.params
+        if cmd.is_int:
+            lat, lon = p[4] / 1e7, p[5] / 1e7
+        else:
+            lat, lon = p[4], p[5]
+        if not (_finite(lat) and _finite(lon) and -90 <= lat <= 90 and -180 <= lon <= 180):
+            return Outcome(Result.DENIED, "target position invalid")
+        if _finite(p[0]) and p[0] > 0:
+            v.set_speed(p[0])
+        d = None
+        if _finite(p[6]):
+            rel = cmd.frame in (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
+            alt_amsl = p[6] + (v.home.alt_m if rel else 0.0)
+            d = v.origin.ned_from_lla(lat, lon, alt_amsl)[2]
+        n, e, _ = v.origin.ned_from_lla(lat, lon, v.origin.alt_m)
+        return v.goto(n, e, d)
+
+    def _set_home(self, cmd: Command) -> Outcome:
+        v, p = self.vehicle, cmd.params
+        if p[0] >= 0.5:
+            lat, lon, alt = v.position_lla()
+        else:
+            lat, lon = (p[4] / 1e7, p[5] / 1e7) if cmd.is_int else (p[4], p[5])
+            alt = p[6]
+            if not all(_finite(x) for x in (lat, lon, alt)) or not (-90 <= lat <= 90
+                                                                  and -180 <= lon <= 180):
+                return Outcome(Result.DENIED, "home position invalid")
+        v.set_home(Home(lat, lon, alt, v.home.heading_deg))
+        return Outcome(Result.ACCEPTED)
+
+    def _storage(self, action: float) -> Outcome:
+        if self.params_path is None:
+            self.vehicle.say("No --params file to save to", Severity.WARNING)
+            return Outcome(Result.FAILED, "no parameter file")
+        if round(action) == 1:  # write
+            tmp = self.params_path.with_suffix(self.params_path.suffix + ".part")
+            tmp.write_text(dump_toml(self.vehicle.params), encoding="utf-8")
+            tmp.replace(self.params_path)
+            self.vehicle.say(f"Parameters saved to {self.params_path.name}")
+            return Outcome(Result.ACCEPTED)
+        if round(action) == 0:  # read
+            from amsim.params import load_toml
+            try:
+                self.vehicle.set_params(load_toml(self.params_path, self.vehicle.params))
+            except ParamsError as exc:
+                self.vehicle.say(str(exc)[:50], Severity.WARNING)
+                return Outcome(Result.FAILED, str(exc))
+            return Outcome(Result.ACCEPTED)
+        return Outcome(Result.UNSUPPORTED)
+
+    # ----------------------------------------------------------------- outbound
+    def tick(self) -> list[MAVLinkMessage]:
+        """What is due now: telemetry on sim time, events, protocol re-sends."""
+        v = self.vehicle
+        out: list[MAVLinkMessage] = []
+        wall = self._wall()
+        self._gcs_failsafe()
+        out += self.missions.tick(wall)
+        out += self.param_server.tick(wall)
+        for mid in self.streams.due(v.time_s):
+            msg = self.build(mid)
+            if msg is not None:
+                out.extend(msg if isinstance(msg, list) else [msg])
+        reached = list(v.reached)
+        for ev in reached[self._reached_sent:]:
+            out.append(mission_item_reached_message(ev.seq))
+        self._reached_sent = len(reached)
+        if len(reached) == v.reached.maxlen:
+            v.reached.clear()
+            self._reached_sent = 0
+        events = list(v.events)
+        # events is a bounded deque: send only the ones not sent yet
+        new = events[-(len(events) - min(self._events_sent, len(events))):] if events else []
+        if self._events_sent >= len(events):
+            new = []
+        for ev in new:
+            out.append(M.MAVLink_statustext_message(_SEVERITY[ev.severity],
+                                                    encode_text(ev.text, 50)))
+        self._events_sent = len(events)
+        if len(events) == v.events.maxlen:
+            v.events.clear()
+            self._events_sent = 0
+        return out
+
+    def _gcs_failsafe(self) -> None:
+        """FS_GCS_TIMEOUT seconds (sim time) without a GCS heartbeat -> FS_GCS_ACTION."""
+        v, fs = self.vehicle, self.vehicle.params.failsafe
+        if fs.gcs_timeout_s <= 0 or self.gcs_last_heartbeat_s is None:
+            return
+        lost = v.time_s - self.gcs_last_heartbeat_s > fs.gcs_timeout_s
+        if lost and not self._gcs_lost:
+            self._gcs_lost = True
+            v.say("Failsafe: GCS heartbeat lost", Severity.CRITICAL)
+            if v.armed:
+                v.failsafe_action(int(fs.gcs_action))
+        elif not lost and self._gcs_lost:
+            self._gcs_lost = False
+            v.say("GCS link regained", Severity.NOTICE)
+
+    def build(self, msg_id: int) -> MAVLinkMessage | list[MAVLinkMessage] | None:
+        """Telemetry message ``msg_id`` as it stands now (None if not provided)."""
+        builder = self._builders.get(msg_id)
+        return builder() if builder else None
+
+    @functools.cached_property
+    def _builders(self) -> dict[int, Callable[[], MAVLinkMessage | list[MAVLinkMessage]]]:
+        return {
+            M.MAVLINK_MSG_ID_HEARTBEAT: self._heartbeat,
+            M.MAVLINK_MSG_ID_SYS_STATUS: self._sys_status,
+            M.MAVLINK_MSG_ID_ATTITUDE: self._attitude,
+            M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: self._attitude_quaternion,
+            M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: self._global_position,
+            M.MAVLINK_MSG_ID_GPS_RAW_INT: self._gps_raw,
+            M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: self._local_position,
+            M.MAVLINK_MSG_ID_VFR_HUD: self._vfr_hud,
+            M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: self._extended_sys_state,
+            M.MAVLINK_MSG_ID_BATTERY_STATUS: self._battery_status,
+            M.MAVLINK_MSG_ID_HOME_POSITION: self._home_position,
+            M.MAVLINK_MSG_ID_MISSION_CURRENT: self._mission_current,
+            M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW: self._servo_output,
+            M.MAVLINK_MSG_ID_SCALED_IMU: self._scaled_imu,
+            M.MAVLINK_MSG_ID_SCALED_PRESSURE: self._scaled_pressure,
+            M.MAVLINK_MSG_ID_SYSTEM_TIME: self._system_time,
+            M.MAVLINK_MSG_ID_CURRENT_MODE: lambda: modes.current_mode_message(self.vehicle.mode),
+            M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self._autopilot_version,
+            M.MAVLINK_MSG_ID_AVAILABLE_MODES: modes.available_modes_messages,
+            M.MAVLINK_MSG_ID_AVAILABLE_MODES_MONITOR:
+                lambda: modes.available_modes_monitor_message(self._modes_seq),
+        }
+
+    @property
+    def _boot_ms(self) -> int:
+        return int(self.vehicle.time_s * 1000) & 0xFFFFFFFF
+
+    def _heartbeat(self) -> MAVLinkMessage:
+        v = self.vehicle
+        base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        if v.armed:
+            base |= M.MAV_MODE_FLAG_SAFETY_ARMED
+        if v.mode is Mode.AUTO:
+            base |= M.MAV_MODE_FLAG_AUTO_ENABLED
+        elif v.mode in (Mode.FLY, Mode.DRIVE, Mode.SAIL):
+            base |= M.MAV_MODE_FLAG_GUIDED_ENABLED
+        state = M.MAV_STATE_ACTIVE if v.armed else M.MAV_STATE_STANDBY
+        return M.MAVLink_heartbeat_message(_MAV_TYPE[v.env], M.MAV_AUTOPILOT_GENERIC, base,
+                                           v.mode.custom_mode, state, 3)
+
+    def _sys_status(self) -> MAVLinkMessage:
+        v = self.vehicle
+        health = SENSORS
+        if v.prearm_failure():
+            health &= ~M.MAV_SYS_STATUS_PREARM_CHECK
+        if v.battery.remaining_pct <= v.params.failsafe.batt_crit_pct:
+            health &= ~M.MAV_SYS_STATUS_SENSOR_BATTERY
+        b = v.battery
+        return M.MAVLink_sys_status_message(
+            SENSORS, SENSORS, health, 150, int(b.voltage_v * 1000), int(b.current_a * 100),
+            int(b.remaining_pct), 0, 0, 0, 0, 0, 0)
+
+    def _attitude(self) -> MAVLinkMessage:
+        x = self.vehicle.x
+        return M.MAVLink_attitude_message(self._boot_ms, x[3], x[4], x[5] % (2 * math.pi) - (
+            2 * math.pi if x[5] % (2 * math.pi) > math.pi else 0.0), x[9], x[10], x[11])
+
+    def _attitude_quaternion(self) -> MAVLinkMessage:
+        x = self.vehicle.x
+        q = quaternion_from_euler(x[3], x[4], x[5])
+        return M.MAVLink_attitude_quaternion_message(self._boot_ms, *q, x[9], x[10], x[11])
+
+    def _global_position(self) -> MAVLinkMessage:
+        v = self.vehicle
+        lat, lon, alt = v.position_lla()
+        vel = v.velocity_ned_m_s
+        rel = (v.home_ned[2] - v.x[2])
+        hdg = int(math.degrees(v.x[5]) % 360 * 100)
+        return M.MAVLink_global_position_int_message(
+            self._boot_ms, int(lat * 1e7), int(lon * 1e7), int(alt * 1000), int(rel * 1000),
+            int(vel[0] * 100), int(vel[1] * 100), int(vel[2] * 100), hdg)
+
+    def _gps_raw(self) -> MAVLinkMessage:
+        v = self.vehicle
+        lat, lon, alt = v.position_lla()
+        vel = v.velocity_ned_m_s
+        gs = math.hypot(vel[0], vel[1])
+        cog = int(math.degrees(math.atan2(vel[1], vel[0])) % 360 * 100) if gs > 0.05 else 0
+        # u-blox NEO-6M: 2.5 m CEP horizontal; 3D fix, 10 satellites in the open
+        return M.MAVLink_gps_raw_int_message(
+            int(v.time_s * 1e6), M.GPS_FIX_TYPE_3D_FIX, int(lat * 1e7), int(lon * 1e7),
+            int(alt * 1000), 120, 180, int(gs * 100), cog, 10)
+
+    def _local_position(self) -> MAVLinkMessage:
+        v = self.vehicle
+        vel = v.velocity_ned_m_s
+        return M.MAVLink_local_position_ned_message(self._boot_ms, v.x[0], v.x[1], v.x[2],
+                                                    vel[0], vel[1], vel[2])
+
+    def _vfr_hud(self) -> MAVLinkMessage:
+        v = self.vehicle
+        vel = v.velocity_ned_m_s
+        gs = math.hypot(vel[0], vel[1])
+        throttle = int(100 * float(np.max(v.actuators[0:4]) if v.airborne
+                                   else np.max(np.abs(v.actuators[4:8]))))
+        return M.MAVLink_vfr_hud_message(gs, gs, int(math.degrees(v.x[5]) % 360), throttle,
+                                         v.position_lla()[2], -vel[2])
+
+    def _extended_sys_state(self) -> MAVLinkMessage:
+        return M.MAVLink_extended_sys_state_message(M.MAV_VTOL_STATE_UNDEFINED,
+                                                    int(self.vehicle.landed_state))
+
+    def _battery_status(self) -> MAVLinkMessage:
+        b = self.vehicle.battery
+        cell_mv = int(b.voltage_v / 3 * 1000)
+        cells = [cell_mv] * 3 + [65535] * 7
+        return M.MAVLink_battery_status_message(
+            0, M.MAV_BATTERY_FUNCTION_ALL, M.MAV_BATTERY_TYPE_LIPO, 2500, cells,
+            int(b.current_a * 100), int(b.used_ah * 1000), -1, int(b.remaining_pct))
+
+    def _home_position(self) -> MAVLinkMessage:
+        v = self.vehicle
+        h = v.home
+        n, e, d = v.home_ned
+        return M.MAVLink_home_position_message(int(h.lat_deg * 1e7), int(h.lon_deg * 1e7),
+                                               int(h.alt_m * 1000), n, e, d, [1.0, 0, 0, 0],
+                                               0.0, 0.0, 0.0)
+
+    def _mission_current(self) -> MAVLinkMessage:
+        v = self.vehicle
+        total = len(v.mission)
+        if not total:
+            state = M.MISSION_STATE_NO_MISSION
+        elif v.mission_done:
+            state = M.MISSION_STATE_COMPLETE
+        elif v.mode is Mode.AUTO:
+            state = M.MISSION_STATE_ACTIVE
+        elif v.mission_seq > 0:
+            state = M.MISSION_STATE_PAUSED
+        else:
+            state = M.MISSION_STATE_NOT_STARTED
+        seq = min(v.mission_seq, max(total - 1, 0))
+        return M.MAVLink_mission_current_message(seq, total, state,
+                                                 1 if v.mode is Mode.AUTO else 0)
+
+    def _servo_output(self) -> MAVLinkMessage:
+        pwm = pwm_us(self.vehicle.actuators)
+        return M.MAVLink_servo_output_raw_message(int(self.vehicle.time_s * 1e6) & 0xFFFFFFFF, 0,
+                                                  *pwm)
+
+    def _specific_force_b(self) -> tuple[float, float, float]:
+        v = self.vehicle
+        g = v.params.air.g_m_s2
+        if v.airborne and v.landed_state is not LandedState.ON_GROUND:
+            om2 = v.x[12:16] ** 2
+            thrust = float(v.params.air.b_N_s2 * om2.sum())
+            return 0.0, 0.0, -thrust / v.params.air.mass_kg
+        return 0.0, 0.0, -g
+
+    def _scaled_imu(self) -> MAVLinkMessage:
+        v = self.vehicle
+        fx, fy, fz = self._specific_force_b()
+        g = v.params.air.g_m_s2
+        # HMC5883L: Earth field ~ 480 mGauss, pointing north and down at home's latitude
+        c, s = math.cos(v.x[5]), math.sin(v.x[5])
+        mag_n, mag_d = 210.0, 430.0
+        return M.MAVLink_scaled_imu_message(
+            self._boot_ms, int(fx / g * 1000), int(fy / g * 1000), int(fz / g * 1000),
+            int(v.x[9] * 1000), int(v.x[10] * 1000), int(v.x[11] * 1000),
+            int(c * mag_n), int(-s * mag_n), int(mag_d))
+
+    def _scaled_pressure(self) -> MAVLinkMessage:
+        alt = self.vehicle.position_lla()[2]
+        press_hpa = 1013.25 * (1.0 - 2.25577e-5 * alt) ** 5.25588  # ISA
+        return M.MAVLink_scaled_pressure_message(self._boot_ms, press_hpa, 0.0, 2000)
+
+    def _system_time(self) -> MAVLinkMessage:
+        return M.MAVLink_system_time_message(int(time.time() * 1e6), self._boot_ms)
+
+    def _autopilot_version(self) -> MAVLinkMessage:
+        major, minor, patch = (int(x) for x in __version__.split(".")[:3])
+        sw = (major << 24) | (minor << 16) | (patch << 8) | 0xFF
+        return M.MAVLink_autopilot_version_message(
+            CAPABILITIES, sw, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0x1209, 0x5A11,
+            0x414D53494D000000 | self.system_id, [0] * 18)
+
+    def air_hover_speed(self) -> float:
+        """Hover rotor speed (rad/s), for tests and status displays."""
+        return float(air.hover_rotor_speed(self.vehicle._k["air"]))

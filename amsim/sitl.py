@@ -1,0 +1,98 @@
+"""``amsim run``: the SITL process loop — one thread, sim time, paced against the wall.
+
+Each pass of the loop advances the vehicle by one control period (8 physics steps at
+400 Hz = 20 ms of sim time), sends what is due, reads every link and answers. With
+``speedup = F`` sim time runs F times the wall clock (the loop sleeps when it is ahead);
+with ``speedup = 0`` it never sleeps. Ctrl-C or SIGTERM sets a flag the loop checks every
+pass, so the process stops within one pass and writes nothing half-way.
+"""
+
+from __future__ import annotations
+
+import signal
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from amsim.geo import Home
+from amsim.mavlink.dialect import Codec
+from amsim.mavlink.links import LinkSet
+from amsim.mavlink_vehicle import MavlinkVehicle
+from amsim.params import Params
+from amsim.vehicle import CONTROL_TICKS, PHYSICS_RATE_HZ, Vehicle
+
+CONTROL_PERIOD_S = CONTROL_TICKS / PHYSICS_RATE_HZ
+
+
+@dataclass
+class SitlConfig:
+    """How ``amsim run`` was started."""
+
+    urls: list[str]
+    system_id: int = 1
+    home: Home = field(default_factory=Home)
+    speedup: float = 1.0
+    params: Params = field(default_factory=Params)
+    params_path: Path | None = None
+    duration_s: float | None = None  # sim seconds, then stop (tests, benchmarks)
+
+
+class Sitl:
+    """One simulated vehicle and its links."""
+
+    def __init__(self, config: SitlConfig) -> None:
+        self.config = config
+        self.links = LinkSet.from_urls(config.urls)
+        self.vehicle = Vehicle(config.params, config.home)
+        self.mav = MavlinkVehicle(self.vehicle, config.system_id, config.params_path)
+        self.codec = Codec(config.system_id, 1)
+        self.stop_requested = False
+        self.messages_out = 0
+        self.messages_in = 0
+
+    def describe(self) -> list[str]:
+        return self.links.describe()
+
+    def request_stop(self, *_: object) -> None:
+        self.stop_requested = True
+
+    def step(self) -> None:
+        """One control period: physics, telemetry, links."""
+        self.vehicle.advance(CONTROL_TICKS)
+        self._send(self.mav.tick())
+        for _peer, msg in self.links.poll_all():
+            self.messages_in += 1
+            self._send(self.mav.handle(msg))
+
+    def _send(self, msgs: list) -> None:
+        if msgs:
+            self.links.broadcast(self.codec.encode_all(msgs))
+            self.messages_out += len(msgs)
+
+    def run(self, sleep: Callable[[float], None] = time.sleep,
+            clock: Callable[[], float] = time.monotonic) -> None:
+        """Loop until stopped (or ``duration_s`` of sim time has passed)."""
+        speedup = self.config.speedup
+        t0_wall = clock()
+        t0_sim = self.vehicle.time_s
+        try:
+            while not self.stop_requested:
+                if self.config.duration_s is not None and self.vehicle.time_s >= self.config.duration_s:
+                    break
+                self.step()
+                if speedup > 0:
+                    ahead = (self.vehicle.time_s - t0_sim) / speedup - (clock() - t0_wall)
+                    if ahead > 0:
+                        sleep(min(ahead, 0.05))
+                    elif ahead < -1.0:
+                        # far behind (machine too slow): re-anchor instead of bursting
+                        t0_wall, t0_sim = clock(), self.vehicle.time_s
+        finally:
+            self.links.close()
+
+
+def install_signal_handlers(sitl: Sitl) -> None:
+    """Ctrl-C and SIGTERM end the loop cleanly."""
+    signal.signal(signal.SIGINT, sitl.request_stop)
+    signal.signal(signal.SIGTERM, sitl.request_stop)

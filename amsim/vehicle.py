@@ -1,0 +1,676 @@
+"""The vehicle: one robot, three environments, the modes of DESIGN §2 and the mission.
+
+:class:`Vehicle` owns the simulation state and decides, each control period, which
+environment model and controller run (only that environment's actuators move, Table 1),
+what the current target is, and when a mode or mission item is done. It does no I/O:
+commands come in as method calls that return a :class:`Outcome`, events go out as
+:class:`StatusText` entries in :attr:`Vehicle.events`, and time is the vehicle's own sim
+time, advanced by :meth:`Vehicle.advance`.
+
+The unified state is the flying model's 16-vector (``amsim.physics.air``): NED position,
+Euler angles, body velocity, body rates, rotor speeds. On the ground the rover model moves
+``n, e, psi`` (eq. 18) with ``u``, ``r`` from the wheels; on water the vessel model moves
+``n, e, psi, u, v, r`` (eq. 36); the other components stay level and still.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, replace
+from enum import Enum, IntEnum
+
+import numpy as np
+
+from amsim import closed_loop
+from amsim.actuators import Environment, normalised
+from amsim.battery import Battery
+from amsim.control import drive as drive_ctl
+from amsim.control import fly as fly_ctl
+from amsim.control import sail as sail_ctl
+from amsim.geo import Home
+from amsim.mavlink.mission_items import MissionItem
+from amsim.mavlink.modes import Mode
+from amsim.params import Params, kernel
+from amsim.physics import air, ground
+from amsim.physics.frames import R_BE
+from amsim.world import SurfaceKind, World
+
+PHYSICS_RATE_HZ = 400.0
+CONTROL_TICKS = 8  # physics steps per vehicle update: 400 Hz / 8 = 50 Hz
+
+# MAV_CMD numbers of the mission items the vehicle flies (DESIGN §4)
+NAV_WAYPOINT, NAV_LOITER_TIME, NAV_RETURN_TO_LAUNCH, NAV_LAND, NAV_TAKEOFF = 16, 19, 20, 21, 22
+NAV_DELAY, DO_SET_MODE, DO_JUMP, DO_CHANGE_SPEED = 93, 176, 177, 178
+FRAME_GLOBAL, FRAME_MISSION, FRAME_GLOBAL_REL, FRAME_GLOBAL_INT, FRAME_GLOBAL_REL_INT = 0, 2, 3, 5, 6
+
+
+class LandedState(IntEnum):
+    """MAV_LANDED_STATE values, as EXTENDED_SYS_STATE reports them."""
+
+    UNDEFINED = 0
+    ON_GROUND = 1
+    IN_AIR = 2
+    TAKEOFF = 3
+    LANDING = 4
+
+
+class Result(Enum):
+    """What a command did, mapped to MAV_RESULT by the MAVLink layer."""
+
+    ACCEPTED = 0
+    TEMPORARILY_REJECTED = 1
+    DENIED = 2
+    UNSUPPORTED = 3
+    FAILED = 4
+
+
+class Severity(IntEnum):
+    """MAV_SEVERITY values used in STATUSTEXT."""
+
+    CRITICAL = 2
+    ERROR = 3
+    WARNING = 4
+    NOTICE = 5
+    INFO = 6
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """The answer to a command: a result and, when refused, why."""
+
+    result: Result
+    reason: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.result is Result.ACCEPTED
+
+
+ACCEPTED = Outcome(Result.ACCEPTED)
+
+
+@dataclass(frozen=True)
+class StatusText:
+    """An event a pilot must know (STATUSTEXT)."""
+
+    time_s: float
+    severity: Severity
+    text: str
+
+
+@dataclass(frozen=True)
+class MissionEvent:
+    """A mission item reached (MISSION_ITEM_REACHED) at sim time ``time_s``."""
+
+    time_s: float
+    seq: int
+
+
+class ItemPhase(Enum):
+    """Where the executor is within the current mission item."""
+
+    START = 0
+    RUNNING = 1
+    HOLDING = 2
+
+
+class Vehicle:
+    """The robot, its modes and its mission; advance it with :meth:`advance`.
+
+    Parameters
+    ----------
+    params : Params
+        Every parameter; replace with :meth:`set_params` (takes effect at the next tick).
+    home : Home
+        Start position; the vehicle starts there, on the surface, disarmed, in DRIVE.
+    world : World
+        What is under the vehicle (ground height, water).
+    """
+
+    def __init__(self, params: Params, home: Home, world: World | None = None) -> None:
+        self.origin = home  # the local NED frame's origin; fixed for the run
+        self.home = home  # where RTL returns (DO_SET_HOME moves it)
+        self.world = world or World.flat(home)
+        self.time_s = 0.0
+        self.armed = False
+        self.x = np.zeros(air.N_STATE)
+        self.x[5] = math.radians(home.heading_deg)
+        kind, height_d = self.world.surface_at(0.0, 0.0)
+        self.x[2] = height_d
+        self.env = Environment.WATER if kind is SurfaceKind.WATER else Environment.GROUND
+        self.mode = Mode.SAIL if self.env is Environment.WATER else Mode.DRIVE
+        self.landed_state = LandedState.ON_GROUND
+        self.events: deque[StatusText] = deque(maxlen=200)
+        self.reached: deque[MissionEvent] = deque(maxlen=200)
+        self.mission: tuple[MissionItem, ...] = ()
+        self.mission_seq = 0
+        self.mission_done = False
+        self._phase = ItemPhase.START
+        self._phase_until_s = 0.0
+        self._jumps_left: dict[int, int] = {}
+        self.speed_cap_m_s = math.inf
+        self.actuators = np.zeros(8)
+        self.debug = np.zeros(fly_ctl.N_DEBUG)
+        self.last_touchdown_speed_m_s = 0.0
+        self._target = np.zeros(4)  # n, e, d, psi of the current goal
+        self._ctrl_fly = np.zeros(fly_ctl.N_CTRL)
+        self._ctrl_drive = np.zeros(drive_ctl.N_CTRL)
+        self._ctrl_sail = np.zeros(sail_ctl.N_CTRL)
+        self._return_home = False
+        self.set_params(params)
+        self.battery = Battery()
+        self._battery_level = 0  # 0 ok, 1 low, 2 critical (failsafes fire once per level)
+        self._hold_here()
+
+    # ----------------------------------------------------------------- parameters
+    def set_params(self, params: Params) -> None:
+        """Use ``params`` from the next tick on (a gain change changes the response)."""
+        self.params = params
+        self._k = {
+            "air": kernel(params.air), "ground": kernel(params.ground),
+            "water": kernel(params.water), "fly": kernel(params.fly),
+            "drive": kernel(params.drive), "sail": kernel(params.sail),
+            "limits": kernel(params.limits),
+        }
+
+    # ----------------------------------------------------------------- helpers
+    def say(self, text: str, severity: Severity = Severity.INFO) -> None:
+        """Queue a STATUSTEXT."""
+        self.events.append(StatusText(self.time_s, severity, text))
+
+    @property
+    def surface(self) -> tuple[SurfaceKind, float]:
+        """What is below the vehicle now, and its height (NED down, m)."""
+        return self.world.surface_at(float(self.x[0]), float(self.x[1]))
+
+    @property
+    def airborne(self) -> bool:
+        return self.env is Environment.AIR
+
+    @property
+    def velocity_ned_m_s(self) -> np.ndarray:
+        """Velocity in NED (m/s)."""
+        if self.env is Environment.AIR:
+            return R_BE(self.x[3], self.x[4], self.x[5]) @ self.x[6:9]
+        c, s = math.cos(self.x[5]), math.sin(self.x[5])
+        u, v = self.x[6], self.x[7]
+        return np.array([c * u - s * v, s * u + c * v, 0.0])
+
+    @property
+    def height_above_surface_m(self) -> float:
+        return float(self.surface[1] - self.x[2])
+
+    def _hold_here(self) -> None:
+        self._target = np.array([self.x[0], self.x[1], self.x[2], self.x[5]])
+
+    def _set_mode(self, mode: Mode) -> None:
+        if mode is not self.mode:
+            self.mode = mode
+            self.say(f"Mode {mode.name}")
+
+    def _surface_mode(self) -> Mode:
+        return Mode.SAIL if self.env is Environment.WATER else Mode.DRIVE
+
+    # ----------------------------------------------------------------- commands
+    def arm(self, force: bool = False) -> Outcome:
+        """Arm after the pre-arm checks (``force`` skips them, like MAV_CMD 400 p2 21196)."""
+        if self.armed:
+            return ACCEPTED
+        if not force:
+            reason = self.prearm_failure()
+            if reason:
+                self.say(f"Arming refused: {reason}", Severity.WARNING)
+                return Outcome(Result.DENIED, reason)
+        self.armed = True
+        self._hold_here()
+        self.say("Armed")
+        return ACCEPTED
+
+    def prearm_failure(self) -> str:
+        """Why the vehicle may not arm now ('' if it may)."""
+        if self.battery.remaining_pct <= self.params.failsafe.batt_crit_pct:
+            return f"battery {self.battery.remaining_pct:.0f}% is at or below critical"
+        if self.mode in (Mode.AUTO,) and not self.mission:
+            return "AUTO without a mission"
+        return ""
+
+    def disarm(self, force: bool = False) -> Outcome:
+        """Disarm; refused in the air unless ``force`` (the motors stop, it falls)."""
+        if not self.armed:
+            return ACCEPTED
+        if self.airborne and not force:
+            self.say("Disarm refused: airborne", Severity.WARNING)
+            return Outcome(Result.DENIED, "airborne: land first or force")
+        self.armed = False
+        self.say("Disarmed")
+        return ACCEPTED
+
+    def set_mode(self, mode: Mode) -> Outcome:
+        """Change mode, refused with a reason when it does not fit the environment."""
+        reason = self._mode_refusal(mode)
+        if reason:
+            self.say(f"{mode.name} refused: {reason}", Severity.WARNING)
+            return Outcome(Result.DENIED, reason)
+        if mode is Mode.TAKEOFF:
+            return self.takeoff(self.params.nav.takeoff_alt_m)
+        if mode is Mode.LAND:
+            return self.land()
+        if mode is Mode.RTL:
+            return self.return_to_launch()
+        if mode is Mode.AUTO:
+            return self.start_mission()
+        self._return_home = False
+        self._set_mode(mode)
+        self._hold_here()
+        return ACCEPTED
+
+    def _mode_refusal(self, mode: Mode) -> str:
+        if mode is Mode.DRIVE and self.env is not Environment.GROUND:
+            return "not on ground: " + ("airborne, LAND first" if self.airborne else "on water")
+        if mode is Mode.SAIL and self.env is not Environment.WATER:
+            return "not on water: " + ("airborne, LAND first" if self.airborne else "on dry land")
+        if mode is Mode.FLY and not self.airborne:
+            return "not airborne: use TAKEOFF"
+        if mode is Mode.LAND and not self.airborne:
+            return "not airborne"
+        if mode is Mode.TAKEOFF and not self.armed:
+            return "disarmed: arm first"
+        if mode is Mode.AUTO and not self.mission:
+            return "no mission uploaded"
+        return ""
+
+    def takeoff(self, alt_m: float | None = None) -> Outcome:
+        """Climb to ``alt_m`` above the surface (default NAV_TKO_ALT), then FLY."""
+        if not self.armed:
+            self.say("Takeoff refused: disarmed", Severity.WARNING)
+            return Outcome(Result.DENIED, "disarmed: arm first")
+        alt = self.params.nav.takeoff_alt_m if alt_m is None or not math.isfinite(alt_m) else alt_m
+        ceiling = self.params.limits.altitude_max_m
+        if alt <= 0.0 or alt > ceiling:
+            reason = f"takeoff altitude {alt:g} m outside 0..{ceiling:g} m (LIM_ALT_MAX)"
+            self.say(f"Takeoff refused: {reason}", Severity.WARNING)
+            return Outcome(Result.DENIED, reason)
+        self._begin_takeoff(alt)
+        self._set_mode(Mode.TAKEOFF)
+        return ACCEPTED
+
+    def _begin_takeoff(self, alt_m: float) -> None:
+        if not self.airborne:
+            self.env = Environment.AIR
+            self.landed_state = LandedState.TAKEOFF
+            self._ctrl_fly[:] = 0.0
+            self.x[6:12] = 0.0
+            self.say(f"Takeoff to {alt_m:.1f} m")
+        _, surf_d = self.surface
+        self._target = np.array([self.x[0], self.x[1], surf_d - alt_m, self.x[5]])
+
+    def land(self) -> Outcome:
+        """Descend onto what is below; on touchdown switch to DRIVE or SAIL."""
+        if not self.airborne:
+            return Outcome(Result.DENIED, "not airborne")
+        self._begin_land(self.x[0], self.x[1])
+        self._set_mode(Mode.LAND)
+        return ACCEPTED
+
+    def _begin_land(self, n_m: float, e_m: float) -> None:
+        self.landed_state = LandedState.LANDING
+        self._target = np.array([n_m, e_m, self.x[2], self.x[5]])
+        self.say("Landing")
+
+    def return_to_launch(self) -> Outcome:
+        """Return home: on the surface if home is reachable there, else by air, and land."""
+        if not self.armed:
+            return Outcome(Result.DENIED, "disarmed")
+        self._return_home = True
+        self._set_mode(Mode.RTL)
+        self._rtl_begin()
+        return ACCEPTED
+
+    def _rtl_begin(self) -> None:
+        hn, he, _ = self.home_ned
+        home_kind, _ = self.world.surface_at(hn, he)
+        here_kind, _ = self.surface
+        if not self.airborne and home_kind is here_kind and self.world.connected(
+                (self.x[0], self.x[1]), (hn, he)):
+            self._target = np.array([hn, he, self.x[2], self.x[5]])
+            return
+        if not self.airborne:
+            self._begin_takeoff(self.params.nav.rtl_alt_m)
+        alt_d = min(self.x[2], self.surface[1] - self.params.nav.rtl_alt_m)
+        self._target = np.array([hn, he, alt_d, self.x[5]])
+
+    def _home_dist_m(self) -> float:
+        hn, he, _ = self.home_ned
+        return math.hypot(self.x[0] - hn, self.x[1] - he)
+
+    def goto(self, n_m: float, e_m: float, d_m: float | None = None) -> Outcome:
+        """Guided go-to (DO_REPOSITION, SET_POSITION_TARGET_*) in FLY, DRIVE or SAIL."""
+        if not all(math.isfinite(v) for v in (n_m, e_m)):
+            return Outcome(Result.DENIED, "target is not finite")
+        if self.mode in (Mode.HOLD, Mode.AUTO, Mode.RTL):
+            self._set_mode(Mode.FLY if self.airborne else self._surface_mode())
+        if self.mode not in (Mode.FLY, Mode.DRIVE, Mode.SAIL):
+            return Outcome(Result.TEMPORARILY_REJECTED, f"busy in {self.mode.name}")
+        d = self.x[2] if d_m is None or not math.isfinite(d_m) or not self.airborne else d_m
+        self._target = np.array([n_m, e_m, d, self.x[5]])
+        self.say(f"Going to {n_m:.1f} N {e_m:.1f} E")
+        return ACCEPTED
+
+    def set_speed(self, speed_m_s: float) -> Outcome:
+        """DO_CHANGE_SPEED: cap the horizontal speed (m/s; -1 or 0 resets)."""
+        if not math.isfinite(speed_m_s) or speed_m_s < -1.0:
+            return Outcome(Result.DENIED, f"speed {speed_m_s} is not valid")
+        self.speed_cap_m_s = math.inf if speed_m_s <= 0.0 else speed_m_s
+        return ACCEPTED
+
+    def set_home(self, home: Home) -> None:
+        """Move home (DO_SET_HOME); the local frame stays where it is."""
+        self.home = replace(home)
+        self.say(f"Home set to {home.lat_deg:.7f}, {home.lon_deg:.7f}, {home.alt_m:.1f} m")
+
+    @property
+    def home_ned(self) -> tuple[float, float, float]:
+        """Home in the local frame (m)."""
+        return self.origin.ned_from_lla(self.home.lat_deg, self.home.lon_deg, self.home.alt_m)
+
+    # ----------------------------------------------------------------- mission
+    def set_mission(self, items: tuple[MissionItem, ...]) -> None:
+        """Replace the mission (already validated and complete)."""
+        self.mission = tuple(items)
+        self.mission_seq = 0
+        self.mission_done = False
+        self._phase = ItemPhase.START
+        self._jumps_left = {}
+        if self.mode is Mode.AUTO and not self.mission:
+            self._set_mode(Mode.FLY if self.airborne else self._surface_mode())
+            self._hold_here()
+
+    def set_mission_current(self, seq: int) -> Outcome:
+        if not 0 <= seq < max(len(self.mission), 1):
+            return Outcome(Result.DENIED, f"no mission item {seq}")
+        self.mission_seq = seq
+        self.mission_done = False
+        self._phase = ItemPhase.START
+        return ACCEPTED
+
+    def start_mission(self, first: int | None = None) -> Outcome:
+        """MISSION_START / AUTO: run the mission from ``first`` (or the current item)."""
+        if not self.mission:
+            self.say("Mission start refused: no mission", Severity.WARNING)
+            return Outcome(Result.DENIED, "no mission uploaded")
+        if not self.armed:
+            self.say("Mission start refused: disarmed", Severity.WARNING)
+            return Outcome(Result.DENIED, "disarmed: arm first")
+        if first is not None:
+            out = self.set_mission_current(first)
+            if not out.ok:
+                return out
+        if self.mission_done:
+            self.mission_seq = 0
+            self.mission_done = False
+        self._phase = ItemPhase.START
+        self._jumps_left = {}
+        self._set_mode(Mode.AUTO)
+        return ACCEPTED
+
+    def _item_ned(self, item: MissionItem) -> tuple[float, float, float | None]:
+        """North, east (m) and down (m, or None when the item has no altitude)."""
+        if item.frame in (FRAME_GLOBAL, FRAME_GLOBAL_INT, FRAME_GLOBAL_REL, FRAME_GLOBAL_REL_INT):
+            if item.x == 0 and item.y == 0:
+                n, e = float(self.x[0]), float(self.x[1])
+            else:
+                n, e, _ = self.origin.ned_from_lla(item.x / 1e7, item.y / 1e7, self.origin.alt_m)
+            if item.frame in (FRAME_GLOBAL, FRAME_GLOBAL_INT):
+                d = self.origin.alt_m - item.z
+            else:
+                d = self.home_ned[2] - item.z
+            return n, e, d
+        return float(self.x[0]), float(self.x[1]), None
+
+    def _mission_step(self) -> None:
+        """Run the current mission item (called every vehicle update in AUTO)."""
+        for _ in range(len(self.mission) + 1):  # DO_ items complete at once
+            if self.mission_seq >= len(self.mission):
+                if not self.mission_done:
+                    self.mission_done = True
+                    self.say("Mission complete")
+                    self._set_mode(Mode.HOLD)
+                    self._hold_here()
+                return
+            item = self.mission[self.mission_seq]
+            if not self._run_item(item):
+                return
+            self.reached.append(MissionEvent(self.time_s, item.seq))
+            if item.command in (NAV_WAYPOINT, NAV_TAKEOFF, NAV_LAND, NAV_LOITER_TIME, NAV_DELAY,
+                                NAV_RETURN_TO_LAUNCH):
+                self.say(f"Reached item #{item.seq}")
+            self.mission_seq += 1
+            self._phase = ItemPhase.START
+
+    def _run_item(self, item: MissionItem) -> bool:
+        """Advance ``item``; True when it is complete."""
+        cmd, start = item.command, self._phase is ItemPhase.START
+        self._phase = ItemPhase.RUNNING if start else self._phase
+        nav = self.params.nav
+        if cmd == NAV_TAKEOFF:
+            _, _, d = self._item_ned(item)
+            alt = -d if d is not None and -d > 0 else nav.takeoff_alt_m
+            if start:
+                self._begin_takeoff(min(alt, self.params.limits.altitude_max_m))
+            return self.airborne and abs(self.x[2] - self._target[2]) < nav.arrive_alt_m
+        if cmd == NAV_WAYPOINT:
+            n, e, d = self._item_ned(item)
+            if start:
+                keep_d = self.x[2] if (d is None or not self.airborne) else d
+                self._target = np.array([n, e, keep_d, self.x[5]])
+            if self._phase is ItemPhase.HOLDING:
+                return self.time_s >= self._phase_until_s
+            radius = item.param2 if item.param2 > 0 else nav.wp_radius_m
+            dist = math.hypot(self.x[0] - n, self.x[1] - e)
+            alt_ok = (not self.airborne) or abs(self.x[2] - self._target[2]) < nav.arrive_alt_m
+            if dist <= radius and alt_ok:
+                if item.param1 > 0:
+                    self._phase = ItemPhase.HOLDING
+                    self._phase_until_s = self.time_s + item.param1
+                    return False
+                return True
+            return False
+        if cmd == NAV_LAND:
+            if start:
+                if not self.airborne:
+                    return True
+                n, e, _ = self._item_ned(item)
+                self._begin_land(n, e)
+            return not self.airborne
+        if cmd in (NAV_LOITER_TIME, NAV_DELAY):
+            if start:
+                self._hold_here()
+                self._phase_until_s = self.time_s + max(item.param1, 0.0)
+            return self.time_s >= self._phase_until_s
+        if cmd == NAV_RETURN_TO_LAUNCH:
+            if start:
+                self._return_home = True
+                self._rtl_begin()
+            return not self._return_home
+        if cmd == DO_CHANGE_SPEED:
+            self.set_speed(item.param2)
+            return True
+        if cmd == DO_JUMP:
+            target, repeat = int(item.param1), int(item.param2)
+            left = self._jumps_left.setdefault(item.seq, repeat)
+            if left != 0:
+                if left > 0:
+                    self._jumps_left[item.seq] = left - 1
+                self.mission_seq = target - 1  # +1 when this item completes
+            return True
+        if cmd == DO_SET_MODE:
+            return self._mission_set_mode(item)
+        return True
+
+    def _mission_set_mode(self, item: MissionItem) -> bool:
+        """DO_SET_MODE inside AUTO: DRIVE/SAIL/FLY choose locomotion and AUTO goes on;
+        any other mode is switched to and leaves AUTO (as ArduPilot does)."""
+        try:
+            mode = Mode.from_do_set_mode(item.param2, item.param3)
+        except ValueError:
+            self.say(f"Item #{item.seq}: unknown mode", Severity.WARNING)
+            return True
+        if mode in (Mode.DRIVE, Mode.SAIL, Mode.FLY):
+            reason = self._mode_refusal(mode)
+            if reason:
+                self.say(f"Item #{item.seq}: {mode.name} refused: {reason}", Severity.WARNING)
+                self._set_mode(Mode.HOLD)
+                self._hold_here()
+                return False
+            return True
+        self.set_mode(mode)
+        return False
+
+    # ----------------------------------------------------------------- simulation
+    def advance(self, ticks: int = CONTROL_TICKS) -> None:
+        """Run ``ticks`` physics steps with the current commands, then update the modes."""
+        dt = 1.0 / PHYSICS_RATE_HZ
+        k = self._k
+        kind, surf_d = self.surface
+        if self.env is Environment.AIR:
+            nav = self.params.nav
+            target = fly_ctl.make_target(
+                self._target[0], self._target[1], self._target[2], self._target[3],
+                min(nav.fly_speed_m_s, self.speed_cap_m_s), nav.climb_speed_m_s)
+            if self.landed_state is LandedState.LANDING:
+                target[2] = surf_d + 1.0  # aim below the surface; contact stops it
+                target[5] = nav.land_speed_m_s
+            x, self._ctrl_fly, _, impact = closed_loop.run_fly(
+                self.x, target, self._ctrl_fly, self.world.wind_ned(self.time_s), k["fly"],
+                k["limits"], k["air"], dt, ticks, False, surf_d, self.armed)
+            self.x = x
+            cmd, _, self.debug = fly_ctl.control(x, target, self._ctrl_fly, k["fly"], k["limits"],
+                                                 k["air"], dt)
+            if not self.armed:
+                cmd[:] = 0.0
+            self.actuators = normalised(Environment.AIR, cmd, self.params)
+            if impact > 0.0:
+                self.last_touchdown_speed_m_s = impact
+            self.battery.drain(Environment.AIR, float(np.sum(cmd ** 2)) * self.params.air.b_N_s2,
+                               ticks * dt)
+            self._air_update(kind, surf_d, impact)
+        elif self.env is Environment.GROUND:
+            x3 = np.array([self.x[0], self.x[1], self.x[5]])
+            vmax = self.speed_cap_m_s if self.armed else 0.0
+            x3, self._ctrl_drive, _ = closed_loop.run_drive(
+                x3, drive_ctl.make_target(self._target[0], self._target[1], vmax),
+                self._ctrl_drive, k["drive"], k["limits"], k["ground"], dt, ticks, False)
+            wheels, _, _ = drive_ctl.control(x3, drive_ctl.make_target(
+                self._target[0], self._target[1], vmax), self._ctrl_drive, k["drive"],
+                k["limits"], k["ground"], dt)
+            u, r = ground.body_velocity(wheels[0], wheels[1], k["ground"])
+            self.x[0], self.x[1], self.x[5] = x3
+            self.x[2] = self.surface[1]
+            self.x[3:5] = 0.0
+            self.x[6:12] = 0.0
+            self.x[6], self.x[11] = u, r
+            self.x[12:16] = 0.0
+            self.actuators = normalised(Environment.GROUND, wheels, self.params)
+            self.battery.drain(Environment.GROUND, abs(u), ticks * dt)
+            self._surface_update()
+        else:
+            x6 = np.array([self.x[0], self.x[1], self.x[5], self.x[6], self.x[7], self.x[11]])
+            tgt = sail_ctl.make_target(self._target[0], self._target[1],
+                                       self.speed_cap_m_s if self.armed else 0.0)
+            x6, self._ctrl_sail, _ = closed_loop.run_sail(
+                x6, tgt, self._ctrl_sail, self.world.water_disturbance(self.time_s),
+                k["sail"], k["limits"], k["water"], self.params.air.mass_kg,
+                self.params.air.Izz_kg_m2, dt, ticks, False)
+            pumps, _, _ = sail_ctl.control(x6, tgt, self._ctrl_sail, k["sail"], k["limits"],
+                                           k["water"], dt)
+            self.x[0], self.x[1], self.x[5] = x6[0], x6[1], x6[2]
+            self.x[6], self.x[7], self.x[11] = x6[3], x6[4], x6[5]
+            self.x[2] = self.surface[1]
+            self.x[3:5] = 0.0
+            self.x[8:11] = 0.0
+            self.x[12:16] = 0.0
+            self.actuators = normalised(Environment.WATER, pumps, self.params)
+            self.battery.drain(Environment.WATER, float(pumps.sum()), ticks * dt)
+            self._surface_update()
+        self.time_s += ticks * dt
+        self._battery_failsafe()
+        if self.mode is Mode.AUTO:
+            self._mission_step()
+
+    def _air_update(self, kind: SurfaceKind, surf_d: float, impact: float) -> None:
+        nav = self.params.nav
+        on_surface = self.x[2] >= surf_d - 1e-6
+        if self.landed_state is LandedState.TAKEOFF and surf_d - self.x[2] > 0.5 * nav.takeoff_alt_m:
+            self.landed_state = LandedState.IN_AIR
+        if self.mode is Mode.TAKEOFF and abs(self.x[2] - self._target[2]) < nav.arrive_alt_m:
+            self.landed_state = LandedState.IN_AIR
+            self.say("Takeoff complete")
+            self._set_mode(Mode.FLY)
+        if (self.mode is Mode.RTL and self._return_home
+                and self.landed_state is not LandedState.LANDING
+                and self._home_dist_m() < nav.wp_radius_m):
+            hn, he, _ = self.home_ned
+            self._begin_land(hn, he)
+        if (self.landed_state is LandedState.LANDING or not self.armed) and on_surface:
+            self._touchdown(kind)
+
+    def _touchdown(self, kind: SurfaceKind) -> None:
+        speed = self.last_touchdown_speed_m_s
+        self.env = Environment.WATER if kind is SurfaceKind.WATER else Environment.GROUND
+        self.landed_state = LandedState.ON_GROUND
+        self.x[3:5] = 0.0
+        self.x[6:16] = 0.0
+        self._ctrl_drive[:] = 0.0
+        self._ctrl_sail[:] = 0.0
+        where = "water" if kind is SurfaceKind.WATER else "ground"
+        self.say(f"Touchdown on {where} at {speed:.2f} m/s")
+        self.last_touchdown_speed_m_s = 0.0
+        if self.mode is Mode.RTL:
+            self._return_home = False
+            self._set_mode(self._surface_mode())
+        elif self.mode is not Mode.AUTO:
+            self._set_mode(self._surface_mode())
+        self._hold_here()
+
+    def _surface_update(self) -> None:
+        if (self.mode is Mode.RTL and self._return_home
+                and self._home_dist_m() < self.params.nav.wp_radius_m):
+            self._return_home = False
+            self.say("Home reached")
+            self._set_mode(Mode.HOLD)
+            self._hold_here()
+
+    def failsafe_action(self, action: int) -> None:
+        """Run a failsafe action: 1 HOLD, 2 RTL, 3 LAND (0 does nothing)."""
+        if action == 1:
+            self.set_mode(Mode.HOLD)
+        elif action == 2:
+            self.return_to_launch()
+        elif action == 3:
+            if self.airborne:
+                self.land()
+            else:
+                self.set_mode(Mode.HOLD)
+
+    def _battery_failsafe(self) -> None:
+        fs, pct = self.params.failsafe, self.battery.remaining_pct
+        level = 2 if pct <= fs.batt_crit_pct else 1 if pct <= fs.batt_low_pct else 0
+        if level > self._battery_level:
+            self._battery_level = level
+            name, action = (("critical", fs.batt_crit_action) if level == 2
+                            else ("low", fs.batt_low_action))
+            self.say(f"Failsafe: battery {name} {pct:.0f}%", Severity.CRITICAL)
+            if self.armed:
+                self.failsafe_action(int(action))
+
+    # ----------------------------------------------------------------- telemetry
+    @property
+    def mav_type_name(self) -> str:
+        """QUADROTOR, GROUND_ROVER or SURFACE_BOAT (HEARTBEAT's MAV_TYPE follows env)."""
+        return {Environment.AIR: "QUADROTOR", Environment.GROUND: "GROUND_ROVER",
+                Environment.WATER: "SURFACE_BOAT"}[self.env]
+
+    def position_lla(self) -> tuple[float, float, float]:
+        """Latitude, longitude (deg), altitude AMSL (m)."""
+        return self.origin.lla_from_ned(float(self.x[0]), float(self.x[1]), float(self.x[2]))

@@ -1,0 +1,84 @@
+"""``make bench``: how fast the simulation runs, printed as figures.
+
+Simulated seconds per wall-clock second, single process, for each environment's model with
+its controller at the vehicle's physics rate (400 Hz), stepped in the chunks the vehicle
+loop uses (one call per 20 ms of sim time, i.e. per 50 Hz telemetry tick) and in one long
+call. Goals (issue 2): flying >= 200x, ground and water >= 500x.
+"""
+
+from __future__ import annotations
+
+import math
+import platform
+import time
+
+import numpy as np
+
+from amsim import closed_loop
+from amsim.control import drive as drive_ctl
+from amsim.control import fly as fly_ctl
+from amsim.control import sail as sail_ctl
+from amsim.params import Params, kernel
+from amsim.physics import air
+
+RATE_HZ = 400.0
+SIM_S = 200.0
+
+
+def _bench(step_chunk, chunk_steps: int) -> float:
+    """Sim seconds per wall second of ``step_chunk(n)`` called until SIM_S is simulated."""
+    step_chunk(chunk_steps)  # compile / warm up
+    total = round(SIM_S * RATE_HZ)
+    t0 = time.perf_counter()
+    done = 0
+    while done < total:
+        step_chunk(chunk_steps)
+        done += chunk_steps
+    return done / RATE_HZ / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    p = Params()
+    ap, gp, wp = kernel(p.air), kernel(p.ground), kernel(p.water)
+    fk, dk, sk, lk = kernel(p.fly), kernel(p.drive), kernel(p.sail), kernel(p.limits)
+    dt = 1.0 / RATE_HZ
+    m, Iz = p.air.mass_kg, p.air.Izz_kg_m2
+
+    state = {}
+
+    def fly(n):
+        x = state.get("fly")
+        if x is None:
+            x = np.zeros(16)
+            x[12:16] = air.hover_rotor_speed(ap)
+        x, _, _, _ = closed_loop.run_fly(x, fly_ctl.make_target(2, 2, -2), np.zeros(fly_ctl.N_CTRL),
+                                      np.zeros(3), fk, lk, ap, dt, n, False)
+        state["fly"] = x
+
+    def drive(n):
+        x = state.get("drive", np.array([0.0, 0.0, math.pi]))
+        x, _, _ = closed_loop.run_drive(x, drive_ctl.make_target(8, 8), np.zeros(1), dk, lk, gp,
+                                        dt, n, False)
+        state["drive"] = x
+
+    def sail(n):
+        x = state.get("sail", np.zeros(6))
+        x, _, _ = closed_loop.run_sail(x, sail_ctl.make_target(5, 5), np.zeros(1), np.zeros(5),
+                                       sk, lk, wp, m, Iz, dt, n, False)
+        state["sail"] = x
+
+    print(f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}")
+    print(f"physics {RATE_HZ:.0f} Hz, {SIM_S:.0f} s simulated per figure")
+    goals = {"fly": 200.0, "drive": 500.0, "sail": 500.0}
+    for name, fn in (("fly", fly), ("drive", drive), ("sail", sail)):
+        chunked = _bench(fn, 8)
+        state.clear()
+        bulk = _bench(fn, 4000)
+        state.clear()
+        ok = "ok" if chunked >= goals[name] else "BELOW GOAL"
+        print(f"{name:6} {chunked:10.0f}x real time (8-step chunks, 50 Hz telemetry)  "
+              f"{bulk:10.0f}x (10 s chunks)   goal {goals[name]:.0f}x: {ok}")
+
+
+if __name__ == "__main__":
+    main()

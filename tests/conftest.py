@@ -1,0 +1,84 @@
+"""Shared fixtures: a real ``amsim run`` process on free loopback ports."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def free_port(kind: int = socket.SOCK_STREAM) -> int:
+    """A loopback port nobody listens on now."""
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def require_tool(name: str) -> str:
+    """Path of an external tool; skipped on a laptop without it, a failure in CI."""
+    path = shutil.which(name) or (str(Path(sys.executable).parent / name)
+                                  if (Path(sys.executable).parent / name).exists() else None)
+    if path is None:
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"{name} is required in CI but not installed")
+        pytest.skip(f"{name} not installed")
+    return path
+
+
+@dataclass
+class SitlProcess:
+    """A running ``amsim run`` and where to reach it."""
+
+    proc: subprocess.Popen
+    tcp_port: int
+    udp_port: int
+    sysid: int
+
+    @property
+    def tcp_url(self) -> str:
+        return f"tcp:127.0.0.1:{self.tcp_port}"
+
+
+def start_sitl(*extra: str, speedup: float = 10.0, sysid: int = 1) -> SitlProcess:
+    tcp, udp = free_port(), free_port(socket.SOCK_DGRAM)
+    cmd = [sys.executable, "-m", "amsim.cli", "run", "--tcp", f"127.0.0.1:{tcp}",
+           "--out", f"udpout:127.0.0.1:{udp}", "--speedup", str(speedup), "--sysid", str(sysid),
+           *extra]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=ROOT)
+    deadline = time.monotonic() + 60.0
+    while time.monotonic() < deadline:
+        try:
+            with socket.create_connection(("127.0.0.1", tcp), timeout=0.2):
+                return SitlProcess(proc, tcp, udp, sysid)
+        except OSError:
+            if proc.poll() is not None:
+                raise RuntimeError(f"amsim exited: {proc.stderr.read()}") from None
+            time.sleep(0.1)
+    proc.kill()
+    raise RuntimeError("amsim did not open its TCP port")
+
+
+def stop_sitl(sitl: SitlProcess) -> None:
+    sitl.proc.terminate()
+    try:
+        sitl.proc.wait(timeout=5)
+    except subprocess.TimeoutExpired:
+        sitl.proc.kill()
+
+
+@pytest.fixture
+def sitl() -> Iterator[SitlProcess]:
+    s = start_sitl()
+    yield s
+    stop_sitl(s)

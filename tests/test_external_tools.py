@@ -1,0 +1,224 @@
+"""``amsim run`` driven by real external tools: MAVProxy (subprocess) and MAVSDK (C++ core)."""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from pymavlink import mavwp
+
+from amsim.mavlink.modes import install_mavproxy_mode_map
+from tests.conftest import ROOT, SitlProcess, require_tool, start_sitl, stop_sitl
+
+WAYPOINTS = ROOT / "missions" / "ground_hop.waypoints"
+PLAN = ROOT / "missions" / "ground_hop.plan"
+TIMEOUT_S = 30.0
+MISSION_TIMEOUT_S = 60.0
+
+
+# --------------------------------------------------------------------------- MAVProxy
+
+class MavProxy:
+    """A MAVProxy subprocess fed on standard input, its output collected by a thread."""
+
+    def __init__(self, master: str, home: Path) -> None:
+        exe = require_tool("mavproxy.py")
+        install_mavproxy_mode_map(home)
+        env = dict(os.environ, HOME=str(home))
+        self.lines: list[str] = []
+        self._lock = threading.Lock()
+        self.proc = subprocess.Popen(
+            [exe, f"--master={master}", "--nodtr", "--source-system=255"],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+            text=True, env=env, cwd=home, bufsize=1)
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            with self._lock:
+                self.lines.append(line)
+
+    @property
+    def output(self) -> str:
+        with self._lock:
+            return "".join(self.lines)
+
+    def wait_for(self, text: str, timeout: float = TIMEOUT_S, start: int = 0) -> int:
+        """Wait until ``text`` appears after character ``start``; return the end offset."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            out = self.output
+            i = out.find(text, start)
+            if i >= 0:
+                return i + len(text)
+            if self.proc.poll() is not None:
+                break
+            time.sleep(0.1)
+        raise AssertionError(f"MAVProxy never printed {text!r}; output:\n{self.output[-3000:]}")
+
+    def send(self, command: str) -> int:
+        """Write one command; return the output offset at which it was sent."""
+        mark = len(self.output)
+        assert self.proc.stdin is not None
+        self.proc.stdin.write(command + "\n")
+        self.proc.stdin.flush()
+        return mark
+
+    def close(self) -> None:
+        self.proc.kill()
+        self.proc.wait(timeout=5)
+
+
+@pytest.fixture
+def sitl10() -> Iterator[SitlProcess]:
+    s = start_sitl(speedup=10)
+    yield s
+    stop_sitl(s)
+
+
+def _same_items(a: mavwp.MAVWPLoader, b: mavwp.MAVWPLoader) -> None:
+    assert a.count() == b.count()
+    for i in range(a.count()):
+        x, y = a.wp(i), b.wp(i)
+        assert (x.seq, x.frame, x.command, x.autocontinue) == \
+            (y.seq, y.frame, y.command, y.autocontinue), f"item {i}"
+        for f in ("param1", "param2", "param3", "param4", "z"):
+            u, v = getattr(x, f), getattr(y, f)
+            assert (math.isnan(u) and math.isnan(v)) or abs(u - v) < 1e-3, f"item {i} {f}"
+        for f in ("x", "y"):
+            assert abs(getattr(x, f) - getattr(y, f)) < 2e-6, f"item {i} {f}"
+
+
+def test_mavproxy_tcp_mode_names_mission_roundtrip_and_run(sitl10, tmp_path):
+    mp = MavProxy(sitl10.tcp_url, tmp_path)
+    try:
+        mp.wait_for("Detected vehicle")
+        mp.wait_for("DRIVE>")  # prompt shows the custom mode name from the mode map
+        mark = mp.send(f"wp load {WAYPOINTS}")
+        mp.wait_for("Loaded 5 waypoints", start=mark)
+        mp.wait_for("Sent all 5 waypoints", start=mark)
+        mp.wait_for("MISSION_ACK: TYPE_MISSION: ACCEPTED", start=mark)
+
+        saved = tmp_path / "saved.waypoints"
+        mark = mp.send(f"wp save {saved}")
+        mp.wait_for(f"Saved 5 waypoints to {saved}", start=mark)
+        original, back = mavwp.MAVWPLoader(), mavwp.MAVWPLoader()
+        original.load(str(WAYPOINTS))
+        back.load(str(saved))
+        _same_items(original, back)
+
+        mark = mp.send("arm throttle")
+        mp.wait_for("COMPONENT_ARM_DISARM: ACCEPTED", start=mark)
+        mark = mp.send("mode AUTO")
+        mp.wait_for("DO_SET_MODE: ACCEPTED", start=mark)
+        mp.wait_for("AUTO>", start=mark)
+        mp.wait_for("Mission complete", timeout=MISSION_TIMEOUT_S, start=mark)
+    finally:
+        mp.close()
+
+
+def test_mavproxy_udp_heartbeat_and_mode_name(sitl10, tmp_path):
+    mp = MavProxy(f"udpin:127.0.0.1:{sitl10.udp_port}", tmp_path)
+    try:
+        mp.wait_for("Detected vehicle")
+        mp.wait_for("DRIVE>")
+    finally:
+        mp.close()
+
+
+# --------------------------------------------------------------------------- MAVSDK
+
+mavsdk = pytest.importorskip("mavsdk")
+from mavsdk import ComponentType, Configuration, Mavsdk  # noqa: E402
+from mavsdk.plugins.action import Action  # noqa: E402
+from mavsdk.plugins.mission_raw import MissionRaw  # noqa: E402
+from mavsdk.plugins.telemetry import FlightMode, Telemetry  # noqa: E402
+
+
+class SdkVehicle:
+    def __init__(self, system) -> None:
+        self.system = system
+        self.telemetry = Telemetry(system)
+        self.action = Action(system)
+        self.mission = MissionRaw(system)
+
+
+@pytest.fixture
+def sdk(sitl10) -> Iterator[SdkVehicle]:
+    with Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION)) as m:
+        m.add_any_connection(f"tcpout://127.0.0.1:{sitl10.tcp_port}")
+        system = m.first_autopilot(15.0)
+        assert system is not None, "MAVSDK discovered no autopilot"
+        yield SdkVehicle(system)
+    assert sitl10.proc.poll() is None, \
+        f"amsim exited during the test: {sitl10.proc.stderr.read()[-2000:]}"
+
+
+def poll(fn, pred, timeout: float = TIMEOUT_S, what: str = ""):
+    deadline = time.monotonic() + timeout
+    value = fn()
+    while time.monotonic() < deadline:
+        value = fn()
+        if pred(value):
+            return value
+        time.sleep(0.2)
+    raise AssertionError(f"{what or fn}: last value {value}")
+
+
+def test_mavsdk_telemetry(sdk):
+    t = sdk.telemetry
+    pos = poll(t.position, lambda p: not math.isnan(p.latitude_deg), 10.0, "position")
+    assert abs(pos.latitude_deg - 47.397742) < 1e-3 and abs(pos.longitude_deg - 8.545594) < 1e-3
+    att = t.attitude_euler()
+    assert all(math.isfinite(v) for v in (att.roll_deg, att.pitch_deg, att.yaw_deg))
+    bat = poll(t.battery, lambda b: b.voltage_v > 0, 10.0, "battery")
+    assert 11.0 < bat.voltage_v < 12.7 and 0 < bat.remaining_percent <= 100
+    assert isinstance(t.flight_mode(), FlightMode)  # DRIVE (16, 0) has no PX4 name
+    assert poll(t.health_all_ok, bool, 10.0, "health_all_ok")
+    h = t.health()
+    assert h.is_global_position_ok and h.is_home_position_ok and h.is_armable
+
+
+def test_mavsdk_mission_raw_roundtrip_and_run(sdk):
+    imported = sdk.mission.import_qgroundcontrol_mission(str(PLAN))
+    items = imported.mission_items
+    assert len(items) == 5
+    sdk.mission.upload_mission(items)
+    back = sdk.mission.download_mission()
+    assert len(back) == len(items)
+    for a, b in zip(items, back, strict=True):
+        assert (a.seq, a.frame, a.command, a.current, a.autocontinue, a.x, a.y) == \
+            (b.seq, b.frame, b.command, b.current, b.autocontinue, b.x, b.y)
+        for f in ("param1", "param2", "param3", "param4", "z"):
+            u, v = getattr(a, f), getattr(b, f)
+            assert (math.isnan(u) and math.isnan(v)) or abs(u - v) < 1e-3, f"{a.seq} {f}"
+    poll(sdk.telemetry.health_all_ok, bool, 10.0, "health_all_ok")
+    sdk.action.arm()
+    sdk.mission.start_mission()
+    poll(sdk.telemetry.flight_mode, lambda m: m == FlightMode.MISSION, 5.0, "flight_mode")
+    poll(sdk.mission.mission_progress, lambda p: p.total == 5 and p.current == p.total,
+         MISSION_TIMEOUT_S, "mission_progress")
+
+
+def test_mavsdk_actions_takeoff_hold_rtl_land(sdk):
+    poll(sdk.telemetry.health_all_ok, bool, 10.0, "health_all_ok")
+    sdk.action.set_takeoff_altitude(3.0)
+    sdk.action.arm()
+    sdk.action.takeoff()
+    poll(sdk.telemetry.in_air, bool, TIMEOUT_S, "in_air")
+    poll(sdk.telemetry.position, lambda p: p.relative_altitude_m > 2.0, TIMEOUT_S, "altitude")
+    sdk.action.hold()
+    poll(sdk.telemetry.flight_mode, lambda m: m == FlightMode.HOLD, 5.0, "flight_mode HOLD")
+    sdk.action.return_to_launch()
+    poll(sdk.telemetry.flight_mode, lambda m: m == FlightMode.RETURN_TO_LAUNCH, 5.0,
+         "flight_mode RTL")
+    sdk.action.land()
+    poll(sdk.telemetry.flight_mode, lambda m: m == FlightMode.LAND, 5.0, "flight_mode LAND")
+    poll(sdk.telemetry.in_air, lambda v: not v, TIMEOUT_S, "landed")

@@ -1,0 +1,221 @@
+"""``amsim run`` against pymavlink over real TCP/UDP on loopback, faster than real time."""
+
+from __future__ import annotations
+
+import math
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from pymavlink import mavutil, mavwp
+
+from tests.conftest import ROOT, free_port, start_sitl, stop_sitl
+
+mavutil.set_dialect("all")
+M = mavutil.mavlink
+TIMEOUT_S = 60.0
+
+
+def connect(url: str) -> mavutil.mavfile:
+    conn = mavutil.mavlink_connection(url, source_system=250, source_component=190)
+    hb = conn.wait_heartbeat(timeout=TIMEOUT_S)
+    assert hb is not None, "no heartbeat"
+    return conn
+
+
+def wait_for(conn, kind: str, pred=lambda m: True, timeout: float = TIMEOUT_S):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        m = conn.recv_match(type=kind, blocking=True, timeout=0.5)
+        if m is not None and pred(m):
+            return m
+    raise AssertionError(f"no {kind} matching in {timeout} s")
+
+
+def command(conn, cmd: int, *params: float, confirmation: int = 0) -> int:
+    p = list(params) + [0.0] * (7 - len(params))
+    conn.mav.command_long_send(1, 1, cmd, confirmation, *p)
+    ack = wait_for(conn, "COMMAND_ACK", lambda m: m.command == cmd)
+    return ack.result
+
+
+def custom_mode(main: int, sub: int) -> int:
+    return (main << 16) | (sub << 24)
+
+
+def test_heartbeat_starts_on_ground_disarmed_in_drive(sitl):
+    conn = connect(sitl.tcp_url)
+    hb = wait_for(conn, "HEARTBEAT", lambda m: m.get_srcSystem() == 1)
+    assert hb.type == M.MAV_TYPE_GROUND_ROVER
+    assert hb.autopilot == M.MAV_AUTOPILOT_GENERIC
+    assert hb.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+    assert not hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
+    assert hb.custom_mode == custom_mode(16, 0)
+    ext = wait_for(conn, "EXTENDED_SYS_STATE")
+    assert ext.landed_state == M.MAV_LANDED_STATE_ON_GROUND
+    gps = wait_for(conn, "GPS_RAW_INT")
+    assert gps.fix_type == M.GPS_FIX_TYPE_3D_FIX and gps.satellites_visible > 0
+    st = wait_for(conn, "SYS_STATUS")
+    for bit in (M.MAV_SYS_STATUS_SENSOR_3D_GYRO, M.MAV_SYS_STATUS_SENSOR_3D_ACCEL,
+                M.MAV_SYS_STATUS_SENSOR_GPS):
+        assert st.onboard_control_sensors_present & bit and st.onboard_control_sensors_health & bit
+    assert 11.0 < st.voltage_battery / 1000 < 12.7
+
+
+def test_udp_link_gets_telemetry(sitl):
+    conn = connect(f"udpin:127.0.0.1:{sitl.udp_port}")
+    wait_for(conn, "ATTITUDE")
+
+
+def test_arm_takeoff_fly_land_drive(sitl):
+    conn = connect(sitl.tcp_url)
+    assert command(conn, M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
+    assert command(conn, M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, 0, 0, 2.0) == \
+        M.MAV_RESULT_ACCEPTED
+    wait_for(conn, "HEARTBEAT", lambda m: m.type == M.MAV_TYPE_QUADROTOR)
+    wait_for(conn, "GLOBAL_POSITION_INT", lambda m: abs(m.relative_alt - 2000) < 150)
+    wait_for(conn, "HEARTBEAT", lambda m: m.custom_mode == custom_mode(3, 0))  # FLY
+    # DRIVE while airborne is refused with a reason
+    assert command(conn, M.MAV_CMD_DO_SET_MODE, 1, 16, 0) == M.MAV_RESULT_DENIED
+    txt = wait_for(conn, "STATUSTEXT", lambda m: "DRIVE" in m.text)
+    assert "ground" in txt.text
+    assert command(conn, M.MAV_CMD_NAV_LAND) == M.MAV_RESULT_ACCEPTED
+    wait_for(conn, "EXTENDED_SYS_STATE", lambda m: m.landed_state == M.MAV_LANDED_STATE_LANDING)
+    wait_for(conn, "HEARTBEAT", lambda m: m.custom_mode == custom_mode(16, 0)
+             and m.type == M.MAV_TYPE_GROUND_ROVER)
+    pos = wait_for(conn, "GLOBAL_POSITION_INT")
+    assert abs(pos.relative_alt) < 20  # on the surface, never below it
+
+
+def test_unknown_command_unsupported_and_repeat_not_executed_twice(sitl):
+    conn = connect(sitl.tcp_url)
+    assert command(conn, 31999) == M.MAV_RESULT_UNSUPPORTED
+    assert command(conn, M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
+    armed = [m for m in iter(lambda: conn.recv_match(type="STATUSTEXT", blocking=True,
+                                                      timeout=1.0), None) if "Armed" in m.text]
+    assert len(armed) == 1
+    # the same command again with confirmation 1 is a retransmission: answered, not re-run
+    assert command(conn, M.MAV_CMD_COMPONENT_ARM_DISARM, 1, confirmation=1) == \
+        M.MAV_RESULT_ACCEPTED
+    again = [m for m in iter(lambda: conn.recv_match(type="STATUSTEXT", blocking=True,
+                                                      timeout=1.0), None) if "Armed" in m.text]
+    assert again == []
+
+
+def test_param_list_read_set_takes_effect(sitl):
+    conn = connect(sitl.tcp_url)
+    conn.mav.param_request_list_send(1, 1)
+    seen = {}
+    deadline = time.monotonic() + TIMEOUT_S
+    count = None
+    while time.monotonic() < deadline and (count is None or len(seen) < count):
+        m = conn.recv_match(type="PARAM_VALUE", blocking=True, timeout=1.0)
+        if m:
+            count = m.param_count
+            seen[m.param_id] = m.param_value
+            assert m.param_type == M.MAV_PARAM_TYPE_REAL32
+    assert count and len(seen) == count
+    assert seen["AIR_MASS"] == pytest.approx(3.9)
+    assert seen["FLY_KP_Z"] == pytest.approx(2.5)
+    conn.mav.param_set_send(1, 1, b"FLY_KP_Z", 3.0, M.MAV_PARAM_TYPE_REAL32)
+    m = wait_for(conn, "PARAM_VALUE", lambda m: m.param_id == "FLY_KP_Z")
+    assert m.param_value == pytest.approx(3.0)
+    conn.mav.param_set_send(1, 1, b"FLY_KP_Z", -5.0, M.MAV_PARAM_TYPE_REAL32)
+    m = wait_for(conn, "PARAM_VALUE", lambda m: m.param_id == "FLY_KP_Z")
+    assert m.param_value == pytest.approx(3.0)  # refused: the value in force stays
+
+
+def _upload(conn, items) -> int:
+    conn.mav.mission_count_send(1, 1, len(items), M.MAV_MISSION_TYPE_MISSION)
+    while True:
+        m = wait_for(conn, ["MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"])
+        if m.get_type() == "MISSION_ACK":
+            return m.type
+        it = items[m.seq]
+        conn.mav.mission_item_int_send(1, 1, m.seq, it.frame, it.command, it.current,
+                                       it.autocontinue, it.param1, it.param2, it.param3,
+                                       it.param4, int(it.x * 1e7), int(it.y * 1e7), it.z,
+                                       M.MAV_MISSION_TYPE_MISSION)
+
+
+def test_mission_upload_download_and_fly_to_the_end(sitl):
+    conn = connect(sitl.tcp_url)
+    loader = mavwp.MAVWPLoader()
+    loader.load(str(ROOT / "missions" / "ground_hop.waypoints"))
+    items = [loader.wp(i) for i in range(loader.count())]
+    assert _upload(conn, items) == M.MAV_MISSION_ACCEPTED
+    conn.mav.mission_request_list_send(1, 1, M.MAV_MISSION_TYPE_MISSION)
+    cnt = wait_for(conn, "MISSION_COUNT")
+    assert cnt.count == len(items)
+    for seq in range(cnt.count):
+        conn.mav.mission_request_int_send(1, 1, seq, M.MAV_MISSION_TYPE_MISSION)
+        got = wait_for(conn, "MISSION_ITEM_INT", lambda m, s=seq: m.seq == s)
+        assert got.command == items[seq].command
+        assert got.x == int(items[seq].x * 1e7)
+    conn.mav.mission_ack_send(1, 1, M.MAV_MISSION_ACCEPTED, M.MAV_MISSION_TYPE_MISSION)
+    assert command(conn, M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
+    assert command(conn, M.MAV_CMD_MISSION_START, 0, 0) == M.MAV_RESULT_ACCEPTED
+    reached = set()
+    deadline = time.monotonic() + 2 * TIMEOUT_S
+    while time.monotonic() < deadline:
+        m = conn.recv_match(type=["MISSION_ITEM_REACHED", "STATUSTEXT"], blocking=True,
+                            timeout=1.0)
+        if m is None:
+            continue
+        if m.get_type() == "MISSION_ITEM_REACHED":
+            reached.add(m.seq)
+        elif "Mission complete" in m.text:
+            break
+    else:
+        raise AssertionError(f"mission not complete; reached {sorted(reached)}")
+    assert reached == set(range(len(items)))
+    cur = wait_for(conn, "MISSION_CURRENT")
+    assert cur.mission_state == M.MISSION_STATE_COMPLETE
+
+
+def test_bad_upload_keeps_old_mission(sitl):
+    conn = connect(sitl.tcp_url)
+    loader = mavwp.MAVWPLoader()
+    loader.load(str(ROOT / "missions" / "ground_hop.waypoints"))
+    items = [loader.wp(i) for i in range(loader.count())]
+    assert _upload(conn, items) == M.MAV_MISSION_ACCEPTED
+    bad = list(items)
+    bad[2] = M.MAVLink_mission_item_message(1, 1, 2, 3, 31000, 0, 1, 0, 0, 0, 0, 47.0, 8.0, 3)
+    assert _upload(conn, bad) == M.MAV_MISSION_UNSUPPORTED
+    conn.mav.mission_request_list_send(1, 1, M.MAV_MISSION_TYPE_MISSION)
+    assert wait_for(conn, "MISSION_COUNT").count == len(items)
+
+
+def test_port_in_use_is_one_line_error():
+    port = free_port()
+    import socket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", port))
+        s.listen()
+        res = subprocess.run([sys.executable, "-m", "amsim.cli", "run", "--tcp",
+                              f"127.0.0.1:{port}", "--duration", "1"], capture_output=True,
+                             text=True, timeout=60, cwd=ROOT)
+    assert res.returncode != 0
+    assert "Traceback" not in res.stderr
+    assert str(port) in res.stderr and len(res.stderr.strip().splitlines()) == 1
+
+
+def test_sigterm_stops_cleanly():
+    s = start_sitl()
+    connect(s.tcp_url)
+    s.proc.send_signal(signal.SIGTERM)
+    assert s.proc.wait(timeout=5) == 0
+    assert "stopped" in s.proc.stdout.read()
+
+
+def test_two_vehicles_side_by_side():
+    a, b = start_sitl(sysid=1), start_sitl(sysid=2)
+    try:
+        ca, cb = connect(a.tcp_url), connect(b.tcp_url)
+        assert wait_for(ca, "HEARTBEAT").get_srcSystem() == 1
+        assert wait_for(cb, "HEARTBEAT").get_srcSystem() == 2
+    finally:
+        stop_sitl(a)
+        stop_sitl(b)
