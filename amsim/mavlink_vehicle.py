@@ -206,7 +206,9 @@ class MavlinkVehicle:
     def _execute(self, cmd: Command, extra: list[MAVLinkMessage]) -> Outcome:
         v, c, p = self.vehicle, cmd.command, cmd.params
         if c == M.MAV_CMD_COMPONENT_ARM_DISARM:
-            force = round(p[1]) == FORCE_MAGIC
+            force = _finite(p[1]) and round(p[1]) == FORCE_MAGIC
+            if not _finite(p[0]):
+                return Outcome(Result.DENIED, "param1 must be 0 or 1")
             return v.arm(force) if p[0] >= 0.5 else v.disarm(force)
         if c == M.MAV_CMD_NAV_TAKEOFF:
             return v.takeoff(self._takeoff_alt(cmd))
@@ -299,6 +301,8 @@ class MavlinkVehicle:
         return Outcome(Result.ACCEPTED)
 
     def _storage(self, action: float) -> Outcome:
+        if not _finite(action):
+            return Outcome(Result.DENIED, "param1 must be 0 (read) or 1 (write)")
         if self.params_path is None:
             self.vehicle.say("No --params file to save to", Severity.WARNING)
             return Outcome(Result.FAILED, "no parameter file")

@@ -20,7 +20,7 @@ from amsim.mavlink.dialect import Codec
 from amsim.mavlink.links import LinkSet
 from amsim.mavlink_vehicle import MavlinkVehicle
 from amsim.params import Params
-from amsim.vehicle import CONTROL_TICKS, PHYSICS_RATE_HZ, Vehicle
+from amsim.vehicle import CONTROL_TICKS, PHYSICS_RATE_HZ, Severity, Vehicle
 
 CONTROL_PERIOD_S = CONTROL_TICKS / PHYSICS_RATE_HZ
 
@@ -50,6 +50,7 @@ class Sitl:
         self.stop_requested = False
         self.messages_out = 0
         self.messages_in = 0
+        self.rejected_messages = 0
 
     def describe(self) -> list[str]:
         return self.links.describe()
@@ -63,7 +64,15 @@ class Sitl:
         self._send(self.mav.tick())
         for _peer, msg in self.links.poll_all():
             self.messages_in += 1
-            self._send(self.mav.handle(msg))
+            try:
+                replies = self.mav.handle(msg)
+            except (ValueError, TypeError, ArithmeticError) as exc:
+                # a well-formed frame with values no handler expected: drop it, keep flying
+                self.rejected_messages += 1
+                self.vehicle.say(f"Ignored bad {msg.get_type()}: {type(exc).__name__}"[:50],
+                                 Severity.WARNING)
+                continue
+            self._send(replies)
 
     def _send(self, msgs: list) -> None:
         if msgs:

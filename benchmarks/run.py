@@ -78,6 +78,31 @@ def main() -> None:
         ok = "ok" if chunked >= goals[name] else "BELOW GOAL"
         print(f"{name:6} {chunked:10.0f}x real time (8-step chunks, 50 Hz telemetry)  "
               f"{bulk:10.0f}x (10 s chunks)   goal {goals[name]:.0f}x: {ok}")
+    bench_sitl()
+
+
+def bench_sitl() -> None:
+    """Sim speed of the whole SITL (vehicle + default telemetry to one UDP GCS), speedup 0."""
+    import socket
+
+    from amsim.sitl import Sitl, SitlConfig
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as gcs:
+        gcs.bind(("127.0.0.1", 0))
+        gcs.setblocking(False)
+        port = gcs.getsockname()[1]
+        sitl = Sitl(SitlConfig(urls=[f"udpout:127.0.0.1:{port}"], speedup=0.0, duration_s=2.0))
+        sitl.run()  # warm up
+        sitl = Sitl(SitlConfig(urls=[f"udpout:127.0.0.1:{port}"], speedup=0.0, duration_s=100.0))
+        sitl.vehicle.arm()
+        sitl.vehicle.takeoff(2.0)
+        t0 = time.perf_counter()
+        sitl.run()
+        wall = time.perf_counter() - t0
+    rate = sitl.vehicle.time_s / wall
+    ok = "ok" if rate >= 100 else "BELOW GOAL"
+    print(f"sitl   {rate:10.0f}x real time flying, default telemetry to one UDP GCS "
+          f"({sitl.messages_out / wall:.0f} msgs/s)   goal 100x: {ok}")
 
 
 if __name__ == "__main__":
