@@ -179,6 +179,17 @@ def test_fly_position_error_is_rotated_into_heading():
     assert abs(d["theta_des_rad"]) < 1e-12
 
 
+@pytest.mark.parametrize(("axis", "moment"), [(9, "M_x_des_N_m"), (10, "M_y_des_N_m"),
+                                              (11, "M_z_des_N_m")])
+@pytest.mark.parametrize("rate", [0.5, -0.5])
+def test_fly_rate_loops_damp(axis, moment, rate):
+    """eq. 40-42: at the target, a body rate is met by an opposing moment."""
+    x = _hover_state()
+    x[axis] = rate
+    _, d = _fly_once((0.0, 0.0, 0.0, 0.0), x)
+    assert np.sign(d[moment]) == -np.sign(rate)
+
+
 def test_fly_yaw_error_is_wrapped():
     """From psi = 3 to psi_des = -3 the short way is positive (through pi)."""
     x = _hover_state()
@@ -228,6 +239,16 @@ def test_sail_heading_signs(x, target, m_sign):
     d = dict(zip(sail_ctl.DEBUG_NAMES, dbg, strict=True))
     assert np.sign(d["M_z_des_N_m"]) == m_sign
     assert np.sign(pumps[0] - pumps[1]) == m_sign  # port (G) harder turns right (Table 1)
+
+
+@pytest.mark.parametrize("rate", [0.3, -0.3])
+def test_sail_yaw_rate_loop_damps(rate):
+    """eq. 48: on the goal's bearing, a yaw rate is met by an opposing moment."""
+    x = np.array([0.0, 0.0, 0.0, 0.5, 0.0, rate])
+    _, _, dbg = sail_ctl.control(x, sail_ctl.make_target(10.0, 0.0), np.zeros(1),
+                                 kernel(P.sail), kernel(P.limits), kernel(P.water), DT)
+    d = dict(zip(sail_ctl.DEBUG_NAMES, dbg, strict=True))
+    assert d["M_z_des_N_m"] == pytest.approx(-P.sail.K_ppsidot * rate)
 
 
 # ---------------------------------------------------------------- determinism
