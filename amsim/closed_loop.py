@@ -1,9 +1,11 @@
 """Closed-loop runs of one environment: model + controller stepped together, compiled.
 
-Each ``run_*`` advances ``n`` fixed steps of ``dt`` — control update, then one RK4 step of
-the model with the commands held (zero-order hold) — and returns the final state and
-controller state plus, when ``record`` is true, one history row per step *before* it
-(time 0 is the initial state). Rows are ``[state..., actuator commands..., debug...]``.
+Each ``run_*`` advances ``n`` fixed steps of ``dt`` — control update, then one RK4 step
+of the model with the commands held (zero-order hold) — and returns the final state and
+controller state plus the history: when ``record`` is true one row per step, each the
+state *before* the step (time 0 is the initial state) with the commands applied in it;
+otherwise a single row, the last step's. Rows are ``[state..., actuator commands...,
+debug...]``.
 The vehicle loop calls these in chunks between telemetry events; ``amsim paper`` calls
 them once per Table 5 run.
 """
@@ -31,7 +33,7 @@ def run_fly(x, target, ctrl, wind_ned, k, lim, ap, dt, n, record, floor_d=np.inf
     Disarmed, the rotors are commanded to 0. Returns ``(x, ctrl, hist, touchdown_speed)``
     where ``touchdown_speed`` is the largest downward speed at contact (m/s, 0 if none).
     """
-    hist = np.empty((n if record else 0, FLY_COLUMNS))
+    hist = np.empty((n if record else 1, FLY_COLUMNS))
     u = np.zeros(air.N_INPUT)
     u[4:7] = wind_ned
     impact = 0.0
@@ -39,10 +41,10 @@ def run_fly(x, target, ctrl, wind_ned, k, lim, ap, dt, n, record, floor_d=np.inf
         cmd, ctrl, dbg = fly_ctl.control(x, target, ctrl, k, lim, ap, dt)
         if not armed:
             cmd[:] = 0.0
-        if record:
-            hist[i, 0:16] = x
-            hist[i, 16:20] = cmd
-            hist[i, 20:] = dbg
+        row = i if record else 0
+        hist[row, 0:16] = x
+        hist[row, 16:20] = cmd
+        hist[row, 20:] = dbg
         u[0:4] = cmd
         x = air.step(x, u, ap, dt)
         if x[2] >= floor_d:
@@ -59,13 +61,13 @@ def run_fly(x, target, ctrl, wind_ned, k, lim, ap, dt, n, record, floor_d=np.inf
 @njit(cache=True)
 def run_drive(x, target, ctrl, k, lim, gp, dt, n, record):
     """Driving: :func:`amsim.control.drive.control` + :func:`amsim.physics.ground.step`."""
-    hist = np.empty((n if record else 0, DRIVE_COLUMNS))
+    hist = np.empty((n if record else 1, DRIVE_COLUMNS))
     for i in range(n):
         wheels, ctrl, dbg = drive_ctl.control(x, target, ctrl, k, lim, gp, dt)
-        if record:
-            hist[i, 0:3] = x
-            hist[i, 3:5] = wheels
-            hist[i, 5:] = dbg
+        row = i if record else 0
+        hist[row, 0:3] = x
+        hist[row, 3:5] = wheels
+        hist[row, 5:] = dbg
         x = ground.step(x, wheels, gp, dt)
     return x, ctrl, hist
 
@@ -76,15 +78,15 @@ def run_sail(x, target, ctrl, disturbance, k, lim, wp, m, Iz, dt, n, record):
 
     ``disturbance`` (5): ``[current_n, current_e, tau_x, tau_y, tau_n]``.
     """
-    hist = np.empty((n if record else 0, SAIL_COLUMNS))
+    hist = np.empty((n if record else 1, SAIL_COLUMNS))
     u = np.zeros(water.N_INPUT)
     u[2:7] = disturbance
     for i in range(n):
         pumps, ctrl, dbg = sail_ctl.control(x, target, ctrl, k, lim, wp, dt)
-        if record:
-            hist[i, 0:6] = x
-            hist[i, 6:8] = pumps
-            hist[i, 8:] = dbg
+        row = i if record else 0
+        hist[row, 0:6] = x
+        hist[row, 6:8] = pumps
+        hist[row, 8:] = dbg
         u[0:2] = pumps
         x = water.step(x, u, wp, m, Iz, dt)
     return x, ctrl, hist

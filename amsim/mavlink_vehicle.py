@@ -27,8 +27,7 @@ from amsim.mavlink.mission_protocol import MissionServer, mission_item_reached_m
 from amsim.mavlink.modes import Mode
 from amsim.mavlink.param_protocol import ParamServer
 from amsim.mavlink.streams import StreamScheduler
-from amsim.params import ParamsError, dump_toml, flatten, with_values
-from amsim.physics import air
+from amsim.params import ParamsError, dump_toml, flatten, load_toml, with_values
 from amsim.physics.frames import quaternion_from_euler
 from amsim.vehicle import LandedState, Outcome, Result, Severity, Vehicle
 
@@ -77,6 +76,15 @@ def _finite(v: float) -> bool:
     return v is not None and math.isfinite(v)
 
 
+def _valid_latlon(lat_deg: float, lon_deg: float) -> bool:
+    return _finite(lat_deg) and _finite(lon_deg) and -90 <= lat_deg <= 90 and -180 <= lon_deg <= 180
+
+
+def _is_relative(frame: int | None) -> bool:
+    """Whether a frame's altitude is relative to home (else AMSL)."""
+    return frame in (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
+
+
 class MavlinkVehicle:
     """Autopilot side of MAVLink for one :class:`Vehicle`.
 
@@ -105,8 +113,6 @@ class MavlinkVehicle:
                                         system_id=system_id, component_id=1)
         self.streams = StreamScheduler(default_intervals(vehicle.params))
         self.dedup = CommandDedup()
-        self._events_sent = 0
-        self._reached_sent = 0
         self._modes_seq = 0
         self.gcs_last_heartbeat_s: float | None = None
         self._gcs_lost = False
@@ -179,11 +185,10 @@ class MavlinkVehicle:
 
     def _on_position_target_global(self, msg: MAVLinkMessage) -> list[MAVLinkMessage]:
         lat, lon = msg.lat_int / 1e7, msg.lon_int / 1e7
-        if not (-90 <= lat <= 90 and -180 <= lon <= 180):
+        if not _valid_latlon(lat, lon):
             return []
         v = self.vehicle
-        alt_amsl = msg.alt + (v.home.alt_m if msg.coordinate_frame in (
-            M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT) else 0.0)
+        alt_amsl = msg.alt + (v.home.alt_m if _is_relative(msg.coordinate_frame) else 0.0)
         n, e, d = v.origin.ned_from_lla(lat, lon, alt_amsl)
         v.goto(n, e, None if msg.type_mask & 0b100 else d)
         return []
@@ -265,24 +270,20 @@ class MavlinkVehicle:
         home = self.vehicle.home.alt_m
         # COMMAND_LONG carries AMSL (MAVSDK sends home + relative); small values are
         # relative, as MAVProxy's "takeoff 3" sends them
-        if cmd.frame in (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT):
+        if _is_relative(cmd.frame):
             return alt
         return alt - home if home > 50.0 and alt > home - 50.0 else alt
 
     def _reposition(self, cmd: Command) -> Outcome:
         v, p = self.vehicle, cmd.params
-        if cmd.is_int:
-            lat, lon = p[4] / 1e7, p[5] / 1e7
-        else:
-            lat, lon = p[4], p[5]
-        if not (_finite(lat) and _finite(lon) and -90 <= lat <= 90 and -180 <= lon <= 180):
+        lat, lon = cmd.lat_deg, cmd.lon_deg
+        if not _valid_latlon(lat, lon):
             return Outcome(Result.DENIED, "target position invalid")
         if _finite(p[0]) and p[0] > 0:
             v.set_speed(p[0])
         d = None
         if _finite(p[6]):
-            rel = cmd.frame in (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
-            alt_amsl = p[6] + (v.home.alt_m if rel else 0.0)
+            alt_amsl = p[6] + (v.home.alt_m if _is_relative(cmd.frame) else 0.0)
             d = v.origin.ned_from_lla(lat, lon, alt_amsl)[2]
         n, e, _ = v.origin.ned_from_lla(lat, lon, v.origin.alt_m)
         return v.goto(n, e, d)
@@ -292,10 +293,8 @@ class MavlinkVehicle:
         if p[0] >= 0.5:
             lat, lon, alt = v.position_lla()
         else:
-            lat, lon = (p[4] / 1e7, p[5] / 1e7) if cmd.is_int else (p[4], p[5])
-            alt = p[6]
-            if not all(_finite(x) for x in (lat, lon, alt)) or not (-90 <= lat <= 90
-                                                                  and -180 <= lon <= 180):
+            lat, lon, alt = cmd.lat_deg, cmd.lon_deg, p[6]
+            if not (_valid_latlon(lat, lon) and _finite(alt)):
                 return Outcome(Result.DENIED, "home position invalid")
         v.set_home(Home(lat, lon, alt, v.home.heading_deg))
         return Outcome(Result.ACCEPTED)
@@ -313,7 +312,6 @@ class MavlinkVehicle:
             self.vehicle.say(f"Parameters saved to {self.params_path.name}")
             return Outcome(Result.ACCEPTED)
         if round(action) == 0:  # read
-            from amsim.params import load_toml
             try:
                 self.vehicle.set_params(load_toml(self.params_path, self.vehicle.params))
             except ParamsError as exc:
@@ -335,25 +333,14 @@ class MavlinkVehicle:
             msg = self.build(mid)
             if msg is not None:
                 out.extend(msg if isinstance(msg, list) else [msg])
-        reached = list(v.reached)
-        for ev in reached[self._reached_sent:]:
-            out.append(mission_item_reached_message(ev.seq))
-        self._reached_sent = len(reached)
-        if len(reached) == v.reached.maxlen:
-            v.reached.clear()
-            self._reached_sent = 0
-        events = list(v.events)
-        # events is a bounded deque: send only the ones not sent yet
-        new = events[-(len(events) - min(self._events_sent, len(events))):] if events else []
-        if self._events_sent >= len(events):
-            new = []
-        for ev in new:
+        # the vehicle's queues are outboxes: drain them (item reached before the
+        # "Mission complete" text that may follow it in the same update)
+        while v.reached:
+            out.append(mission_item_reached_message(v.reached.popleft().seq))
+        while v.events:
+            ev = v.events.popleft()
             out.append(M.MAVLink_statustext_message(_SEVERITY[ev.severity],
                                                     encode_text(ev.text, 50)))
-        self._events_sent = len(events)
-        if len(events) == v.events.maxlen:
-            v.events.clear()
-            self._events_sent = 0
         return out
 
     def _gcs_failsafe(self) -> None:
@@ -554,7 +541,3 @@ class MavlinkVehicle:
         return M.MAVLink_autopilot_version_message(
             CAPABILITIES, sw, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0x1209, 0x5A11,
             0x414D53494D000000 | self.system_id, [0] * 18)
-
-    def air_hover_speed(self) -> float:
-        """Hover rotor speed (rad/s), for tests and status displays."""
-        return float(air.hover_rotor_speed(self.vehicle._k["air"]))

@@ -4,7 +4,8 @@
 environment model and controller run (only that environment's actuators move, Table 1),
 what the current target is, and when a mode or mission item is done. It does no I/O:
 commands come in as method calls that return a :class:`Outcome`, events go out as
-:class:`StatusText` entries in :attr:`Vehicle.events`, and time is the vehicle's own sim
+:class:`StatusText` entries in the :attr:`Vehicle.events` outbox (drained by the MAVLink
+side; bounded, the oldest drop first if nobody drains it), and time is the vehicle's own sim
 time, advanced by :meth:`Vehicle.advance`.
 
 The unified state is the flying model's 16-vector (``amsim.physics.air``): NED position,
@@ -43,6 +44,11 @@ CONTROL_TICKS = 8  # physics steps per vehicle update: 400 Hz / 8 = 50 Hz
 NAV_WAYPOINT, NAV_LOITER_TIME, NAV_RETURN_TO_LAUNCH, NAV_LAND, NAV_TAKEOFF = 16, 19, 20, 21, 22
 NAV_DELAY, DO_SET_MODE, DO_JUMP, DO_CHANGE_SPEED = 93, 176, 177, 178
 FRAME_GLOBAL, FRAME_MISSION, FRAME_GLOBAL_REL, FRAME_GLOBAL_INT, FRAME_GLOBAL_REL_INT = 0, 2, 3, 5, 6
+
+
+def _environment_on(kind: SurfaceKind) -> Environment:
+    """The environment of a robot resting on a surface of ``kind``."""
+    return Environment.WATER if kind is SurfaceKind.WATER else Environment.GROUND
 
 
 class LandedState(IntEnum):
@@ -138,7 +144,7 @@ class Vehicle:
         self.x[5] = math.radians(home.heading_deg)
         kind, height_d = self.world.surface_at(0.0, 0.0)
         self.x[2] = height_d
-        self.env = Environment.WATER if kind is SurfaceKind.WATER else Environment.GROUND
+        self.env = _environment_on(kind)
         self.mode = Mode.SAIL if self.env is Environment.WATER else Mode.DRIVE
         self.landed_state = LandedState.ON_GROUND
         self.events: deque[StatusText] = deque(maxlen=200)
@@ -151,7 +157,6 @@ class Vehicle:
         self._jumps_left: dict[int, int] = {}
         self.speed_cap_m_s = math.inf
         self.actuators = np.zeros(8)
-        self.debug = np.zeros(fly_ctl.N_DEBUG)
         self.last_touchdown_speed_m_s = 0.0
         self._target = np.zeros(4)  # n, e, d, psi of the current goal
         self._ctrl_fly = np.zeros(fly_ctl.N_CTRL)
@@ -531,72 +536,75 @@ class Vehicle:
     def advance(self, ticks: int = CONTROL_TICKS) -> None:
         """Run ``ticks`` physics steps with the current commands, then update the modes."""
         dt = 1.0 / PHYSICS_RATE_HZ
-        k = self._k
-        kind, surf_d = self.surface
         if self.env is Environment.AIR:
-            nav = self.params.nav
-            target = fly_ctl.make_target(
-                self._target[0], self._target[1], self._target[2], self._target[3],
-                min(nav.fly_speed_m_s, self.speed_cap_m_s), nav.climb_speed_m_s)
-            if self.landed_state is LandedState.LANDING:
-                target[2] = surf_d + 1.0  # aim below the surface; contact stops it
-                target[5] = nav.land_speed_m_s
-            x, self._ctrl_fly, _, impact = closed_loop.run_fly(
-                self.x, target, self._ctrl_fly, self.world.wind_ned(self.time_s), k["fly"],
-                k["limits"], k["air"], dt, ticks, False, surf_d, self.armed)
-            self.x = x
-            cmd, _, self.debug = fly_ctl.control(x, target, self._ctrl_fly, k["fly"], k["limits"],
-                                                 k["air"], dt)
-            if not self.armed:
-                cmd[:] = 0.0
-            self.actuators = normalised(Environment.AIR, cmd, self.params)
-            if impact > 0.0:
-                self.last_touchdown_speed_m_s = impact
-            self.battery.drain(Environment.AIR, float(np.sum(cmd ** 2)) * self.params.air.b_N_s2,
-                               ticks * dt)
-            self._air_update(kind, surf_d, impact)
+            self._advance_air(ticks, dt)
         elif self.env is Environment.GROUND:
-            x3 = np.array([self.x[0], self.x[1], self.x[5]])
-            vmax = self.speed_cap_m_s if self.armed else 0.0
-            x3, self._ctrl_drive, _ = closed_loop.run_drive(
-                x3, drive_ctl.make_target(self._target[0], self._target[1], vmax),
-                self._ctrl_drive, k["drive"], k["limits"], k["ground"], dt, ticks, False)
-            wheels, _, _ = drive_ctl.control(x3, drive_ctl.make_target(
-                self._target[0], self._target[1], vmax), self._ctrl_drive, k["drive"],
-                k["limits"], k["ground"], dt)
-            u, r = ground.body_velocity(wheels[0], wheels[1], k["ground"])
-            self.x[0], self.x[1], self.x[5] = x3
-            self.x[2] = self.surface[1]
-            self.x[3:5] = 0.0
-            self.x[6:12] = 0.0
-            self.x[6], self.x[11] = u, r
-            self.x[12:16] = 0.0
-            self.actuators = normalised(Environment.GROUND, wheels, self.params)
-            self.battery.drain(Environment.GROUND, abs(u), ticks * dt)
-            self._surface_update()
+            self._advance_ground(ticks, dt)
         else:
-            x6 = np.array([self.x[0], self.x[1], self.x[5], self.x[6], self.x[7], self.x[11]])
-            tgt = sail_ctl.make_target(self._target[0], self._target[1],
-                                       self.speed_cap_m_s if self.armed else 0.0)
-            x6, self._ctrl_sail, _ = closed_loop.run_sail(
-                x6, tgt, self._ctrl_sail, self.world.water_disturbance(self.time_s),
-                k["sail"], k["limits"], k["water"], self.params.air.mass_kg,
-                self.params.air.Izz_kg_m2, dt, ticks, False)
-            pumps, _, _ = sail_ctl.control(x6, tgt, self._ctrl_sail, k["sail"], k["limits"],
-                                           k["water"], dt)
-            self.x[0], self.x[1], self.x[5] = x6[0], x6[1], x6[2]
-            self.x[6], self.x[7], self.x[11] = x6[3], x6[4], x6[5]
-            self.x[2] = self.surface[1]
-            self.x[3:5] = 0.0
-            self.x[8:11] = 0.0
-            self.x[12:16] = 0.0
-            self.actuators = normalised(Environment.WATER, pumps, self.params)
-            self.battery.drain(Environment.WATER, float(pumps.sum()), ticks * dt)
-            self._surface_update()
+            self._advance_water(ticks, dt)
         self.time_s += ticks * dt
         self._battery_failsafe()
         if self.mode is Mode.AUTO:
             self._mission_step()
+
+    def _advance_air(self, ticks: int, dt: float) -> None:
+        k, nav = self._k, self.params.nav
+        kind, surf_d = self.surface
+        target = fly_ctl.make_target(
+            self._target[0], self._target[1], self._target[2], self._target[3],
+            min(nav.fly_speed_m_s, self.speed_cap_m_s), nav.climb_speed_m_s)
+        if self.landed_state is LandedState.LANDING:
+            target[2] = surf_d + 1.0  # aim below the surface; contact stops it
+            target[5] = nav.land_speed_m_s
+        self.x, self._ctrl_fly, last, impact = closed_loop.run_fly(
+            self.x, target, self._ctrl_fly, self.world.wind_ned(self.time_s), k["fly"],
+            k["limits"], k["air"], dt, ticks, False, surf_d, self.armed)
+        cmd = last[0, 16:20]  # rotor commands of the last step (0 when disarmed)
+        self.actuators = normalised(Environment.AIR, cmd, self.params)
+        if impact > 0.0:
+            self.last_touchdown_speed_m_s = impact
+        self.battery.drain(Environment.AIR, float(np.sum(cmd ** 2)) * self.params.air.b_N_s2,
+                           ticks * dt)
+        self._air_update(kind, surf_d, impact)
+
+    def _advance_ground(self, ticks: int, dt: float) -> None:
+        k = self._k
+        x3 = np.array([self.x[0], self.x[1], self.x[5]])
+        vmax = self.speed_cap_m_s if self.armed else 0.0
+        x3, self._ctrl_drive, last = closed_loop.run_drive(
+            x3, drive_ctl.make_target(self._target[0], self._target[1], vmax),
+            self._ctrl_drive, k["drive"], k["limits"], k["ground"], dt, ticks, False)
+        wheels = last[0, 3:5]
+        u, r = ground.body_velocity(wheels[0], wheels[1], k["ground"])
+        self._settle_on_surface(x3[0], x3[1], x3[2])
+        self.x[6], self.x[11] = u, r
+        self.actuators = normalised(Environment.GROUND, wheels, self.params)
+        self.battery.drain(Environment.GROUND, abs(u), ticks * dt)
+        self._surface_update()
+
+    def _advance_water(self, ticks: int, dt: float) -> None:
+        k = self._k
+        x6 = np.array([self.x[0], self.x[1], self.x[5], self.x[6], self.x[7], self.x[11]])
+        tgt = sail_ctl.make_target(self._target[0], self._target[1],
+                                   self.speed_cap_m_s if self.armed else 0.0)
+        x6, self._ctrl_sail, last = closed_loop.run_sail(
+            x6, tgt, self._ctrl_sail, self.world.water_disturbance(self.time_s),
+            k["sail"], k["limits"], k["water"], self.params.air.mass_kg,
+            self.params.air.Izz_kg_m2, dt, ticks, False)
+        pumps = last[0, 6:8]
+        self._settle_on_surface(x6[0], x6[1], x6[2])
+        self.x[6], self.x[7], self.x[11] = x6[3], x6[4], x6[5]
+        self.actuators = normalised(Environment.WATER, pumps, self.params)
+        self.battery.drain(Environment.WATER, float(pumps.sum()), ticks * dt)
+        self._surface_update()
+
+    def _settle_on_surface(self, n_m: float, e_m: float, psi_rad: float) -> None:
+        """Put the state at (n, e, psi) on the surface, level, still, rotors stopped;
+        the caller then sets the planar velocities its model moves."""
+        self.x[0], self.x[1], self.x[5] = n_m, e_m, psi_rad
+        self.x[2] = self.surface[1]
+        self.x[3:5] = 0.0
+        self.x[6:16] = 0.0
 
     def _air_update(self, kind: SurfaceKind, surf_d: float, impact: float) -> None:
         nav = self.params.nav
@@ -617,7 +625,7 @@ class Vehicle:
 
     def _touchdown(self, kind: SurfaceKind) -> None:
         speed = self.last_touchdown_speed_m_s
-        self.env = Environment.WATER if kind is SurfaceKind.WATER else Environment.GROUND
+        self.env = _environment_on(kind)
         self.landed_state = LandedState.ON_GROUND
         self.x[3:5] = 0.0
         self.x[6:16] = 0.0
@@ -665,12 +673,6 @@ class Vehicle:
                 self.failsafe_action(int(action))
 
     # ----------------------------------------------------------------- telemetry
-    @property
-    def mav_type_name(self) -> str:
-        """QUADROTOR, GROUND_ROVER or SURFACE_BOAT (HEARTBEAT's MAV_TYPE follows env)."""
-        return {Environment.AIR: "QUADROTOR", Environment.GROUND: "GROUND_ROVER",
-                Environment.WATER: "SURFACE_BOAT"}[self.env]
-
     def position_lla(self) -> tuple[float, float, float]:
         """Latitude, longitude (deg), altitude AMSL (m)."""
         return self.origin.lla_from_ned(float(self.x[0]), float(self.x[1]), float(self.x[2]))
