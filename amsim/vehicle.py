@@ -210,6 +210,8 @@ class Vehicle:
         self._target = np.array([self.x[0], self.x[1], self.x[2], self.x[5]])
 
     def _set_mode(self, mode: Mode) -> None:
+        if mode not in (Mode.RTL, Mode.AUTO):
+            self._return_home = False  # a return (RTL mode or mission item) ends here
         if mode is not self.mode:
             self.mode = mode
             self.say(f"Mode {mode.name}")
@@ -265,7 +267,6 @@ class Vehicle:
             return self.return_to_launch()
         if mode is Mode.AUTO:
             return self.start_mission()
-        self._return_home = False
         self._set_mode(mode)
         self._hold_here()
         return ACCEPTED
@@ -615,8 +616,7 @@ class Vehicle:
             self.landed_state = LandedState.IN_AIR
             self.say("Takeoff complete")
             self._set_mode(Mode.FLY)
-        if (self.mode is Mode.RTL and self._return_home
-                and self.landed_state is not LandedState.LANDING
+        if (self._return_home and self.landed_state is not LandedState.LANDING
                 and self._home_dist_m() < nav.wp_radius_m):
             hn, he, _ = self.home_ned
             self._begin_land(hn, he)
@@ -634,19 +634,17 @@ class Vehicle:
         where = "water" if kind is SurfaceKind.WATER else "ground"
         self.say(f"Touchdown on {where} at {speed:.2f} m/s")
         self.last_touchdown_speed_m_s = 0.0
-        if self.mode is Mode.RTL:
-            self._return_home = False
-            self._set_mode(self._surface_mode())
-        elif self.mode is not Mode.AUTO:
+        self._return_home = False
+        if self.mode is not Mode.AUTO:
             self._set_mode(self._surface_mode())
         self._hold_here()
 
     def _surface_update(self) -> None:
-        if (self.mode is Mode.RTL and self._return_home
-                and self._home_dist_m() < self.params.nav.wp_radius_m):
+        if self._return_home and self._home_dist_m() < self.params.nav.wp_radius_m:
             self._return_home = False
             self.say("Home reached")
-            self._set_mode(Mode.HOLD)
+            if self.mode is Mode.RTL:
+                self._set_mode(Mode.HOLD)
             self._hold_here()
 
     def failsafe_action(self, action: int) -> None:
