@@ -66,7 +66,7 @@ def paper(csv_dir: Path | None, rrd_path: Path | None, params_path: Path | None,
 @click.option("--speedup", type=click.FloatRange(min=0.0), default=1.0, show_default=True,
               help="sim time per wall time (0 = as fast as the machine allows)")
 @click.option("--params", "params_path", type=click.Path(dir_okay=False, path_type=Path),
-              help="TOML parameter file: loaded at start, written by MAV_CMD_PREFLIGHT_STORAGE")
+              help="TOML parameter file: loaded at start if it exists; MAV_CMD_PREFLIGHT_STORAGE writes it")
 @click.option("--duration", type=click.FloatRange(min=0.0), default=None,
               help="stop after this many seconds of sim time")
 def run(outs: tuple[str, ...], tcp: str, sysid: int, home_text: str, speedup: float,

@@ -91,14 +91,14 @@ def bench_sitl() -> None:
         gcs.bind(("127.0.0.1", 0))
         gcs.setblocking(False)
         port = gcs.getsockname()[1]
-        sitl = Sitl(SitlConfig(urls=[f"udpout:127.0.0.1:{port}"], speedup=0.0, duration_s=2.0))
-        sitl.run()  # warm up
-        sitl = Sitl(SitlConfig(urls=[f"udpout:127.0.0.1:{port}"], speedup=0.0, duration_s=100.0))
-        sitl.vehicle.arm()
-        sitl.vehicle.takeoff(2.0)
-        t0 = time.perf_counter()
-        sitl.run()
-        wall = time.perf_counter() - t0
+        for duration_s in (2.0, 100.0):  # the first run loads the compiled flying code
+            sitl = Sitl(SitlConfig(urls=[f"udpout:127.0.0.1:{port}"], speedup=0.0,
+                                   duration_s=duration_s))
+            sitl.vehicle.arm()
+            sitl.vehicle.takeoff(2.0)
+            t0 = time.perf_counter()
+            sitl.run()
+            wall = time.perf_counter() - t0
     rate = sitl.vehicle.time_s / wall
     ok = "ok" if rate >= 100 else "BELOW GOAL"
     print(f"sitl   {rate:10.0f}x real time flying, default telemetry to one UDP GCS "
