@@ -62,6 +62,10 @@ class Sitl:
         """One control period: physics, telemetry, links."""
         self.vehicle.advance(CONTROL_TICKS)
         self._send(self.mav.tick())
+        self.serve_links()
+
+    def serve_links(self) -> None:
+        """Read every link and answer what came in."""
         for _peer, msg in self.links.poll_all():
             self.messages_in += 1
             try:
@@ -79,9 +83,12 @@ class Sitl:
             self.links.broadcast(self.codec.encode_all(msgs))
             self.messages_out += len(msgs)
 
-    def run(self, sleep: Callable[[float], None] = time.sleep,
-            clock: Callable[[], float] = time.monotonic) -> None:
-        """Loop until stopped (or ``duration_s`` of sim time has passed)."""
+    def run(self, clock: Callable[[], float] = time.monotonic) -> None:
+        """Loop until stopped (or ``duration_s`` of sim time has passed).
+
+        While sim time is ahead of the wall clock the loop waits on the links and answers
+        at once, so a command is acknowledged in well under a control period.
+        """
         speedup = self.config.speedup
         t0_wall = clock()
         t0_sim = self.vehicle.time_s
@@ -90,13 +97,18 @@ class Sitl:
                 if self.config.duration_s is not None and self.vehicle.time_s >= self.config.duration_s:
                     break
                 self.step()
-                if speedup > 0:
+                if speedup <= 0:
+                    continue
+                ahead = 0.0
+                while not self.stop_requested:
                     ahead = (self.vehicle.time_s - t0_sim) / speedup - (clock() - t0_wall)
-                    if ahead > 0:
-                        sleep(min(ahead, 0.05))
-                    elif ahead < -1.0:
-                        # far behind (machine too slow): re-anchor instead of bursting
-                        t0_wall, t0_sim = clock(), self.vehicle.time_s
+                    if ahead <= 0:
+                        break
+                    if self.links.wait(min(ahead, 0.05)):
+                        self.serve_links()
+                if ahead < -1.0:
+                    # far behind (machine too slow): re-anchor instead of bursting
+                    t0_wall, t0_sim = clock(), self.vehicle.time_s
         finally:
             self.links.close()
 

@@ -17,7 +17,9 @@ from __future__ import annotations
 import errno
 import ipaddress
 import os
+import select
 import socket
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Protocol
@@ -143,6 +145,10 @@ class Link(Protocol):
         """One line for the start-up banner."""
         ...
 
+    def sockets(self) -> list[socket.socket]:
+        """Sockets to watch for input (for :meth:`LinkSet.wait`)."""
+        ...
+
     def close(self) -> None:
         """Release the sockets."""
         ...
@@ -207,6 +213,10 @@ class _UdpBase:
             pass  # lossy link: a full buffer or an absent listener drops the datagram
         except OSError:
             pass  # e.g. network unreachable; UDP telemetry is best effort
+
+    def sockets(self) -> list[socket.socket]:
+        """The socket to watch for input."""
+        return [] if self._sock is None else [self._sock]
 
     def send_to(self, peer_id: PeerId, data: bytes) -> bool:
         """Send to one peer that has sent to this link."""
@@ -369,6 +379,11 @@ class TcpServer:
         """Connected clients."""
         return list(self._clients)
 
+    def sockets(self) -> list[socket.socket]:
+        """The listening socket and every client's."""
+        listening = [] if self._sock is None else [self._sock]
+        return listening + [c.sock for c in self._clients.values()]
+
     def poll(self) -> list[tuple[PeerId, MAVLinkMessage]]:
         """Accept new clients, read from all, flush pending output."""
         self._accept()
@@ -510,6 +525,15 @@ class LinkSet:
         for link in self._links:
             out.extend(link.poll())
         return out
+
+    def wait(self, timeout_s: float) -> bool:
+        """Block until any link has input or ``timeout_s`` passes; True if input came."""
+        socks = [s for link in self._links for s in link.sockets()]
+        if not socks:
+            time.sleep(max(timeout_s, 0.0))
+            return False
+        ready, _, _ = select.select(socks, [], [], max(timeout_s, 0.0))
+        return bool(ready)
 
     def broadcast(self, data: bytes) -> None:
         """Send ``data`` to every peer of every link."""
