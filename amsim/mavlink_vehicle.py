@@ -21,7 +21,13 @@ from amsim.actuators import Environment, pwm_us
 from amsim.geo import Home
 from amsim.mavlink import modes
 from amsim.mavlink.commands import Command, CommandDedup, command_ack
-from amsim.mavlink.dialect import MAVLinkMessage, encode_text, mavlink
+from amsim.mavlink.dialect import (
+    MSG_ID_PROTOCOL_VERSION,
+    MAVLinkMessage,
+    ProtocolVersionMessage,
+    encode_text,
+    mavlink,
+)
 from amsim.mavlink.mission_items import MissionItem
 from amsim.mavlink.mission_protocol import MissionServer, mission_item_reached_message
 from amsim.mavlink.modes import Mode
@@ -244,6 +250,11 @@ class MavlinkVehicle:
         if c == M.MAV_CMD_DO_SET_MISSION_CURRENT:
             return v.set_mission_current(int(p[0])) if _finite(p[0]) else Outcome(Result.DENIED)
         if c == M.MAV_CMD_REQUEST_MESSAGE:
+            if _finite(p[0]) and int(p[0]) == M.MAVLINK_MSG_ID_AVAILABLE_MODES:
+                index = int(p[1]) if _finite(p[1]) else 0  # param2: mode index, 0 = all
+                found = modes.available_modes_messages(index)
+                extra.extend(found)
+                return Outcome(Result.ACCEPTED if found else Result.DENIED)
             msg = self.build(int(p[0])) if _finite(p[0]) else None
             if msg is None:
                 return Outcome(Result.UNSUPPORTED if _finite(p[0]) else Result.DENIED)
@@ -258,6 +269,9 @@ class MavlinkVehicle:
             return Outcome(Result.ACCEPTED)
         if c == M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             extra.append(self._autopilot_version())
+            return Outcome(Result.ACCEPTED)
+        if c == M.MAV_CMD_REQUEST_PROTOCOL_VERSION:
+            extra.append(self._protocol_version())
             return Outcome(Result.ACCEPTED)
         if c == M.MAV_CMD_PREFLIGHT_STORAGE:
             return self._storage(p[0])
@@ -384,6 +398,7 @@ class MavlinkVehicle:
             M.MAVLINK_MSG_ID_SYSTEM_TIME: self._system_time,
             M.MAVLINK_MSG_ID_CURRENT_MODE: lambda: modes.current_mode_message(self.vehicle.mode),
             M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self._autopilot_version,
+            MSG_ID_PROTOCOL_VERSION: self._protocol_version,
             M.MAVLINK_MSG_ID_AVAILABLE_MODES: modes.available_modes_messages,
             M.MAVLINK_MSG_ID_AVAILABLE_MODES_MONITOR:
                 lambda: modes.available_modes_monitor_message(self._modes_seq),
@@ -534,6 +549,10 @@ class MavlinkVehicle:
 
     def _system_time(self) -> MAVLinkMessage:
         return M.MAVLink_system_time_message(int(time.time() * 1e6), self._boot_ms)
+
+    def _protocol_version(self) -> MAVLinkMessage:
+        # MAVLink 2 only (version 200); hashes unknown (zeros), as the spec allows
+        return ProtocolVersionMessage(200, 200, 200, [0] * 8, [0] * 8)
 
     def _autopilot_version(self) -> MAVLinkMessage:
         major, minor, patch = (int(x) for x in __version__.split(".")[:3])

@@ -79,6 +79,7 @@ def main() -> None:
         print(f"{name:6} {chunked:10.0f}x real time (8-step chunks, 50 Hz telemetry)  "
               f"{bulk:10.0f}x (10 s chunks)   goal {goals[name]:.0f}x: {ok}")
     bench_sitl()
+    bench_mavlink()
 
 
 def bench_sitl() -> None:
@@ -103,6 +104,81 @@ def bench_sitl() -> None:
     ok = "ok" if rate >= 100 else "BELOW GOAL"
     print(f"sitl   {rate:10.0f}x real time flying, default telemetry to one UDP GCS "
           f"({sitl.messages_out / wall:.0f} msgs/s)   goal 100x: {ok}")
+
+
+def bench_mavlink() -> None:
+    """COMMAND_LONG -> COMMAND_ACK round trip and a 1000-item mission upload/download, over
+    TCP on loopback against a real ``amsim run`` at 1x (pymavlink as the GCS)."""
+    import os
+    import socket
+    import statistics
+    import subprocess
+    import sys
+
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink import mavutil
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    proc = subprocess.Popen([sys.executable, "-m", "amsim.cli", "run", "--tcp", f"127.0.0.1:{port}",
+                             "--out", "udpout:127.0.0.1:9", "--speedup", "1"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        for _ in range(200):
+            try:
+                conn = mavutil.mavlink_connection(f"tcp:127.0.0.1:{port}", source_system=250,
+                                                  source_component=190, retries=0)
+                break
+            except OSError:
+                time.sleep(0.1)
+        conn.wait_heartbeat(timeout=30)
+        M = conn.mav
+        lat_ms = []
+        for _ in range(300):
+            t0 = time.perf_counter()
+            M.command_long_send(1, 1, 512, 0, 1, 0, 0, 0, 0, 0, 0)  # REQUEST_MESSAGE SYS_STATUS
+            while True:
+                m = conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=2)
+                if m is None or m.command == 512:
+                    break
+            lat_ms.append((time.perf_counter() - t0) * 1000)
+        lat_ms.sort()
+        p50, p99 = statistics.median(lat_ms), lat_ms[int(0.99 * len(lat_ms)) - 1]
+        ok = "ok" if p99 < 5.0 else "BELOW GOAL"
+        print(f"ack    COMMAND_LONG->COMMAND_ACK p50 {p50:.2f} ms, p99 {p99:.2f} ms at 1x "
+              f"(300 commands, TCP)   goal p99 < 5 ms: {ok}")
+        n = 1000
+        t0 = time.perf_counter()
+        M.mission_count_send(1, 1, n, 0)
+        while True:
+            m = conn.recv_match(type=["MISSION_REQUEST_INT", "MISSION_ACK"], blocking=True,
+                                timeout=5)
+            if m is None or m.get_type() == "MISSION_ACK":
+                break
+            M.mission_item_int_send(1, 1, m.seq, 3, 16, int(m.seq == 0), 1, 0, 0.5, 0, 0,
+                                    473977420 + m.seq, 85455940, 2.0, 0)
+        up = n / (time.perf_counter() - t0)
+        result = "accepted" if m is not None and m.type == 0 else "FAILED"
+        t0 = time.perf_counter()
+        M.mission_request_list_send(1, 1, 0)
+        conn.recv_match(type="MISSION_COUNT", blocking=True, timeout=5)
+        for seq in range(n):
+            M.mission_request_int_send(1, 1, seq, 0)
+            conn.recv_match(type="MISSION_ITEM_INT", blocking=True, timeout=5)
+        down = n / (time.perf_counter() - t0)
+        ok = "ok" if up > 1000 else "BELOW GOAL"
+        print(f"mission upload {up:.0f} items/s ({result}), download {down:.0f} items/s, "
+              f"1000 items, TCP, one item in flight   goal upload > 1000/s: {ok}")
+        t0 = time.perf_counter()
+        count = 0
+        while time.perf_counter() - t0 < 5.0:
+            if conn.recv_match(blocking=True, timeout=1) is not None:
+                count += 1
+        print(f"telemetry {count / 5.0:.0f} messages/s received at 1x with the default rates")
+    finally:
+        proc.terminate()
+        proc.wait(timeout=5)
 
 
 if __name__ == "__main__":

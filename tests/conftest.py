@@ -14,6 +14,9 @@ from pathlib import Path
 
 import pytest
 
+# pymavlink's mavutil picks its dialect module at import: MAVLink 2 (v20), like the vehicle
+os.environ.setdefault("MAVLINK20", "1")
+
 ROOT = Path(__file__).resolve().parent.parent
 
 

@@ -19,10 +19,59 @@ from collections.abc import Iterable
 
 from pymavlink.dialects.v20 import all as mavlink
 
-__all__ = ["Codec", "MAVLinkMessage", "encode_text", "mavlink", "roundtrip"]
+__all__ = ["Codec", "MAVLinkMessage", "ProtocolVersionMessage", "encode_text", "mavlink",
+           "roundtrip"]
 
 MAVLinkMessage = mavlink.MAVLink_message
 """Base class of every decoded or built message."""
+
+MSG_ID_PROTOCOL_VERSION = 300
+
+
+class ProtocolVersionMessage(mavlink.MAVLink_message):
+    """PROTOCOL_VERSION (300) of minimal.xml, which pymavlink 2.4.50's ``all`` dialect lacks.
+
+    Laid out as the generated classes are (22-byte payload, CRC extra 217, as in the
+    MAVLink C headers) and registered in the dialect's ``mavlink_map`` so it also parses.
+    """
+
+    id = MSG_ID_PROTOCOL_VERSION
+    msgname = "PROTOCOL_VERSION"
+    fieldnames = ("version", "min_version", "max_version", "spec_version_hash",
+                  "library_version_hash")
+    ordered_fieldnames = fieldnames
+    fieldtypes = ("uint16_t", "uint16_t", "uint16_t", "uint8_t", "uint8_t")
+    fielddisplays_by_name: dict[str, str] = {}  # noqa: RUF012 (pymavlink's class layout)
+    fieldenums_by_name: dict[str, str] = {}  # noqa: RUF012
+    fieldunits_by_name: dict[str, str] = {}  # noqa: RUF012
+    native_format = bytearray(b"<HHHBB")
+    orders = (0, 1, 2, 3, 4)
+    lengths = (1, 1, 1, 8, 8)
+    array_lengths = (0, 0, 0, 8, 8)
+    crc_extra = 217
+    unpacker = struct.Struct("<HHH8B8B")
+    instance_field = None
+    instance_offset = -1
+
+    def __init__(self, version: int, min_version: int, max_version: int,
+                 spec_version_hash: Iterable[int], library_version_hash: Iterable[int]) -> None:
+        mavlink.MAVLink_message.__init__(self, self.id, self.msgname)
+        self._fieldnames = self.fieldnames
+        self._instance_field = None
+        self._instance_offset = -1
+        self.version = version
+        self.min_version = min_version
+        self.max_version = max_version
+        self.spec_version_hash = list(spec_version_hash)
+        self.library_version_hash = list(library_version_hash)
+
+    def pack(self, mav: mavlink.MAVLink, force_mavlink1: bool = False) -> bytes:
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(
+            self.version, self.min_version, self.max_version, *self.spec_version_hash,
+            *self.library_version_hash), force_mavlink1=force_mavlink1)
+
+
+mavlink.mavlink_map.setdefault(MSG_ID_PROTOCOL_VERSION, ProtocolVersionMessage)
 
 _PREFIX_REASON = "Bad prefix"
 _PARSE_ERRORS = (mavlink.MAVError, struct.error, ValueError, TypeError, IndexError)
