@@ -429,6 +429,9 @@ class MavlinkVehicle:
         if v.battery.remaining_pct <= v.params.failsafe.batt_crit_pct:
             health &= ~M.MAV_SYS_STATUS_SENSOR_BATTERY
         b = v.battery
+        # the geofence health bit means "not breached" (as ArduPilot sets it; MAVProxy
+        # announces a breach when it is clear): fences are stored, not yet enforced
+        health |= M.MAV_SYS_STATUS_GEOFENCE
         return M.MAVLink_sys_status_message(
             SENSORS, SENSORS, health, 150, int(b.voltage_v * 1000), int(b.current_a * 100),
             int(b.remaining_pct), 0, 0, 0, 0, 0, 0)

@@ -120,6 +120,8 @@ def test_mavproxy_tcp_mode_names_mission_roundtrip_and_run(sitl10, tmp_path):
         mp.wait_for("DO_SET_MODE: ACCEPTED", start=mark)
         mp.wait_for("AUTO>", start=mark)
         mp.wait_for("Mission complete", timeout=MISSION_TIMEOUT_S, start=mark)
+        # SYS_STATUS reports the geofence as not breached: MAVProxy must not cry breach
+        assert "fence breach" not in mp.output
     finally:
         mp.close()
 
