@@ -71,7 +71,10 @@ def default_intervals(params) -> dict[int, float]:
                          M.MAVLINK_MSG_ID_VFR_HUD, M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW)),
         (sr.gps_hz, (M.MAVLINK_MSG_ID_GPS_RAW_INT,)),
     )
-    out = {M.MAVLINK_MSG_ID_HEARTBEAT: 1.0, M.MAVLINK_MSG_ID_HOME_POSITION: 2.0}
+    # AVAILABLE_MODES_MONITOR at a low rate, as the standard-modes protocol asks: its seq
+    # tells a GCS when to re-read AVAILABLE_MODES
+    out = {M.MAVLINK_MSG_ID_HEARTBEAT: 1.0, M.MAVLINK_MSG_ID_HOME_POSITION: 2.0,
+           M.MAVLINK_MSG_ID_AVAILABLE_MODES_MONITOR: 5.0}
     for rate_hz, ids in groups:
         if rate_hz > 0:
             out.update(dict.fromkeys(ids, 1.0 / rate_hz))

@@ -85,3 +85,20 @@ def test_several_ground_stations_at_once(sitl):
     wait_for(tcp_a, "HEARTBEAT",
              lambda m: m.get_srcSystem() == 1 and not m.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED)
     assert command(tcp_b, 31999) == M.MAV_RESULT_UNSUPPORTED
+
+
+def test_timesync_and_mission_set_current(sitl):
+    from pymavlink import mavwp
+
+    from tests.test_sitl import ROOT, _upload
+
+    conn = connect(sitl.tcp_url)
+    conn.mav.timesync_send(0, 123456789)
+    ts = wait_for(conn, "TIMESYNC", lambda m: m.ts1 == 123456789)
+    assert ts.tc1 > 0
+    loader = mavwp.MAVWPLoader()
+    loader.load(str(ROOT / "missions" / "ground_hop.waypoints"))
+    assert _upload(conn, [loader.wp(i) for i in range(loader.count())]) == M.MAV_MISSION_ACCEPTED
+    conn.mav.mission_set_current_send(1, 1, 3)
+    assert wait_for(conn, "MISSION_CURRENT", lambda m: m.seq == 3).total == loader.count()
+    assert command(conn, M.MAV_CMD_DO_SET_MISSION_CURRENT, 9) == M.MAV_RESULT_DENIED

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import signal
 import subprocess
@@ -219,3 +220,91 @@ def test_two_vehicles_side_by_side():
     finally:
         stop_sitl(a)
         stop_sitl(b)
+
+
+def _drain(conn) -> None:
+    """Drop what is already queued on ``conn``."""
+    while conn.recv_match(blocking=False) is not None:
+        pass
+
+
+def _boot_times_ms(conn, kind: str, span_ms: int) -> list[int]:
+    """time_boot_ms of every ``kind`` received over ``span_ms`` of the vehicle's time."""
+    first = wait_for(conn, kind).time_boot_ms
+    times = [first]
+    while times[-1] - first < span_ms:
+        times.append(wait_for(conn, kind).time_boot_ms)
+    return times
+
+
+def test_message_rates_change_on_request(sitl):
+    conn = connect(sitl.tcp_url)
+    # SET_MESSAGE_INTERVAL: ATTITUDE at 5 Hz, counted on the vehicle's clock
+    assert command(conn, M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, 200000) == \
+        M.MAV_RESULT_ACCEPTED
+    wait_for(conn, "HEARTBEAT")  # the change is in force from here on
+    _drain(conn)
+    times = _boot_times_ms(conn, "ATTITUDE", 4000)
+    gaps = [b - a for a, b in itertools.pairwise(times)]
+    assert all(180 <= g <= 220 for g in gaps[1:]), gaps
+    assert command(conn, M.MAV_CMD_GET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE) == \
+        M.MAV_RESULT_ACCEPTED
+    assert wait_for(conn, "MESSAGE_INTERVAL").interval_us == 200000
+    # -1 stops it
+    assert command(conn, M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, -1) == \
+        M.MAV_RESULT_ACCEPTED
+    wait_for(conn, "HEARTBEAT")
+    _drain(conn)
+    t_end = wait_for(conn, "SYSTEM_TIME").time_boot_ms + 2000
+    while wait_for(conn, "SYSTEM_TIME").time_boot_ms < t_end:
+        assert conn.recv_match(type="ATTITUDE", blocking=False) is None
+    # REQUEST_DATA_STREAM: EXTRA1 (ATTITUDE) back on at 2 Hz
+    conn.mav.request_data_stream_send(1, 1, M.MAV_DATA_STREAM_EXTRA1, 2, 1)
+    wait_for(conn, "ATTITUDE")
+    times = _boot_times_ms(conn, "ATTITUDE", 3000)
+    assert all(450 <= b - a <= 550 for a, b in itertools.pairwise(times[1:]))
+
+
+def test_standard_mode_reposition_and_position_target(sitl):
+    conn = connect(sitl.tcp_url)
+    assert command(conn, M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
+    assert command(conn, M.MAV_CMD_DO_SET_STANDARD_MODE, M.MAV_STANDARD_MODE_TAKEOFF) == \
+        M.MAV_RESULT_ACCEPTED
+    wait_for(conn, "HEARTBEAT", lambda m: m.custom_mode == custom_mode(3, 0))  # then FLY
+    cur = wait_for(conn, "CURRENT_MODE", lambda m: m.standard_mode == M.MAV_STANDARD_MODE_POSITION_HOLD)
+    assert cur.custom_mode == custom_mode(3, 0)
+    assert command(conn, M.MAV_CMD_DO_SET_STANDARD_MODE, M.MAV_STANDARD_MODE_ORBIT) == \
+        M.MAV_RESULT_DENIED  # not offered
+    home = wait_for(conn, "HOME_POSITION")
+    # DO_REPOSITION as COMMAND_INT: 3 m north of home at 2 m relative
+    conn.mav.command_int_send(1, 1, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                              M.MAV_CMD_DO_REPOSITION, 0, 0, -1, 0, 0, math.nan,
+                              home.latitude + 270, home.longitude, 2.0)  # ~3 m north
+    assert wait_for(conn, "COMMAND_ACK", lambda m: m.command == M.MAV_CMD_DO_REPOSITION).result == \
+        M.MAV_RESULT_ACCEPTED
+    wait_for(conn, "LOCAL_POSITION_NED", lambda m: abs(m.x - 3.0) < 0.2 and abs(m.y) < 0.2
+             and abs(m.z + 2.0) < 0.2)
+    # SET_POSITION_TARGET_LOCAL_NED: 1 m east, 3 m up
+    conn.mav.set_position_target_local_ned_send(0, 1, 1, M.MAV_FRAME_LOCAL_NED, 0b110111111000,
+                                                3.0, 1.0, -3.0, 0, 0, 0, 0, 0, 0, 0, 0)
+    wait_for(conn, "LOCAL_POSITION_NED", lambda m: abs(m.y - 1.0) < 0.2 and abs(m.z + 3.0) < 0.2)
+
+
+def test_params_file_loaded_and_saved(tmp_path):
+    params = tmp_path / "vehicle.toml"
+    params.write_text("[fly]\nK_pz = 3.5\n")
+    s = start_sitl("--params", str(params))
+    try:
+        conn = connect(s.tcp_url)
+        conn.mav.param_request_read_send(1, 1, b"FLY_KP_Z", -1)
+        assert wait_for(conn, "PARAM_VALUE", lambda m: m.param_id == "FLY_KP_Z").param_value == \
+            pytest.approx(3.5)
+        conn.mav.param_set_send(1, 1, b"DRV_KP_R", 1.5, M.MAV_PARAM_TYPE_REAL32)
+        wait_for(conn, "PARAM_VALUE", lambda m: m.param_id == "DRV_KP_R")
+        assert command(conn, M.MAV_CMD_PREFLIGHT_STORAGE, 1) == M.MAV_RESULT_ACCEPTED
+    finally:
+        stop_sitl(s)
+    from amsim.params import load_toml
+    saved = load_toml(params)
+    assert saved.fly.K_pz == pytest.approx(3.5) and saved.drive.K_pr == pytest.approx(1.5)
+    assert not list(tmp_path.glob("*.part"))
