@@ -3,9 +3,10 @@ PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
+BENCH_STAMP := $(VENV)/.installed-bench-stamp
 OUT    ?= out
 
-.PHONY: demo test bench lint clean
+.PHONY: demo test soak bench bench-long lint clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -13,8 +14,22 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
+# The headline mission end to end: a real amsim process, the mission uploaded by amgcs over
+# MAVLink, armed, AUTO, followed to the end; a Rerun recording, a .tlog and a per-leg summary.
+DEMO_SPEEDUP ?= 20
+DEMO_PORT    ?= 14590
+DEMO_MISSION ?= missions/fly_sail_drive.plan
+
 demo: $(STAMP)
+	@mkdir -p $(OUT)
 	$(VENV)/bin/amsim paper --csv $(OUT)/paper --rrd $(OUT)/paper.rrd
+	@echo "amsim run --speedup $(DEMO_SPEEDUP) (log in $(OUT)/demo-amsim.log); amgcs fly $(DEMO_MISSION)"
+	@$(VENV)/bin/amsim run --speedup $(DEMO_SPEEDUP) --tcp off \
+	    --out udpout:127.0.0.1:$(DEMO_PORT) > $(OUT)/demo-amsim.log 2>&1 & pid=$$!; \
+	  trap 'kill $$pid 2>/dev/null; wait $$pid 2>/dev/null' EXIT; \
+	  $(VENV)/bin/amgcs --connect udpin:127.0.0.1:$(DEMO_PORT) --timeout 60 \
+	    fly $(DEMO_MISSION) --save $(OUT)/demo.rrd --tlog $(OUT)/demo.tlog
+	@echo "recordings: $(OUT)/demo.rrd (rerun $(OUT)/demo.rrd), $(OUT)/paper.rrd; telemetry log $(OUT)/demo.tlog"
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
@@ -22,8 +37,20 @@ lint: $(STAMP)
 test: $(STAMP) lint
 	$(VENV)/bin/pytest -q
 
-bench: $(STAMP)
+# an hour of sim time at 50x with a looping mission (AMSIM_SOAK_SIM_S to change it)
+soak: $(STAMP)
+	$(VENV)/bin/pytest -q -s -m soak tests/test_soak.py
+
+$(BENCH_STAMP): $(STAMP) pyproject.toml
+	$(PY) -m pip install --quiet -e '.[test,bench]'
+	touch $(BENCH_STAMP)
+
+# figures kept in benchmarks/RESULTS.md; --speedup 1 drift over 60 s (bench-long: 10 min)
+bench: $(BENCH_STAMP)
 	$(PY) benchmarks/run.py
+
+bench-long: $(BENCH_STAMP)
+	SPEEDUP_DRIFT_S=600 $(PY) benchmarks/run.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache .ruff_cache

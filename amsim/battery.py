@@ -4,8 +4,9 @@ driving, 20 min sailing.
 
 Current is calibrated from those lives: 10.4 Ah / (10 min) = 62.4 A hovering,
 10.4 Ah / (20 min) = 31.2 A driving or sailing at full effort, scaled by the load
-(thrust over hover thrust in the air, speed over the speed limit on the ground, pump
-thrust over its maximum on water) with an avionics base load of 0.3 A. Voltage follows a
+(thrust over hover thrust in the air, speed over Table 4's 2 m/s speed limit on the
+ground, total pump thrust over Table 4's 2 N surge force limit on water — what the sailing
+controller asks at cruise, eq. 47) with an avionics base load of 0.3 A. Voltage follows a
 3S LiPo discharge curve from 12.6 V (full) to 9.9 V (empty) under load.
 """
 
@@ -17,7 +18,7 @@ CAPACITY_AH = 2 * 5.2
 BASE_A = 0.3
 _FULL_LOAD_A = {Environment.AIR: 62.4, Environment.GROUND: 31.2, Environment.WATER: 31.2}
 _HOVER_N = 3.9 * 9.8
-_LOAD_SCALE = {Environment.AIR: _HOVER_N, Environment.GROUND: 2.0, Environment.WATER: 4.0}
+_LOAD_SCALE = {Environment.AIR: _HOVER_N, Environment.GROUND: 2.0, Environment.WATER: 2.0}
 # 3S LiPo open-circuit voltage at remaining fraction 0, 0.1, ..., 1.0
 _CURVE_V = (9.9, 10.8, 11.1, 11.25, 11.4, 11.5, 11.6, 11.75, 11.95, 12.2, 12.6)
 

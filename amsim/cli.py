@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import time
 from pathlib import Path
 
 import click
@@ -69,12 +70,20 @@ def paper(csv_dir: Path | None, rrd_path: Path | None, params_path: Path | None,
               help="TOML parameter file: loaded at start if it exists; MAV_CMD_PREFLIGHT_STORAGE writes it")
 @click.option("--duration", type=click.FloatRange(min=0.0), default=None,
               help="stop after this many seconds of sim time")
+@click.option("--world", "world_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="world file, TOML or JSON (docs/world.md); default: a lake east of the default home")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="seed of the world's wind gusts and waves and of the sensor noise (same seed, same run)")
+@click.option("--perfect-sensors", is_flag=True, default=False,
+              help="noise-free sensors; the estimate is the true state (the paper's assumption)")
 def run(outs: tuple[str, ...], tcp: str, sysid: int, home_text: str, speedup: float,
-        params_path: Path | None, duration: float | None) -> None:
+        params_path: Path | None, duration: float | None, world_path: Path | None,
+        seed: int, perfect_sensors: bool) -> None:
     """Run the vehicle as a MAVLink SITL (starts on the ground, disarmed, in DRIVE)."""
     from amsim.geo import Home
     from amsim.mavlink.links import LinkError
     from amsim.sitl import Sitl, SitlConfig, install_signal_handlers
+    from amsim.world import WorldError
 
     try:
         home = Home.parse(home_text)
@@ -87,18 +96,21 @@ def run(outs: tuple[str, ...], tcp: str, sysid: int, home_text: str, speedup: fl
     if tcp.lower() != "off":
         urls.append(f"tcpin:{tcp}")
     config = SitlConfig(urls=urls, system_id=sysid, home=home, speedup=speedup, params=params,
-                        params_path=params_path, duration_s=duration)
+                        params_path=params_path, duration_s=duration, world_path=world_path,
+                        seed=seed, perfect_sensors=perfect_sensors)
     try:
         sitl = Sitl(config)
-    except LinkError as exc:
+    except (LinkError, WorldError) as exc:
         raise click.ClickException(str(exc)) from None
     for line in sitl.describe():
         click.echo(f"amsim: {line}")
     click.echo(f"amsim: system {sysid}, home {home.lat_deg:.6f},{home.lon_deg:.6f},"
                f"{home.alt_m:.1f} m, speedup {speedup:g}", err=False)
+    click.echo(f"amsim: {sitl.vehicle.world.describe()}")
     install_signal_handlers(sitl)
+    started = time.monotonic()
     sitl.run()
-    click.echo("amsim: stopped")
+    click.echo(f"amsim: stopped: {sitl.summary(time.monotonic() - started)}")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -32,13 +32,24 @@ def run_fly(x, target, ctrl, wind_ned, k, lim, ap, dt, n, record, floor_d=np.inf
     through it (contact zeroes the velocity into the surface and levels the body).
     Disarmed, the rotors are commanded to 0. Returns ``(x, ctrl, hist, touchdown_speed)``
     where ``touchdown_speed`` is the largest downward speed at contact (m/s, 0 if none).
+    The controller sees the true state (the paper's assumption); see :func:`run_fly_estimated`.
     """
+    return run_fly_estimated(x, target, ctrl, wind_ned, k, lim, ap, dt, n, record, floor_d, armed,
+                             np.zeros(air.N_STATE))
+
+
+@njit(cache=True)
+def run_fly_estimated(x, target, ctrl, wind_ned, k, lim, ap, dt, n, record, floor_d, armed,
+                      x_err):
+    """:func:`run_fly` with the controller seeing ``x + x_err``: the estimator's error
+    (estimate minus truth, 16), held over the chunk as the vehicle's estimator runs at the
+    vehicle update rate."""
     hist = np.empty((n if record else 1, FLY_COLUMNS))
     u = np.zeros(air.N_INPUT)
     u[4:7] = wind_ned
     impact = 0.0
     for i in range(n):
-        cmd, ctrl, dbg = fly_ctl.control(x, target, ctrl, k, lim, ap, dt)
+        cmd, ctrl, dbg = fly_ctl.control(x + x_err, target, ctrl, k, lim, ap, dt)
         if not armed:
             cmd[:] = 0.0
         row = i if record else 0
@@ -61,9 +72,15 @@ def run_fly(x, target, ctrl, wind_ned, k, lim, ap, dt, n, record, floor_d=np.inf
 @njit(cache=True)
 def run_drive(x, target, ctrl, k, lim, gp, dt, n, record):
     """Driving: :func:`amsim.control.drive.control` + :func:`amsim.physics.ground.step`."""
+    return run_drive_estimated(x, target, ctrl, k, lim, gp, dt, n, record, np.zeros(ground.N_STATE))
+
+
+@njit(cache=True)
+def run_drive_estimated(x, target, ctrl, k, lim, gp, dt, n, record, x_err):
+    """:func:`run_drive` with the controller seeing ``x + x_err`` (``n, e, psi`` error)."""
     hist = np.empty((n if record else 1, DRIVE_COLUMNS))
     for i in range(n):
-        wheels, ctrl, dbg = drive_ctl.control(x, target, ctrl, k, lim, gp, dt)
+        wheels, ctrl, dbg = drive_ctl.control(x + x_err, target, ctrl, k, lim, gp, dt)
         row = i if record else 0
         hist[row, 0:3] = x
         hist[row, 3:5] = wheels
@@ -78,11 +95,18 @@ def run_sail(x, target, ctrl, disturbance, k, lim, wp, m, Iz, dt, n, record):
 
     ``disturbance`` (5): ``[current_n, current_e, tau_x, tau_y, tau_n]``.
     """
+    return run_sail_estimated(x, target, ctrl, disturbance, k, lim, wp, m, Iz, dt, n, record,
+                              np.zeros(water.N_STATE))
+
+
+@njit(cache=True)
+def run_sail_estimated(x, target, ctrl, disturbance, k, lim, wp, m, Iz, dt, n, record, x_err):
+    """:func:`run_sail` with the controller seeing ``x + x_err`` (``n, e, psi, u, v, r``)."""
     hist = np.empty((n if record else 1, SAIL_COLUMNS))
     u = np.zeros(water.N_INPUT)
     u[2:7] = disturbance
     for i in range(n):
-        pumps, ctrl, dbg = sail_ctl.control(x, target, ctrl, k, lim, wp, dt)
+        pumps, ctrl, dbg = sail_ctl.control(x + x_err, target, ctrl, k, lim, wp, dt)
         row = i if record else 0
         hist[row, 0:6] = x
         hist[row, 6:8] = pumps

@@ -12,6 +12,7 @@ import functools
 import math
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -35,7 +36,8 @@ from amsim.mavlink.param_protocol import ParamServer
 from amsim.mavlink.streams import StreamScheduler
 from amsim.params import ParamsError, dump_toml, flatten, load_toml, with_values
 from amsim.physics.frames import quaternion_from_euler
-from amsim.vehicle import LandedState, Outcome, Result, Severity, Vehicle
+from amsim.sensors import G0_M_S2, Sensor
+from amsim.vehicle import Outcome, Result, Severity, Vehicle
 
 M = mavlink
 _RESULT = {Result.ACCEPTED: M.MAV_RESULT_ACCEPTED, Result.DENIED: M.MAV_RESULT_DENIED,
@@ -56,6 +58,11 @@ _SEVERITY = {Severity.CRITICAL: M.MAV_SEVERITY_CRITICAL, Severity.ERROR: M.MAV_S
              Severity.WARNING: M.MAV_SEVERITY_WARNING, Severity.NOTICE: M.MAV_SEVERITY_NOTICE,
              Severity.INFO: M.MAV_SEVERITY_INFO}
 FORCE_MAGIC = 21196
+_SENSOR_BIT = {Sensor.GYRO: M.MAV_SYS_STATUS_SENSOR_3D_GYRO,
+               Sensor.ACCEL: M.MAV_SYS_STATUS_SENSOR_3D_ACCEL,
+               Sensor.MAG: M.MAV_SYS_STATUS_SENSOR_3D_MAG,
+               Sensor.BARO: M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE,
+               Sensor.GPS: M.MAV_SYS_STATUS_SENSOR_GPS}
 
 
 def default_intervals(params) -> dict[int, float]:
@@ -87,6 +94,11 @@ def _finite(v: float) -> bool:
 
 def _valid_latlon(lat_deg: float, lon_deg: float) -> bool:
     return _finite(lat_deg) and _finite(lon_deg) and -90 <= lat_deg <= 90 and -180 <= lon_deg <= 180
+
+
+def _valid_alt(alt_amsl_m: float) -> bool:
+    """An altitude a target or home can have (m AMSL): finite, from -1 km to 10 km."""
+    return _finite(alt_amsl_m) and -1000.0 <= alt_amsl_m <= 10000.0
 
 
 def _is_relative(frame: int | None) -> bool:
@@ -141,8 +153,8 @@ class MavlinkVehicle:
             if self.missions.last_rejection is not None:
                 _, _, idx, reason = self.missions.last_rejection
                 self.missions.last_rejection = None
-                where = f"item {idx}: " if idx is not None else ""
-                self.vehicle.say(f"Mission upload rejected: {where}{reason}", Severity.WARNING)
+                where = f"item {idx}: " if idx is not None and not reason.startswith("item") else ""
+                self.vehicle.say(f"Upload rejected: {where}{reason}", Severity.WARNING)
             if kind == "MISSION_SET_CURRENT" and self._for_me(msg):
                 out += self._set_current(int(msg.seq))
             return out
@@ -152,7 +164,8 @@ class MavlinkVehicle:
                 self.vehicle.say(reply.error, Severity.WARNING)
             return list(reply.messages)
         if kind in ("COMMAND_LONG", "COMMAND_INT"):
-            return self._on_command(Command.from_message(msg))
+            # the MAVLink sequence number tells a repeated datagram from a fresh send
+            return self._on_command(replace(Command.from_message(msg), link_seq=msg.get_seq()))
         if kind == "SET_POSITION_TARGET_GLOBAL_INT" and self._for_me(msg):
             return self._on_position_target_global(msg)
         if kind == "SET_POSITION_TARGET_LOCAL_NED" and self._for_me(msg):
@@ -179,6 +192,9 @@ class MavlinkVehicle:
         if mission_type == M.MAV_MISSION_TYPE_MISSION:
             self.vehicle.set_mission(items)
             self.vehicle.say(f"Mission of {len(items)} items stored" if items else "Mission cleared")
+        elif mission_type == M.MAV_MISSION_TYPE_FENCE:
+            self.vehicle.set_fence(items)
+            self.vehicle.say(f"Fence of {len(items)} items stored" if items else "Fence cleared")
 
     def _set_current(self, seq: int) -> list[MAVLinkMessage]:
         self.vehicle.set_mission_current(seq)
@@ -198,6 +214,8 @@ class MavlinkVehicle:
             return []
         v = self.vehicle
         alt_amsl = msg.alt + (v.home.alt_m if _is_relative(msg.coordinate_frame) else 0.0)
+        if not (msg.type_mask & 0b100 or _valid_alt(alt_amsl)):
+            return []
         n, e, d = v.origin.ned_from_lla(lat, lon, alt_amsl)
         v.goto(n, e, None if msg.type_mask & 0b100 else d)
         return []
@@ -206,7 +224,8 @@ class MavlinkVehicle:
     def _on_command(self, cmd: Command) -> list[MAVLinkMessage]:
         if not cmd.is_for(self.system_id, self.component_id):
             return []
-        now = self.vehicle.time_s
+        # the dedup window is a protocol timer: wall clock, as the GCS's retransmissions are
+        now = self._wall()
         previous = self.dedup.lookup(cmd, now)
         if previous is not None:
             return [command_ack(cmd, previous[0], previous[1])]
@@ -264,10 +283,14 @@ class MavlinkVehicle:
             extra.extend(msg if isinstance(msg, list) else [msg])
             return Outcome(Result.ACCEPTED)
         if c == M.MAV_CMD_SET_MESSAGE_INTERVAL:
-            ok = _finite(p[0]) and _finite(p[1]) and self.streams.set_interval(int(p[0]), p[1])
+            # a GCS may re-time the heartbeat, never stop it nor slow it below 1 Hz
+            beat_ok = not (_finite(p[0]) and int(p[0]) == M.MAVLINK_MSG_ID_HEARTBEAT) or 0 <= p[1] <= 1e6
+            ok = beat_ok and _finite(p[0]) and _finite(p[1]) and self.streams.set_interval(int(p[0]), p[1])
             return Outcome(Result.ACCEPTED if ok else Result.DENIED)
         if c == M.MAV_CMD_GET_MESSAGE_INTERVAL:
-            mid = int(p[0]) if _finite(p[0]) else -1
+            if not (_finite(p[0]) and 0 <= p[0] <= 65535):  # MESSAGE_INTERVAL.message_id is uint16
+                return Outcome(Result.DENIED, "param1 must be a message id")
+            mid = int(p[0])
             extra.append(M.MAVLink_message_interval_message(mid, self.streams.interval_of(mid)))
             return Outcome(Result.ACCEPTED)
         if c == M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
@@ -301,6 +324,8 @@ class MavlinkVehicle:
         d = None
         if _finite(p[6]):
             alt_amsl = p[6] + (v.home.alt_m if _is_relative(cmd.frame) else 0.0)
+            if not _valid_alt(alt_amsl):
+                return Outcome(Result.DENIED, "target altitude invalid")
             d = v.origin.ned_from_lla(lat, lon, alt_amsl)[2]
         n, e, _ = v.origin.ned_from_lla(lat, lon, v.origin.alt_m)
         return v.goto(n, e, d)
@@ -311,7 +336,7 @@ class MavlinkVehicle:
             lat, lon, alt = v.position_lla()
         else:
             lat, lon, alt = cmd.lat_deg, cmd.lon_deg, p[6]
-            if not (_valid_latlon(lat, lon) and _finite(alt)):
+            if not (_valid_latlon(lat, lon) and _valid_alt(alt)):
                 return Outcome(Result.DENIED, "home position invalid")
         v.set_home(Home(lat, lon, alt, v.home.heading_deg))
         return Outcome(Result.ACCEPTED)
@@ -421,69 +446,84 @@ class MavlinkVehicle:
         elif v.mode in (Mode.FLY, Mode.DRIVE, Mode.SAIL):
             base |= M.MAV_MODE_FLAG_GUIDED_ENABLED
         state = M.MAV_STATE_ACTIVE if v.armed else M.MAV_STATE_STANDBY
+        if v.armed and (v.failsafe_active or self._gcs_lost):
+            state = M.MAV_STATE_CRITICAL  # a failsafe is in force (as ArduPilot reports it)
         return M.MAVLink_heartbeat_message(_MAV_TYPE[v.env], M.MAV_AUTOPILOT_GENERIC, base,
                                            v.mode.custom_mode, state, 3)
 
     def _sys_status(self) -> MAVLinkMessage:
         v = self.vehicle
         health = SENSORS
+        for sensor, ok in v.nav.healthy.items():
+            if not ok:
+                health &= ~_SENSOR_BIT.get(sensor, 0)
         if v.prearm_failure():
             health &= ~M.MAV_SYS_STATUS_PREARM_CHECK
         if v.battery.remaining_pct <= v.params.failsafe.batt_crit_pct:
             health &= ~M.MAV_SYS_STATUS_SENSOR_BATTERY
         b = v.battery
         # the geofence health bit means "not breached" (as ArduPilot sets it; MAVProxy
-        # announces a breach when it is clear): fences are stored, not yet enforced
-        health |= M.MAV_SYS_STATUS_GEOFENCE
+        # announces a breach when it is clear); present and enabled while a fence is set
+        present = SENSORS | (M.MAV_SYS_STATUS_GEOFENCE if v.fence.shapes else 0)
+        if not v.fence_breach:
+            health |= M.MAV_SYS_STATUS_GEOFENCE
         return M.MAVLink_sys_status_message(
-            SENSORS, SENSORS, health, 150, int(b.voltage_v * 1000), int(b.current_a * 100),
+            present, present, health, 150, int(b.voltage_v * 1000), int(b.current_a * 100),
             int(b.remaining_pct), 0, 0, 0, 0, 0, 0)
 
+    # attitude, position and velocity are what the estimator believes (nav.estimate)
+    def _estimate_velocity_ned(self) -> np.ndarray:
+        return self.vehicle.nav.velocity_ned_m_s
+
     def _attitude(self) -> MAVLinkMessage:
-        x = self.vehicle.x
+        x = self.vehicle.nav.estimate
         return M.MAVLink_attitude_message(self._boot_ms, x[3], x[4], x[5] % (2 * math.pi) - (
             2 * math.pi if x[5] % (2 * math.pi) > math.pi else 0.0), x[9], x[10], x[11])
 
     def _attitude_quaternion(self) -> MAVLinkMessage:
-        x = self.vehicle.x
+        x = self.vehicle.nav.estimate
         q = quaternion_from_euler(x[3], x[4], x[5])
         return M.MAVLink_attitude_quaternion_message(self._boot_ms, *q, x[9], x[10], x[11])
 
     def _global_position(self) -> MAVLinkMessage:
         v = self.vehicle
-        lat, lon, alt = v.position_lla()
-        vel = v.velocity_ned_m_s
-        rel = (v.home_ned[2] - v.x[2])
-        hdg = int(math.degrees(v.x[5]) % 360 * 100)
+        x = v.nav.estimate
+        lat, lon, alt = v.origin.lla_from_ned(float(x[0]), float(x[1]), float(x[2]))
+        vel = self._estimate_velocity_ned()
+        rel = (v.home_ned[2] - x[2])
+        hdg = int(math.degrees(x[5]) % 360 * 100)
         return M.MAVLink_global_position_int_message(
             self._boot_ms, int(lat * 1e7), int(lon * 1e7), int(alt * 1000), int(rel * 1000),
             int(vel[0] * 100), int(vel[1] * 100), int(vel[2] * 100), hdg)
 
     def _gps_raw(self) -> MAVLinkMessage:
-        v = self.vehicle
-        lat, lon, alt = v.position_lla()
-        vel = v.velocity_ned_m_s
+        g = self.vehicle.nav.gps
+        vel = g.v_ned_m_s
         gs = math.hypot(vel[0], vel[1])
-        cog = int(math.degrees(math.atan2(vel[1], vel[0])) % 360 * 100) if gs > 0.05 else 0
-        # u-blox NEO-6M: 2.5 m CEP horizontal; 3D fix, 10 satellites in the open
+        cog = round(math.degrees(math.atan2(vel[1], vel[0])) % 360 * 100) % 36000 if gs > 0.05 else 65535
+        # u-blox NEO-6M (amsim.sensors.Neo6mSpec): eph/epv are HDOP/VDOP x 100; h_acc,
+        # v_acc (mm) and vel_acc (mm/s) the 1-sigma accuracies of the extension fields
         return M.MAVLink_gps_raw_int_message(
-            int(v.time_s * 1e6), M.GPS_FIX_TYPE_3D_FIX, int(lat * 1e7), int(lon * 1e7),
-            int(alt * 1000), 120, 180, int(gs * 100), cog, 10)
+            int(g.time_s * 1e6), g.fix_type.value, round(g.lat_deg * 1e7), round(g.lon_deg * 1e7),
+            round(g.alt_m * 1000), g.eph, g.epv, round(gs * 100), cog, g.satellites,
+            0, round(g.h_acc_m * 1000), round(g.v_acc_m * 1000),
+            round(g.vel_acc_m_s * 1000), 0, 0)
 
     def _local_position(self) -> MAVLinkMessage:
-        v = self.vehicle
-        vel = v.velocity_ned_m_s
-        return M.MAVLink_local_position_ned_message(self._boot_ms, v.x[0], v.x[1], v.x[2],
+        x = self.vehicle.nav.estimate
+        vel = self._estimate_velocity_ned()
+        return M.MAVLink_local_position_ned_message(self._boot_ms, x[0], x[1], x[2],
                                                     vel[0], vel[1], vel[2])
 
     def _vfr_hud(self) -> MAVLinkMessage:
         v = self.vehicle
-        vel = v.velocity_ned_m_s
+        x = v.nav.estimate
+        vel = self._estimate_velocity_ned()
         gs = math.hypot(vel[0], vel[1])
         throttle = int(100 * float(np.max(v.actuators[0:4]) if v.airborne
                                    else np.max(np.abs(v.actuators[4:8]))))
-        return M.MAVLink_vfr_hud_message(gs, gs, int(math.degrees(v.x[5]) % 360), throttle,
-                                         v.position_lla()[2], -vel[2])
+        return M.MAVLink_vfr_hud_message(gs, gs, int(math.degrees(x[5]) % 360), throttle,
+                                         v.origin.alt_m - x[2], -vel[2])
 
     def _extended_sys_state(self) -> MAVLinkMessage:
         return M.MAVLink_extended_sys_state_message(M.MAV_VTOL_STATE_UNDEFINED,
@@ -527,31 +567,20 @@ class MavlinkVehicle:
         return M.MAVLink_servo_output_raw_message(int(self.vehicle.time_s * 1e6) & 0xFFFFFFFF, 0,
                                                   *pwm)
 
-    def _specific_force_b(self) -> tuple[float, float, float]:
-        v = self.vehicle
-        g = v.params.air.g_m_s2
-        if v.airborne and v.landed_state is not LandedState.ON_GROUND:
-            om2 = v.x[12:16] ** 2
-            thrust = float(v.params.air.b_N_s2 * om2.sum())
-            return 0.0, 0.0, -thrust / v.params.air.mass_kg
-        return 0.0, 0.0, -g
-
     def _scaled_imu(self) -> MAVLinkMessage:
-        v = self.vehicle
-        fx, fy, fz = self._specific_force_b()
-        g = v.params.air.g_m_s2
-        # HMC5883L: Earth field ~ 480 mGauss, pointing north and down at home's latitude
-        c, s = math.cos(v.x[5]), math.sin(v.x[5])
-        mag_n, mag_d = 210.0, 430.0
+        # ADXL345, L3G4200D, HMC5883L (amsim.sensors): mG, mrad/s, mgauss as the spec says
+        imu, g0 = self.vehicle.nav.imu, G0_M_S2
+        a, w, m = imu.accel_b_m_s2, imu.gyro_b_rad_s, imu.mag_b_gauss
+        temp_cdeg = round(self.vehicle.nav.baro.temperature_degC * 100)
         return M.MAVLink_scaled_imu_message(
-            self._boot_ms, int(fx / g * 1000), int(fy / g * 1000), int(fz / g * 1000),
-            int(v.x[9] * 1000), int(v.x[10] * 1000), int(v.x[11] * 1000),
-            int(c * mag_n), int(-s * mag_n), int(mag_d))
+            self._boot_ms, round(a[0] / g0 * 1000), round(a[1] / g0 * 1000),
+            round(a[2] / g0 * 1000), round(w[0] * 1000), round(w[1] * 1000), round(w[2] * 1000),
+            round(m[0] * 1000), round(m[1] * 1000), round(m[2] * 1000), temp_cdeg or 1)
 
     def _scaled_pressure(self) -> MAVLinkMessage:
-        alt = self.vehicle.position_lla()[2]
-        press_hpa = 1013.25 * (1.0 - 2.25577e-5 * alt) ** 5.25588  # ISA
-        return M.MAVLink_scaled_pressure_message(self._boot_ms, press_hpa, 0.0, 2000)
+        b = self.vehicle.nav.baro  # BMP085 (amsim.sensors.Bmp085Spec)
+        return M.MAVLink_scaled_pressure_message(self._boot_ms, b.pressure_hPa, 0.0,
+                                                 round(b.temperature_degC * 100))
 
     def _system_time(self) -> MAVLinkMessage:
         return M.MAVLink_system_time_message(int(time.time() * 1e6), self._boot_ms)

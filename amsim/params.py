@@ -137,6 +137,13 @@ class WaterParams:
                                   0.01, 1000.0)
     rho_water_kg_m3: float = _p(1000.0, "WTR_RHO", "kg/m^3", "water density rho_w (Table 2)",
                                 1.0, 2000.0)
+    # Not in the paper: the vertical (heave) motion when the robot alights on water. The hull
+    # floats on its two pump pontoons; 0.06 m^2 of waterplane puts the 3.9 kg robot 6.5 cm
+    # deep (m / (rho A)) and gives a heave period of 2 pi sqrt(m / (rho g A)) = 0.51 s.
+    waterplane_area_m2: float = _p(0.06, "WTR_AWP", "m^2", "waterplane area A_wp (heave stiffness)",
+                                   0.001, 10.0)
+    heave_damping_ratio: float = _p(0.6, "WTR_HEAVE_Z", "-", "heave damping ratio (splash-down)",
+                                    0.05, 5.0)
 
 
 @dataclass(frozen=True)
@@ -231,6 +238,11 @@ class NavParams:
     fly_speed_m_s: float = _p(2.0, "NAV_FLY_SPD", "m/s", "default horizontal flying speed", 0.1, 20.0)
     arrive_alt_m: float = _p(0.3, "NAV_ALT_ACC", "m", "altitude acceptance of takeoff/waypoints",
                              0.05, 10.0)
+    shore_action: float = _p(1.0, "NAV_SHORE", "-",
+                             "at a shoreline on the surface: 0 stop (HOLD), 1 cross and switch "
+                             "DRIVE/SAIL", 0.0, 1.0)
+    hard_landing_m_s: float = _p(1.5, "NAV_LAND_HARD", "m/s", "touchdown faster than this is "
+                                 "reported as a hard landing", 0.1, 20.0)
 
 
 @dataclass(frozen=True)
@@ -245,6 +257,12 @@ class FailsafeParams:
     batt_crit_pct: float = _p(10.0, "FS_BATT_CRIT", "%", "battery critical level", 0.0, 100.0)
     batt_crit_action: float = _p(3.0, "FS_BATT_CRT_ACT", "-", "on battery critical: 3 LAND",
                                  0.0, 3.0)
+    fence_enable: float = _p(1.0, "FENCE_ENABLE", "-", "enforce the uploaded FENCE mission and the "
+                             "altitude ceiling (0 = off)", 0.0, 1.0)
+    fence_action: float = _p(2.0, "FENCE_ACTION", "-", "on a fence breach: 0 report, 1 HOLD, 2 RTL, "
+                             "3 LAND", 0.0, 3.0)
+    fence_alt_margin_m: float = _p(1.0, "FENCE_ALT_MARGIN", "m", "ceiling = LIM_ALT_MAX + this",
+                                   0.0, 1000.0)
 
 
 @dataclass(frozen=True)
@@ -306,6 +324,22 @@ def param_table(params: Params | None = None) -> list[ParamInfo]:
             rows.append(ParamInfo(md["param"], section, f.name, md["unit"], md["doc"],
                                   float(f.default), md["min"], md["max"]))
     return rows
+
+
+def parameters_markdown() -> str:
+    """``docs/parameters.md``: every parameter as a Markdown table (a test keeps the file
+    equal to this; regenerate with ``python -c "import amsim.params as p;
+    print(p.parameters_markdown(), end='')" > docs/parameters.md``)."""
+    lines = ["# Parameters", "",
+             "Every parameter is a MAVLink REAL32 parameter (PARAM_SET takes effect at once) and a "
+             "key of the `--params` TOML file (`[params] NAME = value`, or `[section] field = "
+             "value`).", "",
+             "| name | section.field | default | unit | range | meaning |",
+             "|---|---|---|---|---|---|"]
+    for i in param_table():
+        lines.append(f"| `{i.name}` | {i.section}.{i.attr} | {i.default:g} | {i.unit} | "
+                     f"{i.min:g} .. {i.max:g} | {i.doc} |")
+    return "\n".join(lines) + "\n"
 
 
 _INFO_BY_NAME: dict[str, ParamInfo] = {i.name: i for i in param_table()}

@@ -10,6 +10,7 @@ pass, so the process stops within one pass and writes nothing half-way.
 from __future__ import annotations
 
 import signal
+import struct
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -20,7 +21,9 @@ from amsim.mavlink.dialect import Codec
 from amsim.mavlink.links import LinkSet
 from amsim.mavlink_vehicle import MavlinkVehicle
 from amsim.params import Params
+from amsim.sensors import SensorConfig
 from amsim.vehicle import CONTROL_TICKS, PHYSICS_RATE_HZ, Severity, Vehicle
+from amsim.world import default_world, load_world
 
 CONTROL_PERIOD_S = CONTROL_TICKS / PHYSICS_RATE_HZ
 
@@ -36,6 +39,9 @@ class SitlConfig:
     params: Params = field(default_factory=Params)
     params_path: Path | None = None
     duration_s: float | None = None  # sim seconds, then stop (tests, benchmarks)
+    world_path: Path | None = None  # world file (docs/world.md); None: the default world
+    seed: int = 0  # seeds the world's gusts and waves, and the sensor noise
+    perfect_sensors: bool = False  # noise-free sensors, estimate = truth (the paper's assumption)
 
 
 class Sitl:
@@ -43,8 +49,12 @@ class Sitl:
 
     def __init__(self, config: SitlConfig) -> None:
         self.config = config
+        # the world first: a bad world file (WorldError) stops us before any socket opens
+        world = (default_world(config.home, config.seed) if config.world_path is None
+                 else load_world(config.world_path, config.home, config.seed))
         self.links = LinkSet.from_urls(config.urls)
-        self.vehicle = Vehicle(config.params, config.home)
+        self.vehicle = Vehicle(config.params, config.home, world,
+                               sensors=SensorConfig(seed=config.seed, perfect=config.perfect_sensors))
         self.mav = MavlinkVehicle(self.vehicle, config.system_id, config.params_path)
         self.codec = Codec(config.system_id, 1)
         self.stop_requested = False
@@ -54,6 +64,15 @@ class Sitl:
 
     def describe(self) -> list[str]:
         return self.links.describe()
+
+    def summary(self, wall_s: float) -> str:
+        """One line for the end of a run: sim time, speed, messages, what was lost."""
+        udp, tcp = self.links.dropped()
+        sim_s = self.vehicle.time_s
+        rate = sim_s / wall_s if wall_s > 0 else float("inf")
+        return (f"sim {sim_s:.1f} s in {wall_s:.1f} s wall ({rate:.1f}x); messages out "
+                f"{self.messages_out}, in {self.messages_in}, rejected {self.rejected_messages}; "
+                f"dropped {udp} UDP datagrams, {tcp} TCP bytes")
 
     def request_stop(self, *_: object) -> None:
         self.stop_requested = True
@@ -70,13 +89,12 @@ class Sitl:
             self.messages_in += 1
             try:
                 replies = self.mav.handle(msg)
-            except (ValueError, TypeError, ArithmeticError) as exc:
+                self._send(replies)  # inside: a reply with a value no field holds raises here
+            except (ValueError, TypeError, ArithmeticError, struct.error) as exc:
                 # a well-formed frame with values no handler expected: drop it, keep flying
                 self.rejected_messages += 1
                 self.vehicle.say(f"Ignored bad {msg.get_type()}: {type(exc).__name__}"[:50],
                                  Severity.WARNING)
-                continue
-            self._send(replies)
 
     def _send(self, msgs: list) -> None:
         if msgs:

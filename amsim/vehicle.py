@@ -30,11 +30,13 @@ from amsim.control import drive as drive_ctl
 from amsim.control import fly as fly_ctl
 from amsim.control import sail as sail_ctl
 from amsim.geo import Home
+from amsim.geofence import Geofence
 from amsim.mavlink.mission_items import MissionItem
 from amsim.mavlink.modes import Mode
 from amsim.params import Params, kernel
 from amsim.physics import air, ground
 from amsim.physics.frames import R_BE
+from amsim.sensors import Navigation, SensorConfig, Truth
 from amsim.world import SurfaceKind, World
 
 PHYSICS_RATE_HZ = 400.0
@@ -134,7 +136,8 @@ class Vehicle:
         What is under the vehicle (ground height, water).
     """
 
-    def __init__(self, params: Params, home: Home, world: World | None = None) -> None:
+    def __init__(self, params: Params, home: Home, world: World | None = None,
+                 sensors: SensorConfig | None = None) -> None:
         self.origin = home  # the local NED frame's origin; fixed for the run
         self.home = home  # where RTL returns (DO_SET_HOME moves it)
         self.world = world or World.flat(home)
@@ -150,6 +153,8 @@ class Vehicle:
         self.events: deque[StatusText] = deque(maxlen=200)
         self.reached: deque[MissionEvent] = deque(maxlen=200)
         self.mission: tuple[MissionItem, ...] = ()
+        self.fence = Geofence()
+        self.fence_breach = ""  # why the fence is breached now ('' when it is not)
         self.mission_seq = 0
         self.mission_done = False
         self._phase = ItemPhase.START
@@ -158,6 +163,10 @@ class Vehicle:
         self.speed_cap_m_s = math.inf
         self.actuators = np.zeros(8)
         self.last_touchdown_speed_m_s = 0.0
+        self.max_touchdown_speed_m_s = 0.0  # largest touchdown speed of the run (m/s)
+        self._heave_m = 0.0  # depth below the floating rest (m, down), after a splash-down
+        self._heave_rate_m_s = 0.0
+        self._at_shore = False  # stopped at a shoreline (NAV_SHORE = 0), reported once
         self._target = np.zeros(4)  # n, e, d, psi of the current goal
         self._ctrl_fly = np.zeros(fly_ctl.N_CTRL)
         self._ctrl_drive = np.zeros(drive_ctl.N_CTRL)
@@ -166,6 +175,9 @@ class Vehicle:
         self.set_params(params)
         self.battery = Battery()
         self._battery_level = 0  # 0 ok, 1 low, 2 critical (failsafes fire once per level)
+        # sensors + estimator; None: perfect sensors (the paper's assumption)
+        self.nav = Navigation(sensors or SensorConfig(perfect=True), params)
+        self.nav.update(Truth.of_vehicle(self, 0.0))
         self._hold_here()
 
     # ----------------------------------------------------------------- parameters
@@ -206,8 +218,23 @@ class Vehicle:
     def height_above_surface_m(self) -> float:
         return float(self.surface[1] - self.x[2])
 
+    @property
+    def xe(self) -> np.ndarray:
+        """What the vehicle believes its state is: the estimator's 16-vector (the truth
+        before the estimator exists or with perfect sensors). Navigation decisions and the
+        controllers use it; contact and the environment follow the truth :attr:`x`."""
+        nav = getattr(self, "nav", None)
+        return self.x if nav is None else nav.estimate
+
+    def _x_err(self) -> np.ndarray:
+        """Estimate minus truth (16), what the controllers see on top of the truth."""
+        err = self.xe - self.x
+        err[5] = (err[5] + math.pi) % (2.0 * math.pi) - math.pi
+        return err
+
     def _hold_here(self) -> None:
-        self._target = np.array([self.x[0], self.x[1], self.x[2], self.x[5]])
+        xe = self.xe
+        self._target = np.array([xe[0], xe[1], xe[2], xe[5]])
 
     def _set_mode(self, mode: Mode) -> None:
         if mode not in (Mode.RTL, Mode.AUTO):
@@ -307,21 +334,29 @@ class Vehicle:
             self.landed_state = LandedState.TAKEOFF
             self._ctrl_fly[:] = 0.0
             self.x[6:12] = 0.0
+            self._heave_m = self._heave_rate_m_s = 0.0
+            self._at_shore = False
+            self.actuators = np.zeros(8)  # wheels or pumps stop; the rotors spin up next
             self.say(f"Takeoff to {alt_m:.1f} m")
-        _, surf_d = self.surface
-        self._target = np.array([self.x[0], self.x[1], surf_d - alt_m, self.x[5]])
+        xe = self.xe
+        self._target = np.array([xe[0], xe[1], self._surface_d_est() - alt_m, xe[5]])
 
     def land(self) -> Outcome:
         """Descend onto what is below; on touchdown switch to DRIVE or SAIL."""
         if not self.airborne:
             return Outcome(Result.DENIED, "not airborne")
-        self._begin_land(self.x[0], self.x[1])
+        self._begin_land(self.xe[0], self.xe[1])
         self._set_mode(Mode.LAND)
         return ACCEPTED
 
+    def _surface_d_est(self) -> float:
+        """The surface below in the estimator's frame (NED down, m): the map's height at the
+        true position shifted by the estimate's altitude error."""
+        return float(self.surface[1] + (self.xe[2] - self.x[2]))
+
     def _begin_land(self, n_m: float, e_m: float) -> None:
         self.landed_state = LandedState.LANDING
-        self._target = np.array([n_m, e_m, self.x[2], self.x[5]])
+        self._target = np.array([n_m, e_m, self.xe[2], self.xe[5]])
         self.say("Landing")
 
     def return_to_launch(self) -> Outcome:
@@ -335,20 +370,27 @@ class Vehicle:
 
     def _rtl_begin(self) -> None:
         hn, he, _ = self.home_ned
-        home_kind, _ = self.world.surface_at(hn, he)
-        here_kind, _ = self.surface
-        if not self.airborne and home_kind is here_kind and self.world.connected(
-                (self.x[0], self.x[1]), (hn, he)):
-            self._target = np.array([hn, he, self.x[2], self.x[5]])
+        xe = self.xe
+        if not self.airborne and self._reachable_on_surface(hn, he):
+            self._target = np.array([hn, he, xe[2], xe[5]])
             return
         if not self.airborne:
             self._begin_takeoff(self.params.nav.rtl_alt_m)
-        alt_d = min(self.x[2], self.surface[1] - self.params.nav.rtl_alt_m)
-        self._target = np.array([hn, he, alt_d, self.x[5]])
+        alt_d = min(xe[2], self._surface_d_est() - self.params.nav.rtl_alt_m)
+        self._target = np.array([hn, he, alt_d, xe[5]])
+
+    def _reachable_on_surface(self, n_m: float, e_m: float) -> bool:
+        """Whether (n, e) can be reached without flying: the straight way is all of one
+        kind, or the robot crosses shorelines (NAV_SHORE = 1) as the amphibian it is."""
+        if self.params.nav.shore_action >= 0.5:
+            return True
+        here, there = (float(self.xe[0]), float(self.xe[1])), (n_m, e_m)
+        return (self.world.surface_at(*there)[0] is self.world.surface_at(*here)[0]
+                and self.world.connected(here, there))
 
     def _home_dist_m(self) -> float:
         hn, he, _ = self.home_ned
-        return math.hypot(self.x[0] - hn, self.x[1] - he)
+        return math.hypot(self.xe[0] - hn, self.xe[1] - he)
 
     def goto(self, n_m: float, e_m: float, d_m: float | None = None) -> Outcome:
         """Guided go-to (DO_REPOSITION, SET_POSITION_TARGET_*) in FLY, DRIVE or SAIL."""
@@ -358,8 +400,9 @@ class Vehicle:
             self._set_mode(Mode.FLY if self.airborne else self._surface_mode())
         if self.mode not in (Mode.FLY, Mode.DRIVE, Mode.SAIL):
             return Outcome(Result.TEMPORARILY_REJECTED, f"busy in {self.mode.name}")
-        d = self.x[2] if d_m is None or not math.isfinite(d_m) or not self.airborne else d_m
-        self._target = np.array([n_m, e_m, d, self.x[5]])
+        xe = self.xe
+        d = xe[2] if d_m is None or not math.isfinite(d_m) or not self.airborne else d_m
+        self._target = np.array([n_m, e_m, d, xe[5]])
         self.say(f"Going to {n_m:.1f} N {e_m:.1f} E")
         return ACCEPTED
 
@@ -424,7 +467,7 @@ class Vehicle:
         """North, east (m) and down (m, or None when the item has no altitude)."""
         if item.frame in (FRAME_GLOBAL, FRAME_GLOBAL_INT, FRAME_GLOBAL_REL, FRAME_GLOBAL_REL_INT):
             if item.x == 0 and item.y == 0:
-                n, e = float(self.x[0]), float(self.x[1])
+                n, e = float(self.xe[0]), float(self.xe[1])
             else:
                 n, e, _ = self.origin.ned_from_lla(item.x / 1e7, item.y / 1e7, self.origin.alt_m)
             if item.frame in (FRAME_GLOBAL, FRAME_GLOBAL_INT):
@@ -432,7 +475,7 @@ class Vehicle:
             else:
                 d = self.home_ned[2] - item.z
             return n, e, d
-        return float(self.x[0]), float(self.x[1]), None
+        return float(self.xe[0]), float(self.xe[1]), None
 
     def _mission_step(self) -> None:
         """Run the current mission item (called every vehicle update in AUTO)."""
@@ -464,17 +507,18 @@ class Vehicle:
             alt = -d if d is not None and -d > 0 else nav.takeoff_alt_m
             if start:
                 self._begin_takeoff(min(alt, self.params.limits.altitude_max_m))
-            return self.airborne and abs(self.x[2] - self._target[2]) < nav.arrive_alt_m
+            return self.airborne and abs(self.xe[2] - self._target[2]) < nav.arrive_alt_m
         if cmd == NAV_WAYPOINT:
             n, e, d = self._item_ned(item)
+            xe = self.xe
             if start:
-                keep_d = self.x[2] if (d is None or not self.airborne) else d
-                self._target = np.array([n, e, keep_d, self.x[5]])
+                keep_d = xe[2] if (d is None or not self.airborne) else d
+                self._target = np.array([n, e, keep_d, xe[5]])
             if self._phase is ItemPhase.HOLDING:
                 return self.time_s >= self._phase_until_s
             radius = item.param2 if item.param2 > 0 else nav.wp_radius_m
-            dist = math.hypot(self.x[0] - n, self.x[1] - e)
-            alt_ok = (not self.airborne) or abs(self.x[2] - self._target[2]) < nav.arrive_alt_m
+            dist = math.hypot(xe[0] - n, xe[1] - e)
+            alt_ok = (not self.airborne) or abs(xe[2] - self._target[2]) < nav.arrive_alt_m
             if dist <= radius and alt_ok:
                 if item.param1 > 0:
                     self._phase = ItemPhase.HOLDING
@@ -544,7 +588,9 @@ class Vehicle:
         else:
             self._advance_water(ticks, dt)
         self.time_s += ticks * dt
+        self.nav.update(Truth.of_vehicle(self, ticks * dt))
         self._battery_failsafe()
+        self._fence_failsafe()
         if self.mode is Mode.AUTO:
             self._mission_step()
 
@@ -555,11 +601,11 @@ class Vehicle:
             self._target[0], self._target[1], self._target[2], self._target[3],
             min(nav.fly_speed_m_s, self.speed_cap_m_s), nav.climb_speed_m_s)
         if self.landed_state is LandedState.LANDING:
-            target[2] = surf_d + 1.0  # aim below the surface; contact stops it
+            target[2] = self._surface_d_est() + 1.0  # aim below the surface; contact stops it
             target[5] = nav.land_speed_m_s
-        self.x, self._ctrl_fly, last, impact = closed_loop.run_fly(
+        self.x, self._ctrl_fly, last, impact = closed_loop.run_fly_estimated(
             self.x, target, self._ctrl_fly, self.world.wind_ned(self.time_s), k["fly"],
-            k["limits"], k["air"], dt, ticks, False, surf_d, self.armed)
+            k["limits"], k["air"], dt, ticks, False, surf_d, self.armed, self._x_err())
         cmd = last[0, 16:20]  # rotor commands of the last step (0 when disarmed)
         self.actuators = normalised(Environment.AIR, cmd, self.params)
         if impact > 0.0:
@@ -571,33 +617,99 @@ class Vehicle:
     def _advance_ground(self, ticks: int, dt: float) -> None:
         k = self._k
         x3 = np.array([self.x[0], self.x[1], self.x[5]])
+        err = self._x_err()
         vmax = self.speed_cap_m_s if self.armed else 0.0
-        x3, self._ctrl_drive, last = closed_loop.run_drive(
+        x3, self._ctrl_drive, last = closed_loop.run_drive_estimated(
             x3, drive_ctl.make_target(self._target[0], self._target[1], vmax),
-            self._ctrl_drive, k["drive"], k["limits"], k["ground"], dt, ticks, False)
+            self._ctrl_drive, k["drive"], k["limits"], k["ground"], dt, ticks, False,
+            np.array([err[0], err[1], err[5]]))
         wheels = last[0, 3:5]
         u, r = ground.body_velocity(wheels[0], wheels[1], k["ground"])
+        if self._at_shoreline(x3[0], x3[1], Environment.GROUND):
+            return
         self._settle_on_surface(x3[0], x3[1], x3[2])
         self.x[6], self.x[11] = u, r
-        self.actuators = normalised(Environment.GROUND, wheels, self.params)
+        # at a crossing the wheels stop and the pumps take over from the next update
+        self.actuators = (normalised(Environment.GROUND, wheels, self.params)
+                          if self.env is Environment.GROUND else np.zeros(8))
         self.battery.drain(Environment.GROUND, abs(u), ticks * dt)
         self._surface_update()
 
     def _advance_water(self, ticks: int, dt: float) -> None:
         k = self._k
         x6 = np.array([self.x[0], self.x[1], self.x[5], self.x[6], self.x[7], self.x[11]])
+        err = self._x_err()
         tgt = sail_ctl.make_target(self._target[0], self._target[1],
                                    self.speed_cap_m_s if self.armed else 0.0)
-        x6, self._ctrl_sail, last = closed_loop.run_sail(
-            x6, tgt, self._ctrl_sail, self.world.water_disturbance(self.time_s),
+        x6, self._ctrl_sail, last = closed_loop.run_sail_estimated(
+            x6, tgt, self._ctrl_sail,
+            self.world.water_disturbance(self.time_s, float(x6[2]), float(x6[0]), float(x6[1])),
             k["sail"], k["limits"], k["water"], self.params.air.mass_kg,
-            self.params.air.Izz_kg_m2, dt, ticks, False)
+            self.params.air.Izz_kg_m2, dt, ticks, False,
+            np.array([err[0], err[1], err[5], err[6], err[7], err[11]]))
         pumps = last[0, 6:8]
+        if self._at_shoreline(x6[0], x6[1], Environment.WATER):
+            return
         self._settle_on_surface(x6[0], x6[1], x6[2])
         self.x[6], self.x[7], self.x[11] = x6[3], x6[4], x6[5]
-        self.actuators = normalised(Environment.WATER, pumps, self.params)
+        self._heave(ticks * dt)
+        self.actuators = (normalised(Environment.WATER, pumps, self.params)
+                          if self.env is Environment.WATER else np.zeros(8))
         self.battery.drain(Environment.WATER, float(pumps.sum()), ticks * dt)
         self._surface_update()
+
+    def _heave(self, duration_s: float) -> None:
+        """Float after a splash-down: buoyancy rho g A_wp z and a damper bring the hull back
+        to its floating rest (z = 0, a linear mass-spring-damper in heave, semi-implicit
+        Euler at the physics rate). The vessel model itself is planar (eq. 36)."""
+        if self._heave_m == 0.0 and self._heave_rate_m_s == 0.0:
+            return
+        w, m = self.params.water, self.params.air.mass_kg
+        k_N_m = w.rho_water_kg_m3 * self.params.air.g_m_s2 * w.waterplane_area_m2
+        c = 2.0 * w.heave_damping_ratio * math.sqrt(k_N_m * m)
+        dt = 1.0 / PHYSICS_RATE_HZ
+        z, zd = self._heave_m, self._heave_rate_m_s
+        for _ in range(max(1, round(duration_s / dt))):
+            zd += (-(k_N_m * z) - c * zd) / m * dt
+            z += zd * dt
+        if abs(z) < 1e-5 and abs(zd) < 1e-4:
+            z, zd = 0.0, 0.0
+        self._heave_m, self._heave_rate_m_s = z, zd
+        self.x[2] += z
+        self.x[8] = zd
+
+    def _at_shoreline(self, n_m: float, e_m: float, env: Environment) -> bool:
+        """Handle the surface changing kind under a driving or sailing robot; True when it
+        stopped there (the step is undone). NAV_SHORE = 1 crosses and switches locomotion
+        (the mode follows: DRIVE <-> SAIL, AUTO stays AUTO); 0 stops at the shoreline in
+        HOLD and says so."""
+        kind, _ = self.world.surface_at(float(n_m), float(e_m))
+        new_env = _environment_on(kind)
+        if new_env is env:
+            self._at_shore = False
+            return False
+        if self.params.nav.shore_action >= 0.5:
+            self.env = new_env
+            self._ctrl_drive[:] = 0.0
+            self._ctrl_sail[:] = 0.0
+            self._heave_m = self._heave_rate_m_s = 0.0
+            if new_env is Environment.WATER:
+                self.say("Shoreline: entered the water, sailing")
+            else:
+                self.say("Shoreline: beached, driving")
+            if self.mode in (Mode.DRIVE, Mode.SAIL):
+                self._set_mode(self._surface_mode())
+            return False
+        # stop: stay where the surface is still ours, still
+        self.x[6:16] = 0.0
+        self.actuators = np.zeros(8)
+        if not self._at_shore:
+            self._at_shore = True
+            what = "water" if new_env is Environment.WATER else "dry land"
+            self.say(f"Stopped at the shoreline: {what} ahead (NAV_SHORE = 0)", Severity.WARNING)
+            self._set_mode(Mode.HOLD)
+            self._hold_here()
+        return True
 
     def _settle_on_surface(self, n_m: float, e_m: float, psi_rad: float) -> None:
         """Put the state at (n, e, psi) on the surface, level, still, rotors stopped;
@@ -612,7 +724,7 @@ class Vehicle:
         on_surface = self.x[2] >= surf_d - 1e-6
         if self.landed_state is LandedState.TAKEOFF and surf_d - self.x[2] > 0.5 * nav.takeoff_alt_m:
             self.landed_state = LandedState.IN_AIR
-        if self.mode is Mode.TAKEOFF and abs(self.x[2] - self._target[2]) < nav.arrive_alt_m:
+        if self.mode is Mode.TAKEOFF and abs(self.xe[2] - self._target[2]) < nav.arrive_alt_m:
             self.landed_state = LandedState.IN_AIR
             self.say("Takeoff complete")
             self._set_mode(Mode.FLY)
@@ -625,18 +737,27 @@ class Vehicle:
 
     def _touchdown(self, kind: SurfaceKind) -> None:
         speed = self.last_touchdown_speed_m_s
+        self.max_touchdown_speed_m_s = max(self.max_touchdown_speed_m_s, speed)
         self.env = _environment_on(kind)
         self.landed_state = LandedState.ON_GROUND
         self.x[3:5] = 0.0
         self.x[6:16] = 0.0
+        self.actuators = np.zeros(8)  # rotors off; wheels or pumps from the next update
         self._ctrl_drive[:] = 0.0
         self._ctrl_sail[:] = 0.0
         where = "water" if kind is SurfaceKind.WATER else "ground"
-        self.say(f"Touchdown on {where} at {speed:.2f} m/s")
+        energy_J = 0.5 * self.params.air.mass_kg * speed ** 2
+        hard = speed > self.params.nav.hard_landing_m_s
+        if kind is SurfaceKind.WATER:
+            # buoyancy and water drag take over: the hull dips with the touchdown speed
+            self._heave_m, self._heave_rate_m_s = 0.0, speed
         self.last_touchdown_speed_m_s = 0.0
         self._return_home = False
         if self.mode is not Mode.AUTO:
             self._set_mode(self._surface_mode())
+        self.say(f"{'Hard touchdown' if hard else 'Touchdown'} on {where} at {speed:.2f} m/s "
+                 f"(impact {energy_J:.2f} J), now {'SAIL' if kind is SurfaceKind.WATER else 'DRIVE'}",
+                 Severity.WARNING if hard else Severity.INFO)
         self._hold_here()
 
     def _surface_update(self) -> None:
@@ -658,6 +779,33 @@ class Vehicle:
                 self.land()
             else:
                 self.set_mode(Mode.HOLD)
+
+    def set_fence(self, items: tuple[MissionItem, ...]) -> None:
+        """Replace the geofence with a (validated, complete) FENCE mission."""
+        self.fence = Geofence.from_items(items, self.origin)
+
+    @property
+    def failsafe_active(self) -> bool:
+        """A battery or fence failsafe is in force (HEARTBEAT reports MAV_STATE_CRITICAL)."""
+        return self._battery_level > 0 or bool(self.fence_breach)
+
+    def _fence_failsafe(self) -> None:
+        fs = self.params.failsafe
+        reason = ""
+        if fs.fence_enable >= 0.5 and self.armed:
+            xe = self.xe
+            reason = self.fence.breach(float(xe[0]), float(xe[1]))
+            ceiling_m = self.params.limits.altitude_max_m + fs.fence_alt_margin_m
+            if not reason and self.home_ned[2] - xe[2] > ceiling_m:
+                reason = f"above the {ceiling_m:g} m ceiling"
+        if reason and not self.fence_breach:
+            self.fence_breach = reason
+            self.say(f"Failsafe: geofence breach: {reason}", Severity.CRITICAL)
+            if self.mode not in (Mode.RTL, Mode.LAND):
+                self.failsafe_action(int(fs.fence_action))
+        elif not reason and self.fence_breach:
+            self.fence_breach = ""
+            self.say("Geofence breach cleared", Severity.NOTICE)
 
     def _battery_failsafe(self) -> None:
         fs, pct = self.params.failsafe, self.battery.remaining_pct

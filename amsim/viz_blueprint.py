@@ -14,13 +14,22 @@ One layout serves the ``amsim paper --rrd`` recording, the live ground-station v
   - ``world/<key>/target``: the goal point;
 
 - ``plots/<key>/<group>/<signal>``: one ``Scalars`` series per signal, grouped as in
-  :data:`SERIES` (position, attitude, body velocity, body rates, rotors, wheels, pumps);
+  :data:`SERIES` (the paper recording: position, attitude, body velocity, body rates,
+  rotors, wheels, pumps); live, ``plots/<key>/<group>`` holds all the signals of a group of
+  :data:`LIVE_SERIES` as the instances of one ``Scalars`` (position, altitude, attitude,
+  body rates, speeds, velocity, actuators A–H, battery);
 - ``log/<key>``: a ``TextLog`` of events and results.
+
+The live view (:mod:`amgcs.live_view`) adds, per vehicle, ``world/<key>/trail/<block>``
+(the trail in blocks of :data:`TRAIL_BLOCK_S`, coloured by environment),
+``world/<key>/home`` and ``world/<key>/mission/{waypoints,path,current}``, and, shared,
+``world/water/<name>`` (the world's water bodies).
 
 ``world`` carries ``ViewCoordinates.FRD`` (x forward = North, y right = East, z down), so
 the viewer puts "up" at -z and altitude (negative z in NED) rises on screen.
 
-Time is the ``sim_time`` timeline (:data:`TIMELINE`), a duration in seconds.
+Time is the ``sim_time`` timeline (:data:`TIMELINE`), a duration in seconds: the time
+since the start of a paper run, or the vehicle's ``time_boot_ms`` (its sim time) live.
 """
 
 from __future__ import annotations
@@ -38,8 +47,11 @@ from amsim.params import Params
 WORLD = "world"
 PLOTS = "plots"
 LOG = "log"
-#: The timeline every time series is logged on (seconds since the start of the run).
+#: The timeline everything is logged on: seconds of sim time (from the start of a paper
+#: run, or the vehicle's ``time_boot_ms`` in the live view).
 TIMELINE = "sim_time"
+#: The live trail is cut into blocks of this much vehicle time, one entity each.
+TRAIL_BLOCK_S = 30.0
 
 RGB = tuple[int, int, int]
 
@@ -108,6 +120,64 @@ SERIES: tuple[SeriesGroup, ...] = (
     )),
 )
 
+_C, _M, _Y, _O = (20, 170, 190), (190, 60, 190), (200, 160, 20), (230, 120, 30)
+
+#: The live view's panels; ``column`` names the telemetry field each signal comes from
+#: (see :mod:`amgcs.live_view`). Live, each group is one entity whose ``Scalars`` hold one
+#: instance per signal, in this order (one chunk per group and flush, not one per signal);
+#: every group's signals come from one message type.
+LIVE_SERIES: tuple[SeriesGroup, ...] = (
+    SeriesGroup("position", "Position NED from home [m]", (
+        Series("x", "north_m", "x North [m]", _R),
+        Series("y", "east_m", "y East [m]", _G),
+        Series("z", "down_m", "z Down [m]", _B),
+    )),
+    SeriesGroup("altitude", "Altitude [m]", (
+        Series("amsl", "GLOBAL_POSITION_INT.alt", "AMSL [m]", _B),
+        Series("relative", "GLOBAL_POSITION_INT.relative_alt", "above home [m]", _G),
+    )),
+    SeriesGroup("attitude", "Attitude [rad]", (
+        Series("phi", "ATTITUDE.roll", "roll φ [rad]", _R),
+        Series("theta", "ATTITUDE.pitch", "pitch θ [rad]", _G),
+        Series("psi", "ATTITUDE.yaw", "yaw ψ [rad]", _B),
+    )),
+    SeriesGroup("rates", "Body rates [rad/s]", (
+        Series("p", "ATTITUDE.rollspeed", "roll rate p [rad/s]", _R),
+        Series("q", "ATTITUDE.pitchspeed", "pitch rate q [rad/s]", _G),
+        Series("r", "ATTITUDE.yawspeed", "yaw rate r [rad/s]", _B),
+    )),
+    SeriesGroup("speed", "Speeds [m/s]", (
+        Series("ground", "VFR_HUD.groundspeed", "ground speed [m/s]", _K),
+        Series("air", "VFR_HUD.airspeed", "air speed [m/s]", _C),
+        Series("climb", "VFR_HUD.climb", "climb [m/s]", _M),
+    )),
+    SeriesGroup("velocity", "Velocity NED [m/s]", (
+        Series("vn", "GLOBAL_POSITION_INT.vx", "v North [m/s]", _R),
+        Series("ve", "GLOBAL_POSITION_INT.vy", "v East [m/s]", _G),
+        Series("vd", "GLOBAL_POSITION_INT.vz", "v Down [m/s]", _B),
+    )),
+    SeriesGroup("actuators", "Actuators A–H [normalised]", (
+        Series("A", "SERVO_OUTPUT_RAW.servo1_raw", "A rotor front-left", _R),
+        Series("B", "SERVO_OUTPUT_RAW.servo2_raw", "B rotor front-right", _G),
+        Series("C", "SERVO_OUTPUT_RAW.servo3_raw", "C rotor rear-right", _B),
+        Series("D", "SERVO_OUTPUT_RAW.servo4_raw", "D rotor rear-left", _K),
+        Series("E", "SERVO_OUTPUT_RAW.servo5_raw", "E wheel left", _O),
+        Series("F", "SERVO_OUTPUT_RAW.servo6_raw", "F wheel right", _Y),
+        Series("G", "SERVO_OUTPUT_RAW.servo7_raw", "G pump port", _C),
+        Series("H", "SERVO_OUTPUT_RAW.servo8_raw", "H pump starboard", _M),
+    )),
+    SeriesGroup("battery", "Battery [V, A, %]", (
+        Series("voltage", "BATTERY_STATUS.voltages", "voltage [V]", _B),
+        Series("current", "BATTERY_STATUS.current_battery", "current [A]", _R),
+        Series("remaining", "BATTERY_STATUS.battery_remaining", "remaining [%]", _G),
+    )),
+)
+
+#: Trail colours by environment (HEARTBEAT ``type``): air, ground, water, unknown.
+ENVIRONMENT_COLORS: dict[str, RGB] = {
+    "air": (150, 90, 230), "ground": (160, 105, 45), "water": (20, 140, 230), "unknown": (140, 140, 140),
+}
+
 
 @dataclass(frozen=True)
 class VehicleEntities:
@@ -146,9 +216,27 @@ class VehicleEntities:
         """The goal point."""
         return f"{self.world}/target"
 
+    @property
+    def home(self) -> str:
+        """The vehicle's home (live view, from HOME_POSITION)."""
+        return f"{self.world}/home"
+
+    @property
+    def mission(self) -> str:
+        """The uploaded mission: ``waypoints``, planned ``path``, ``current`` item (live view)."""
+        return f"{self.world}/mission"
+
+    def trail_block(self, index: int) -> str:
+        """Block ``index`` of the live trail (:data:`TRAIL_BLOCK_S` of vehicle time each)."""
+        return f"{self.trail}/{index:04d}"
+
     def series(self, group: str, leaf: str) -> str:
         """The entity of one time series, e.g. ``plots/fly/position/x``."""
         return f"{self.plots}/{group}/{leaf}"
+
+    def group(self, name: str) -> str:
+        """The entity of one panel's series, e.g. ``plots/vehicles/1/position`` (live view)."""
+        return f"{self.plots}/{name}"
 
 
 def vehicle_entities(prefix: str) -> VehicleEntities:
@@ -183,16 +271,24 @@ def vehicle_color(index: int) -> RGB:
     return VEHICLE_COLORS[index % len(VEHICLE_COLORS)]
 
 
-def _plots_panel(v: VehicleEntities) -> rrb.Grid:
+def _plots_panel(v: VehicleEntities, series: Sequence[SeriesGroup],
+                 window_s: float | None) -> rrb.Grid:
+    ranges = None
+    if window_s is not None:
+        ranges = rrb.VisibleTimeRange(
+            TIMELINE, start=rrb.TimeRangeBoundary.cursor_relative(seconds=-window_s),
+            end=rrb.TimeRangeBoundary.cursor_relative())
     views = [
         rrb.TimeSeriesView(origin=f"{v.plots}/{g.name}", name=f"{v.key}: {g.title}",
-                           plot_legend=rrb.PlotLegend(corner="RightTop"))
-        for g in SERIES
+                           plot_legend=rrb.PlotLegend(corner="RightTop"), time_ranges=ranges)
+        for g in series
     ]
     return rrb.Grid(*views, grid_columns=2, name=v.key)
 
 
-def build_blueprint(prefixes: Sequence[str], *, collapse_panels: bool = False) -> rrb.Blueprint:
+def build_blueprint(prefixes: Sequence[str], *, collapse_panels: bool = False,
+                    series: Sequence[SeriesGroup] = SERIES,
+                    plot_window_s: float | None = None) -> rrb.Blueprint:
     """The amsim view of one or more vehicles.
 
     Left: the 3D world (every vehicle's body, trail, path and target, NED) above the text
@@ -207,6 +303,12 @@ def build_blueprint(prefixes: Sequence[str], *, collapse_panels: bool = False) -
         ``["world/fly", "world/drive"]`` or ``["world/vehicles/1"]``).
     collapse_panels
         Hide the viewer's blueprint, selection and time panels (for embedding).
+    series
+        The panels of each vehicle's tab: :data:`SERIES` (paper recording, the default)
+        or :data:`LIVE_SERIES` (live view).
+    plot_window_s
+        Show only the last this many seconds before the time cursor in the time-series
+        panels (the live view: a long mission stays quick to draw); None shows everything.
 
     Returns
     -------
@@ -226,7 +328,7 @@ def build_blueprint(prefixes: Sequence[str], *, collapse_panels: bool = False) -
         raise ValueError(f"vehicle prefixes name a vehicle twice: {keys}")
     world = rrb.Spatial3DView(origin=WORLD, name="World (NED)")
     log = rrb.TextLogView(origin=LOG, name="Log")
-    plots = rrb.Tabs(*[_plots_panel(v) for v in vehicles], name="Time series")
+    plots = rrb.Tabs(*[_plots_panel(v, series, plot_window_s) for v in vehicles], name="Time series")
     return rrb.Blueprint(
         rrb.Horizontal(rrb.Vertical(world, log, row_shares=[3, 1]), plots,
                        column_shares=[1, 1]),
@@ -239,13 +341,25 @@ def log_world(rec: rr.RecordingStream) -> None:
     rec.log(WORLD, rr.ViewCoordinates.FRD, static=True)
 
 
-def log_series_styles(rec: rr.RecordingStream, prefix: str) -> None:
+def log_series_styles(rec: rr.RecordingStream, prefix: str,
+                      series: Sequence[SeriesGroup] = SERIES) -> None:
     """Log the legend name and colour of each time series of a vehicle, once (static)."""
     v = vehicle_entities(prefix)
-    for group in SERIES:
+    for group in series:
         for s in group.series:
             rec.log(v.series(group.name, s.leaf),
                     rr.SeriesLines(names=s.label, colors=s.color, widths=1.5), static=True)
+
+
+def log_group_styles(rec: rr.RecordingStream, prefix: str,
+                     series: Sequence[SeriesGroup] = LIVE_SERIES) -> None:
+    """Log the legend names and colours of grouped series (one entity per group, static)."""
+    v = vehicle_entities(prefix)
+    for group in series:
+        rec.log(v.group(group.name),
+                rr.SeriesLines(names=[s.label for s in group.series],
+                               colors=[s.color for s in group.series],
+                               widths=[1.5] * len(group.series)), static=True)
 
 
 def _circle(center: np.ndarray, radius: float, normal_axis: int, n: int = 32) -> np.ndarray:

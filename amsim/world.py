@@ -1,13 +1,53 @@
-"""The world under the robot: ground height and water (issue 4 adds water bodies, wind,
-current and waves from a world file; until then the world is flat dry ground, calm air)."""
+"""The world under and around the robot: ground height, water bodies, wind, current, waves.
+
+A world comes from a TOML or JSON file (``docs/world.md`` lists every key, its unit and
+default, and the disturbance models with their equations); :func:`default_world` reads the
+one shipped in ``amsim/data/default_world.toml`` (flat ground, one lake east of the default
+home, calm). Positions are answered in the local NED frame whose origin is home: ground at
+home's altitude is ``d = 0``, higher ground is negative ``d``.
+
+The disturbances are pure functions of sim time for a given seed: wind gusts and waves are
+sums of sinusoids whose frequencies, amplitudes and phases are drawn once, in the
+constructor, from the seeded spectra, so the same ``t`` always gives the same value
+whatever the speed-up or the order of the calls.
+"""
 
 from __future__ import annotations
 
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
 from enum import Enum
+from importlib import resources
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from amsim.geo import Home
+
+MAX_DISTANCE_M = 50_000.0  # a world feature farther than this from home is a mistake
+CONNECTED_STEP_M = 0.5  # World.connected samples the segment at least this densely
+
+# The robot as the disturbance models see it (Table 2 and the airframe; docs/world.md)
+HULL_MASS_KG = 3.9  # m, Table 2
+HULL_ADDED_MASS_SURGE_KG = 2.45  # -X_udot, Table 2
+HULL_ADDED_MASS_SWAY_KG = 6.06  # -Y_vdot, Table 2
+HULL_WIND_AREA_M2 = 0.1  # area above the waterline facing the wind: ~0.5 m x 0.2 m
+HULL_WIND_DRAG_COEFF = 1.0  # bluff body
+AIR_DENSITY_KG_M3 = 1.225  # ISA sea level
+GRAVITY_M_S2 = 9.81
+
+N_GUST_SINUSOIDS = 24  # per axis
+N_WAVE_SINUSOIDS = 32
+GUST_MIN_ADVECTION_M_S = 1.0  # Taylor's frozen turbulence needs a carrying speed
+GUST_MAX_FREQ_RAD_S = 2.0 * math.pi * 5.0  # well below the 25 Hz Nyquist of the 50 Hz loop
+FT_PER_M = 1.0 / 0.3048
+
+
+class WorldError(ValueError):
+    """A world file (or value) a user gave is wrong; the message names the file and key."""
 
 
 class SurfaceKind(Enum):
@@ -17,30 +57,679 @@ class SurfaceKind(Enum):
     WATER = "water"
 
 
-class World:
-    """Ground height (NED down, m, relative to home) and water at any local point."""
+# ---------------------------------------------------------------------------------- configs
+@dataclass(frozen=True)
+class WindConfig:
+    """Mean wind and Dryden gusts (MIL-F-8785C, low altitude)."""
 
-    def __init__(self, origin: Home, ground_d_m: float = 0.0) -> None:
+    speed_m_s: float = 0.0  # mean wind speed
+    from_deg: float = 0.0  # direction it blows FROM, clockwise from north (meteorological)
+    gust_sigma_m_s: float = 0.0  # horizontal gust intensity sigma_u = sigma_v
+    gust_alt_m: float = 10.0  # height above ground the MIL-F-8785C scales are taken at
+
+    @property
+    def calm(self) -> bool:
+        return self.speed_m_s == 0.0 and self.gust_sigma_m_s == 0.0
+
+
+@dataclass(frozen=True)
+class CurrentConfig:
+    """A uniform water current."""
+
+    speed_m_s: float = 0.0
+    toward_deg: float = 0.0  # direction it flows TOWARD, clockwise from north (oceanographic)
+
+    @property
+    def ne_m_s(self) -> np.ndarray:
+        """Current velocity ``[n, e]`` (m/s)."""
+        a = math.radians(self.toward_deg)
+        return np.array([self.speed_m_s * math.cos(a), self.speed_m_s * math.sin(a)])
+
+
+@dataclass(frozen=True)
+class WaveConfig:
+    """Long-crested irregular waves from a JONSWAP spectrum (gamma = 1: Pierson–Moskowitz)."""
+
+    significant_height_m: float = 0.0  # H_s = 4 sqrt(m0)
+    peak_period_s: float = 2.0  # T_p
+    from_deg: float = 0.0  # direction the waves come FROM, clockwise from north
+    gamma: float = 3.3  # JONSWAP peak enhancement
+
+
+@dataclass(frozen=True, eq=False)
+class HeightGrid:
+    """Ground heights on a regular north/east grid, bilinear between the nodes.
+
+    ``heights_alt_m[i, j]`` (m AMSL) is at ``i * spacing_m`` north and ``j * spacing_m``
+    east of the south-west corner: the first row is the southernmost, each row runs west
+    to east.
+    """
+
+    sw_lat_deg: float
+    sw_lon_deg: float
+    spacing_m: float
+    heights_alt_m: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class WaterBody:
+    """A lake, pond or river stretch: one polygon with a flat surface.
+
+    ``rings_lat_lon_deg[0]`` is the outer boundary, the others holes (islands: dry land);
+    columns lat, lon (deg); each ring closed (first row = last row). ``rings_ne_m`` are the
+    same rings in the local frame (columns n, e in m).
+    """
+
+    name: str
+    rings_lat_lon_deg: tuple[np.ndarray, ...]
+    level_alt_m: float  # water surface altitude AMSL
+    rings_ne_m: tuple[np.ndarray, ...]
+    current: CurrentConfig | None = None  # None: the world-wide current
+    _edges: np.ndarray = field(init=False, repr=False)  # (E, 4): n1, n2, e1, de/dn of each edge
+    _edges_t: tuple[np.ndarray, ...] = field(init=False, repr=False)  # its columns
+    _bbox: tuple[float, float, float, float] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        edges = []
+        for ring in self.rings_ne_m:
+            n1, e1, n2, e2 = ring[:-1, 0], ring[:-1, 1], ring[1:, 0], ring[1:, 1]
+            dn = n2 - n1
+            slope = np.divide(e2 - e1, dn, out=np.zeros_like(dn), where=dn != 0.0)
+            edges.append(np.column_stack([n1, n2, e1, slope]))
+        object.__setattr__(self, "_edges", np.concatenate(edges))
+        object.__setattr__(self, "_edges_t", tuple(np.ascontiguousarray(c) for c in self._edges.T))
+        outer = self.rings_ne_m[0]
+        object.__setattr__(self, "_bbox", (float(outer[:, 0].min()), float(outer[:, 0].max()),
+                                           float(outer[:, 1].min()), float(outer[:, 1].max())))
+
+    def contains(self, n_m: float, e_m: float) -> bool:
+        """Whether (n, e) is on this water (inside the outer ring, not in a hole)."""
+        n_lo, n_hi, e_lo, e_hi = self._bbox
+        if not (n_lo <= n_m <= n_hi and e_lo <= e_m <= e_hi):
+            return False
+        n1, n2, e1, slope = self._edges_t
+        crossings = ((n1 > n_m) != (n2 > n_m)) & (e_m < e1 + (n_m - n1) * slope)
+        return bool(np.count_nonzero(crossings) % 2)
+
+    def contains_many(self, n_m: np.ndarray, e_m: np.ndarray) -> np.ndarray:
+        """:meth:`contains` for arrays of points (even-odd rule over every ring)."""
+        n = np.asarray(n_m, dtype=float)[:, None]
+        e = np.asarray(e_m, dtype=float)[:, None]
+        n1, n2, e1, slope = self._edges.T
+        straddles = (n1 > n) != (n2 > n)
+        crossings = straddles & (e < e1 + (n - n1) * slope)
+        return (np.count_nonzero(crossings, axis=1) % 2) == 1
+
+
+# ---------------------------------------------------------------------------------- the world
+class World:
+    """Ground height (NED down, m, relative to home), water bodies, wind, current and waves.
+
+    Parameters
+    ----------
+    origin : Home
+        The local frame's origin (home at start).
+    ground_alt_m : float, optional
+        Flat ground altitude AMSL (m); default the origin's altitude.
+    grid : HeightGrid, optional
+        Ground heights over part of the world; the flat ground elsewhere.
+    water_bodies : tuple of WaterBody
+    wind, current, waves : WindConfig, CurrentConfig, WaveConfig, optional
+        Disturbances; the defaults are calm.
+    seed : int
+        Seeds the gust and wave phases.
+    name : str
+        Where the world came from (the banner names it).
+    note : str
+        Appended to :meth:`describe` in brackets.
+    """
+
+    def __init__(self, origin: Home, *, ground_alt_m: float | None = None,
+                 grid: HeightGrid | None = None, water_bodies: tuple[WaterBody, ...] = (),
+                 wind: WindConfig | None = None, current: CurrentConfig | None = None,
+                 waves: WaveConfig | None = None, seed: int = 0, name: str = "flat",
+                 note: str = "") -> None:
         self.origin = origin
-        self.ground_d_m = ground_d_m
+        self.ground_alt_m = origin.alt_m if ground_alt_m is None else float(ground_alt_m)
+        self.grid = grid
+        self.water_bodies = tuple(water_bodies)
+        self.wind = wind or WindConfig()
+        self.current = current or CurrentConfig()
+        self.waves = waves or WaveConfig()
+        self.seed = int(seed)
+        self.name = name
+        self.note = note
+        if grid is not None:
+            sw_n, sw_e, _ = origin.ned_from_lla(grid.sw_lat_deg, grid.sw_lon_deg, origin.alt_m)
+            self._grid_sw_ne = (sw_n, sw_e)
+        self._setup_gusts()
+        self._setup_waves()
 
     @classmethod
     def flat(cls, origin: Home) -> World:
-        """Flat dry ground at home's altitude."""
+        """Flat dry ground at home's altitude, calm."""
         return cls(origin)
 
+    # ------------------------------------------------------------------ surface
+    def ground_height_alt_m(self, n_m: float, e_m: float) -> float:
+        """Ground altitude AMSL (m) at (n, e): the grid (bilinear) inside it, flat outside."""
+        g = self.grid
+        if g is None:
+            return self.ground_alt_m
+        h = g.heights_alt_m
+        x = (n_m - self._grid_sw_ne[0]) / g.spacing_m
+        y = (e_m - self._grid_sw_ne[1]) / g.spacing_m
+        rows, cols = h.shape
+        eps = 1e-9  # a node on the edge stays inside despite the lat/lon round trip
+        if not (-eps <= x <= rows - 1 + eps and -eps <= y <= cols - 1 + eps):
+            return self.ground_alt_m
+        x, y = min(max(x, 0.0), rows - 1.0), min(max(y, 0.0), cols - 1.0)
+        i, j = min(int(x), rows - 2), min(int(y), cols - 2)
+        fx, fy = x - i, y - j
+        return float((1 - fx) * ((1 - fy) * h[i, j] + fy * h[i, j + 1])
+                     + fx * ((1 - fy) * h[i + 1, j] + fy * h[i + 1, j + 1]))
+
+    def water_at(self, n_m: float, e_m: float) -> WaterBody | None:
+        """The water body at (n, e), or None on dry land (an island is dry land)."""
+        for body in self.water_bodies:
+            if body.contains(n_m, e_m):
+                return body
+        return None
+
     def surface_at(self, n_m: float, e_m: float) -> tuple[SurfaceKind, float]:
-        """The surface kind at (n, e) and its height as NED down (m)."""
-        return SurfaceKind.GROUND, self.ground_d_m
+        """The surface kind at (n, e) and its height as NED down (m, 0 at home's altitude)."""
+        body = self.water_at(n_m, e_m)
+        if body is not None:
+            return SurfaceKind.WATER, self.origin.alt_m - body.level_alt_m
+        return SurfaceKind.GROUND, self.origin.alt_m - self.ground_height_alt_m(n_m, e_m)
+
+    def is_water_many(self, n_m: np.ndarray, e_m: np.ndarray) -> np.ndarray:
+        """Whether each of the points (n, e) is on water."""
+        n, e = np.asarray(n_m, dtype=float), np.asarray(e_m, dtype=float)
+        wet = np.zeros(n.shape, dtype=bool)
+        for body in self.water_bodies:
+            wet |= body.contains_many(n, e)
+        return wet
 
     def connected(self, a: tuple[float, float], b: tuple[float, float]) -> bool:
-        """Whether the surface between ``a`` and ``b`` is all of one kind."""
-        return self.surface_at(*a)[0] is self.surface_at(*b)[0]
+        """Whether the straight segment from ``a`` to ``b`` (n, e in m) is all one kind,
+        sampled at most :data:`CONNECTED_STEP_M` apart."""
+        length = math.hypot(b[0] - a[0], b[1] - a[1])
+        k = max(2, math.ceil(length / CONNECTED_STEP_M) + 1)
+        s = np.linspace(0.0, 1.0, k)
+        wet = self.is_water_many(a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]))
+        return bool(wet.all() or not wet.any())
+
+    # ------------------------------------------------------------------ wind
+    def _setup_gusts(self) -> None:
+        w = self.wind
+        blow = math.radians(w.from_deg)
+        # unit vectors: along the mean wind (where it blows TO), across it, down
+        along = np.array([-math.cos(blow), -math.sin(blow), 0.0])
+        across = np.array([-along[1], along[0], 0.0])
+        self._wind_mean_ned = w.speed_m_s * along
+        self._gust_axes = np.column_stack([along, across, [0.0, 0.0, 1.0]])  # (3, 3)
+        k = N_GUST_SINUSOIDS
+        self._gust_omega = np.zeros((3, k))
+        self._gust_amp = np.zeros((3, k))
+        self._gust_phase = np.zeros((3, k))
+        if w.gust_sigma_m_s <= 0.0:
+            return
+        sig_u, sig_w, len_u, len_w = dryden_low_altitude(w.gust_sigma_m_s, w.gust_alt_m)
+        v = max(w.speed_m_s, GUST_MIN_ADVECTION_M_S)
+        rng = np.random.default_rng([self.seed, 1])
+        for axis, (sigma, length, spectrum) in enumerate(
+                ((sig_u, len_u, dryden_longitudinal), (sig_u, len_u, dryden_transverse),
+                 (sig_w, len_w, dryden_transverse))):
+            lo = 0.05 * v / length
+            hi = min(50.0 * v / length, GUST_MAX_FREQ_RAD_S)
+            edges = np.geomspace(lo, hi, k + 1)
+            omega = rng.uniform(edges[:-1], edges[1:])
+            amp = np.sqrt(2.0 * spectrum(omega, sigma, length, v) * np.diff(edges))
+            amp *= sigma / math.sqrt(0.5 * float(np.sum(amp ** 2)))  # variance exactly sigma^2
+            self._gust_omega[axis] = omega
+            self._gust_amp[axis] = amp
+            self._gust_phase[axis] = rng.uniform(0.0, 2.0 * math.pi, k)
 
     def wind_ned(self, time_s: float) -> np.ndarray:
-        """Air velocity (m/s, NED) at sim time ``time_s``."""
-        return np.zeros(3)
+        """Air velocity (m/s, NED) at sim time ``time_s``: mean wind plus gusts."""
+        g = np.sum(self._gust_amp * np.cos(self._gust_omega * time_s + self._gust_phase), axis=1)
+        return self._wind_mean_ned + self._gust_axes @ g
 
-    def water_disturbance(self, time_s: float) -> np.ndarray:
-        """``[current_n, current_e, tau_x, tau_y, tau_n]`` on the hull (eq. 33)."""
-        return np.zeros(5)
+    def wind_ned_series(self, times_s: np.ndarray) -> np.ndarray:
+        """:meth:`wind_ned` at each of ``times_s``, shape (N, 3)."""
+        t = np.asarray(times_s, dtype=float)[:, None, None]
+        g = np.sum(self._gust_amp * np.cos(self._gust_omega * t + self._gust_phase), axis=2)
+        return self._wind_mean_ned + g @ self._gust_axes.T
+
+    # ------------------------------------------------------------------ water
+    def _setup_waves(self) -> None:
+        wv = self.waves
+        come = math.radians(wv.from_deg)
+        self._wave_dir_ne = np.array([-math.cos(come), -math.sin(come)])  # propagation
+        k = N_WAVE_SINUSOIDS
+        self._wave_omega = np.zeros(k)
+        self._wave_amp_m = np.zeros(k)
+        self._wave_phase = np.zeros(k)
+        if wv.significant_height_m <= 0.0:
+            return
+        wp = 2.0 * math.pi / wv.peak_period_s
+        rng = np.random.default_rng([self.seed, 2])
+        edges = np.linspace(0.6 * wp, 3.0 * wp, k + 1)
+        omega = rng.uniform(edges[:-1], edges[1:])
+        amp = np.sqrt(2.0 * jonswap(omega, wv.significant_height_m, wv.peak_period_s, wv.gamma)
+                      * np.diff(edges))
+        amp *= (wv.significant_height_m / 4.0) / math.sqrt(0.5 * float(np.sum(amp ** 2)))
+        self._wave_omega = omega
+        self._wave_amp_m = amp
+        self._wave_phase = rng.uniform(0.0, 2.0 * math.pi, k)
+
+    def wave_elevation_m(self, time_s: float) -> float:
+        """Wave elevation (m, up) at home at sim time ``time_s``."""
+        return float(np.sum(self._wave_amp_m * np.cos(self._wave_omega * time_s + self._wave_phase)))
+
+    def wave_acceleration_ne_m_s2(self, time_s: float) -> np.ndarray:
+        """Horizontal water particle acceleration at the surface ``[n, e]`` (m/s^2)."""
+        a = -float(np.sum(self._wave_amp_m * self._wave_omega ** 2
+                          * np.sin(self._wave_omega * time_s + self._wave_phase)))
+        return a * self._wave_dir_ne
+
+    def current_ne_m_s(self, n_m: float | None = None, e_m: float | None = None) -> np.ndarray:
+        """Water current ``[n, e]`` (m/s): the water body's at (n, e) if it has one, else the
+        world's."""
+        if n_m is not None and e_m is not None:
+            body = self.water_at(n_m, e_m)
+            if body is not None and body.current is not None:
+                return body.current.ne_m_s
+        return self.current.ne_m_s
+
+    def water_disturbance(self, time_s: float, psi_rad: float = 0.0, n_m: float | None = None,
+                          e_m: float | None = None) -> np.ndarray:
+        """``[current_n, current_e, tau_x, tau_y, tau_n]`` on the hull (eq. 33).
+
+        The current (m/s, NED) at (n, e); the wind and first-order wave force (N) in the
+        body frame of a hull heading ``psi_rad`` (at ``psi_rad = 0`` body = NED); the yaw
+        moment (N m) is zero (a symmetric hull, forces through the centre).
+        """
+        cur = self.current_ne_m_s(n_m, e_m)
+        w = self.wind_ned(time_s)[:2]
+        f_wind = 0.5 * AIR_DENSITY_KG_M3 * HULL_WIND_DRAG_COEFF * HULL_WIND_AREA_M2 \
+            * math.hypot(w[0], w[1]) * w
+        a = self.wave_acceleration_ne_m_s2(time_s)
+        c, s = math.cos(psi_rad), math.sin(psi_rad)
+        fx = c * f_wind[0] + s * f_wind[1]
+        fy = -s * f_wind[0] + c * f_wind[1]
+        fx += (HULL_MASS_KG + HULL_ADDED_MASS_SURGE_KG) * (c * a[0] + s * a[1])
+        fy += (HULL_MASS_KG + HULL_ADDED_MASS_SWAY_KG) * (-s * a[0] + c * a[1])
+        return np.array([cur[0], cur[1], fx, fy, 0.0])
+
+    # ------------------------------------------------------------------ banner
+    def describe(self) -> str:
+        """One line for the startup banner."""
+        bodies = self.water_bodies
+        if not bodies:
+            water = "no water"
+        else:
+            names = ", ".join(b.name for b in bodies)
+            water = f"{len(bodies)} water bod{'y' if len(bodies) == 1 else 'ies'} ({names})"
+        if self.grid is None:
+            ground = "flat ground"
+        else:
+            rows, cols = self.grid.heights_alt_m.shape
+            ground = f"height grid {rows}x{cols} at {self.grid.spacing_m:g} m"
+        parts = []
+        w = self.wind
+        if not w.calm:
+            parts.append(f"wind {w.speed_m_s:g} m/s from {w.from_deg:g}°"
+                         + (f" gusts σ {w.gust_sigma_m_s:g} m/s" if w.gust_sigma_m_s > 0 else ""))
+        currents = [self.current] + [b.current for b in bodies if b.current is not None]
+        if any(c.speed_m_s > 0 for c in currents):
+            c = self.current
+            parts.append(f"current {c.speed_m_s:g} m/s toward {c.toward_deg:g}°"
+                         + (" (per water body)" if len(currents) > 1 else ""))
+        if self.waves.significant_height_m > 0:
+            parts.append(f"waves Hs {self.waves.significant_height_m:g} m "
+                         f"Tp {self.waves.peak_period_s:g} s")
+        weather = (", ".join(parts) + f", seed {self.seed}") if parts else "calm"
+        line = f"world {self.name}: {water}, {ground}, {weather}"
+        return f"{line} ({self.note})" if self.note else line
+
+
+# ---------------------------------------------------------------------------------- spectra
+def dryden_low_altitude(sigma_u_m_s: float, alt_m: float) -> tuple[float, float, float, float]:
+    """MIL-F-8785C low-altitude scales: ``(sigma_u = sigma_v, sigma_w, L_u = L_v, L_w)``
+    (m/s, m) at height ``alt_m`` above ground, from the horizontal intensity."""
+    h_ft = alt_m * FT_PER_M
+    base = 0.177 + 0.000823 * h_ft
+    sigma_w = sigma_u_m_s * base ** 0.4
+    return sigma_u_m_s, sigma_w, alt_m / base ** 1.2, alt_m
+
+
+def dryden_longitudinal(omega: np.ndarray, sigma: float, length_m: float, v_m_s: float
+                        ) -> np.ndarray:
+    """One-sided Dryden longitudinal spectrum Φ_u(ω) (m²/s² per rad/s); ∫₀^∞ Φ dω = σ²."""
+    x = length_m * omega / v_m_s
+    return sigma ** 2 * (2.0 * length_m / (math.pi * v_m_s)) / (1.0 + x ** 2)
+
+
+def dryden_transverse(omega: np.ndarray, sigma: float, length_m: float, v_m_s: float
+                      ) -> np.ndarray:
+    """One-sided Dryden lateral/vertical spectrum Φ_v(ω) = Φ_w(ω); ∫₀^∞ Φ dω = σ²."""
+    x = length_m * omega / v_m_s
+    return sigma ** 2 * (length_m / (math.pi * v_m_s)) * (1.0 + 3.0 * x ** 2) / (1.0 + x ** 2) ** 2
+
+
+def jonswap(omega: np.ndarray, hs_m: float, tp_s: float, gamma: float) -> np.ndarray:
+    """JONSWAP wave spectrum S(ω) (m² per rad/s), DNV-RP-C205 form; gamma = 1 is
+    Pierson–Moskowitz."""
+    wp = 2.0 * math.pi / tp_s
+    pm = (5.0 / 16.0) * hs_m ** 2 * wp ** 4 * omega ** -5.0 * np.exp(-1.25 * (omega / wp) ** -4.0)
+    sig = np.where(omega <= wp, 0.07, 0.09)
+    peak = gamma ** np.exp(-0.5 * ((omega - wp) / (sig * wp)) ** 2)
+    return (1.0 - 0.287 * math.log(gamma)) * pm * peak
+
+
+# ---------------------------------------------------------------------------------- loading
+_TOP_KEYS = ("description", "ground", "water", "wind", "current", "waves")
+_GROUND_KEYS = ("altitude_m", "grid")
+_GRID_KEYS = ("sw_lat_deg", "sw_lon_deg", "spacing_m", "heights_alt_m")
+_WATER_KEYS = ("name", "level_alt_m", "geometry", "geojson", "current")
+_WIND_KEYS = ("speed_m_s", "from_deg", "gust_sigma_m_s", "gust_alt_m")
+_CURRENT_KEYS = ("speed_m_s", "toward_deg")
+_WAVE_KEYS = ("significant_height_m", "peak_period_s", "from_deg", "gamma")
+
+
+class _Reader:
+    """Reads one file's mapping; every error names the file and the key path."""
+
+    def __init__(self, source: str, origin: Home) -> None:
+        self.source = source
+        self.origin = origin
+
+    def fail(self, where: str, problem: str) -> WorldError:
+        return WorldError(f"{self.source}: {where}: {problem}")
+
+    def table(self, value: Any, where: str, allowed: tuple[str, ...]) -> dict[str, Any]:
+        if not isinstance(value, dict):
+            raise self.fail(where, f"must be a table, got {value!r}")
+        for key in value:
+            if key not in allowed:
+                raise self.fail(f"{where}.{key}" if where else key,
+                                f"unknown key; allowed: {', '.join(allowed)}")
+        return value
+
+    def number(self, data: dict[str, Any], key: str, where: str, default: float | None,
+               lo: float = -math.inf, hi: float = math.inf, lo_open: bool = False) -> float:
+        place = f"{where}.{key}" if where else key
+        if key not in data:
+            if default is None:
+                raise self.fail(place, "missing")
+            return default
+        return self.value(data[key], place, lo, hi, lo_open)
+
+    def value(self, v: Any, place: str, lo: float = -math.inf, hi: float = math.inf,
+              lo_open: bool = False) -> float:
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise self.fail(place, f"must be a number, got {v!r}")
+        v = float(v)
+        if not math.isfinite(v):
+            raise self.fail(place, f"must be finite, got {v}")
+        if v < lo or v > hi or (lo_open and v == lo):
+            if lo_open:
+                rng = f"> {lo:g}" + ("" if hi == math.inf else f" and <= {hi:g}")
+            else:
+                rng = f">= {lo:g}" if hi == math.inf else f"in {lo:g}..{hi:g}"
+            raise self.fail(place, f"must be {rng}, got {v:g}")
+        return v
+
+    def text(self, data: dict[str, Any], key: str, where: str, default: str) -> str:
+        v = data.get(key, default)
+        if not isinstance(v, str) or not v.strip():
+            raise self.fail(f"{where}.{key}", f"must be a non-empty string, got {v!r}")
+        return v
+
+    def check_near(self, lat: float, lon: float, place: str) -> tuple[float, float]:
+        n, e, _ = self.origin.ned_from_lla(lat, lon, self.origin.alt_m)
+        dist = math.hypot(n, e)
+        if dist > MAX_DISTANCE_M:
+            o = self.origin
+            raise self.fail(place, f"is {dist / 1000.0:.0f} km from home ({o.lat_deg:.6f}, "
+                            f"{o.lon_deg:.6f}), more than {MAX_DISTANCE_M / 1000.0:.0f} km: "
+                            "lat/lon swapped (GeoJSON is [lon, lat]) or the wrong --home?")
+        return n, e
+
+    # ---------------------------------------------------------------- sections
+    def wind(self, data: Any) -> WindConfig:
+        t = self.table(data, "wind", _WIND_KEYS)
+        return WindConfig(
+            speed_m_s=self.number(t, "speed_m_s", "wind", 0.0, 0.0, 100.0),
+            from_deg=self.number(t, "from_deg", "wind", 0.0, -360.0, 360.0) % 360.0,
+            gust_sigma_m_s=self.number(t, "gust_sigma_m_s", "wind", 0.0, 0.0, 30.0),
+            gust_alt_m=self.number(t, "gust_alt_m", "wind", 10.0, 1.0, 300.0))
+
+    def current(self, data: Any, where: str) -> CurrentConfig:
+        t = self.table(data, where, _CURRENT_KEYS)
+        return CurrentConfig(
+            speed_m_s=self.number(t, "speed_m_s", where, 0.0, 0.0, 20.0),
+            toward_deg=self.number(t, "toward_deg", where, 0.0, -360.0, 360.0) % 360.0)
+
+    def waves(self, data: Any) -> WaveConfig:
+        t = self.table(data, "waves", _WAVE_KEYS)
+        return WaveConfig(
+            significant_height_m=self.number(t, "significant_height_m", "waves", 0.0, 0.0, 10.0),
+            peak_period_s=self.number(t, "peak_period_s", "waves", 2.0, 1.0, 30.0),
+            from_deg=self.number(t, "from_deg", "waves", 0.0, -360.0, 360.0) % 360.0,
+            gamma=self.number(t, "gamma", "waves", 3.3, 1.0, 10.0))
+
+    def grid(self, data: Any) -> HeightGrid:
+        where = "ground.grid"
+        t = self.table(data, where, _GRID_KEYS)
+        lat = self.number(t, "sw_lat_deg", where, None, -90.0, 90.0)
+        lon = self.number(t, "sw_lon_deg", where, None, -180.0, 180.0)
+        spacing = self.number(t, "spacing_m", where, None, 0.0, 10_000.0, lo_open=True)
+        rows = t.get("heights_alt_m")
+        place = f"{where}.heights_alt_m"
+        if rows is None:
+            raise self.fail(place, "missing")
+        if not isinstance(rows, list) or len(rows) < 2 or not all(isinstance(r, list) for r in rows):
+            raise self.fail(place, "must be a list of at least 2 rows (south first), each a list")
+        cols = len(rows[0])
+        heights = np.empty((len(rows), cols))
+        for i, row in enumerate(rows):
+            if len(row) != cols or cols < 2:
+                raise self.fail(f"{place}[{i}]", f"has {len(row)} heights; every row needs the "
+                                f"same number, at least 2 (row 0 has {cols})")
+            for j, v in enumerate(row):
+                heights[i, j] = self.value(v, f"{place}[{i}][{j}]", -500.0, 9000.0)
+        self.check_near(lat, lon, f"{where} (south-west corner)")
+        return HeightGrid(lat, lon, spacing, heights)
+
+    def polygon_rings(self, coords: Any, place: str) -> tuple[np.ndarray, ...]:
+        """GeoJSON Polygon coordinates → rings as (lat, lon) arrays, validated."""
+        if not isinstance(coords, list) or not coords:
+            raise self.fail(place, "a Polygon needs a list of rings (outer first, then holes)")
+        rings = []
+        for r, ring in enumerate(coords):
+            rp = f"{place}[{r}]"
+            if not isinstance(ring, list) or len(ring) < 4:
+                n = len(ring) if isinstance(ring, list) else 0
+                raise self.fail(rp, f"ring has {n} positions; needs at least 4 (closed: the last "
+                                "repeats the first)")
+            pts = np.empty((len(ring), 2))
+            for k, pos in enumerate(ring):
+                pp = f"{rp}[{k}]"
+                if not isinstance(pos, list) or len(pos) not in (2, 3):
+                    raise self.fail(pp, f"a position is [lon, lat], got {pos!r}")
+                pts[k, 1] = self.value(pos[0], f"{pp} longitude", -180.0, 180.0)
+                pts[k, 0] = self.value(pos[1], f"{pp} latitude", -90.0, 90.0)
+            if not np.array_equal(pts[0], pts[-1]):
+                raise self.fail(rp, "ring is not closed: the last position must repeat the first")
+            for k, (lat, lon) in enumerate(pts):
+                self.check_near(lat, lon, f"{rp}[{k}]")
+            rings.append(pts)
+        return tuple(rings)
+
+    def geometry(self, geom: Any, place: str) -> list[tuple[np.ndarray, ...]]:
+        """A GeoJSON Polygon or MultiPolygon → a list of polygons (tuples of rings)."""
+        if not isinstance(geom, dict) or "type" not in geom or "coordinates" not in geom:
+            raise self.fail(place, "must be a GeoJSON object with 'type' and 'coordinates'")
+        kind, coords = geom["type"], geom["coordinates"]
+        if kind == "Polygon":
+            return [self.polygon_rings(coords, f"{place}.coordinates")]
+        if kind == "MultiPolygon":
+            if not isinstance(coords, list) or not coords:
+                raise self.fail(f"{place}.coordinates", "a MultiPolygon needs a list of polygons")
+            return [self.polygon_rings(c, f"{place}.coordinates[{i}]") for i, c in enumerate(coords)]
+        raise self.fail(f"{place}.type", f"must be Polygon or MultiPolygon, got {kind!r}")
+
+    def body(self, name: str, rings_ll: tuple[np.ndarray, ...], level_alt_m: float,
+             current: CurrentConfig | None) -> WaterBody:
+        rings_ne = []
+        for ring in rings_ll:
+            ne = np.array([self.origin.ned_from_lla(lat, lon, self.origin.alt_m)[:2]
+                           for lat, lon in ring])
+            rings_ne.append(ne)
+        return WaterBody(name, rings_ll, level_alt_m, tuple(rings_ne), current)
+
+    def water(self, entries: Any, base_dir: Path, default_level_alt_m: float) -> list[WaterBody]:
+        if isinstance(entries, dict):
+            entries = [entries]
+        if not isinstance(entries, list):
+            raise self.fail("water", "must be a list of tables ([[water]] in TOML)")
+        bodies: list[WaterBody] = []
+        for i, entry in enumerate(entries):
+            where = f"water[{i}]"
+            t = self.table(entry, where, _WATER_KEYS)
+            name = self.text(t, "name", where, f"water{i + 1}")
+            level = self.number(t, "level_alt_m", where, default_level_alt_m, -500.0, 9000.0)
+            current = self.current(t["current"], f"{where}.current") if "current" in t else None
+            if ("geometry" in t) == ("geojson" in t):
+                raise self.fail(where, "needs exactly one of 'geometry' (a GeoJSON Polygon or "
+                                "MultiPolygon) or 'geojson' (a file)")
+            if "geometry" in t:
+                polys = self.geometry(t["geometry"], f"{where}.geometry")
+                for k, rings in enumerate(polys):
+                    label = name if len(polys) == 1 else f"{name}#{k + 1}"
+                    bodies.append(self.body(label, rings, level, current))
+                continue
+            bodies.extend(self.geojson_file(t["geojson"], where, base_dir, name, level, current))
+        return bodies
+
+    def geojson_file(self, rel: Any, where: str, base_dir: Path, name: str, level: float,
+                     current: CurrentConfig | None) -> list[WaterBody]:
+        if not isinstance(rel, str):
+            raise self.fail(f"{where}.geojson", f"must be a file name, got {rel!r}")
+        path = base_dir / rel
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except OSError as exc:
+            raise self.fail(f"{where}.geojson", f"cannot read {path}: {exc.strerror}") from None
+        except json.JSONDecodeError as exc:
+            raise WorldError(f"{path}: line {exc.lineno} column {exc.colno}: invalid JSON: "
+                             f"{exc.msg}") from None
+        sub = _Reader(str(path), self.origin)
+        if not isinstance(data, dict) or data.get("type") != "FeatureCollection" \
+                or not isinstance(data.get("features"), list):
+            raise sub.fail("type", "must be a GeoJSON FeatureCollection with a 'features' list")
+        bodies = []
+        for f, feat in enumerate(data["features"]):
+            fw = f"features[{f}]"
+            if not isinstance(feat, dict) or not isinstance(feat.get("geometry"), dict):
+                raise sub.fail(fw, "must be a Feature with a geometry")
+            props = feat.get("properties") or {}
+            if not isinstance(props, dict):
+                raise sub.fail(f"{fw}.properties", "must be an object")
+            fname = sub.text(props, "name", f"{fw}.properties", f"{name}#{f + 1}")
+            flevel = sub.number(props, "level_alt_m", f"{fw}.properties", level, -500.0, 9000.0)
+            polys = sub.geometry(feat["geometry"], f"{fw}.geometry")
+            for k, rings in enumerate(polys):
+                label = fname if len(polys) == 1 else f"{fname}#{k + 1}"
+                bodies.append(sub.body(label, rings, flevel, current))
+        return bodies
+
+
+def _parse(path: Path) -> dict[str, Any]:
+    suffix = path.suffix.lower()
+    if suffix not in (".toml", ".json"):
+        raise WorldError(f"{path}: a world file ends in .toml or .json, not {suffix or 'nothing'!r}")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise WorldError(f"{path}: cannot read: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise WorldError(f"{path}: not UTF-8 text") from None
+    if suffix == ".toml":
+        try:
+            return tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise WorldError(f"{path}: invalid TOML: {exc}") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise WorldError(f"{path}: line {exc.lineno} column {exc.colno}: invalid JSON: {exc.msg}"
+                         ) from None
+    if not isinstance(data, dict):
+        raise WorldError(f"{path}: line 1: the top level must be an object")
+    return data
+
+
+def world_from_mapping(data: dict[str, Any], origin: Home, seed: int = 0, source: str = "world",
+                       base_dir: Path | None = None, name: str | None = None) -> World:
+    """Like :func:`load_world` for an already parsed mapping; ``source`` names it in errors."""
+    r = _Reader(source, origin)
+    r.table(data, "", _TOP_KEYS)
+    if "description" in data and not isinstance(data["description"], str):
+        raise r.fail("description", "must be a string")
+    ground = r.table(data.get("ground", {}), "ground", _GROUND_KEYS)
+    ground_alt = r.number(ground, "altitude_m", "ground", origin.alt_m, -500.0, 9000.0)
+    grid = r.grid(ground["grid"]) if "grid" in ground else None
+    world = World(origin, ground_alt_m=ground_alt, grid=grid,
+                  wind=r.wind(data.get("wind", {})),
+                  current=r.current(data.get("current", {}), "current"),
+                  waves=r.waves(data.get("waves", {})), seed=seed, name=name or source)
+    bodies = r.water(data.get("water", []), base_dir or Path("."), world.ground_height_alt_m(0.0, 0.0))
+    world.water_bodies = tuple(bodies)
+    return world
+
+
+def load_world(path: str | Path, origin: Home, seed: int = 0) -> World:
+    """Read a world file (TOML or JSON by extension, one schema; ``docs/world.md``).
+
+    Raises
+    ------
+    WorldError
+        Naming the file and the key path (or the line, for a syntax error).
+    """
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise WorldError(f"--seed must be a non-negative integer, got {seed!r}")
+    path = Path(path)
+    data = _parse(path)
+    return world_from_mapping(data, origin, seed, source=str(path), base_dir=path.parent,
+                              name=path.name)
+
+
+def default_world_path() -> Path:
+    """The shipped default world, ``amsim/data/default_world.toml``."""
+    return Path(str(resources.files("amsim") / "data" / "default_world.toml"))
+
+
+def default_world(origin: Home, seed: int = 0) -> World:
+    """The shipped default world (a lake east of the default home, calm).
+
+    Its lake lies near the default home; for a home more than 50 km away the world is flat
+    dry ground (the banner says so) rather than an error.
+    """
+    path = default_world_path()
+    try:
+        return load_world(path, origin, seed)
+    except WorldError:
+        if _distance_to_default_m(origin) <= MAX_DISTANCE_M:
+            raise
+        world = World(origin, seed=seed, name=path.name,
+                      note="its lake is near the default home; --world FILE for one here")
+        return world
+
+
+def _distance_to_default_m(origin: Home) -> float:
+    n, e, _ = Home().ned_from_lla(origin.lat_deg, origin.lon_deg, origin.alt_m)
+    return math.hypot(n, e)

@@ -80,6 +80,20 @@ def main() -> None:
               f"{bulk:10.0f}x (10 s chunks)   goal {goals[name]:.0f}x: {ok}")
     bench_sitl()
     bench_mavlink()
+    bench_issue7()
+
+
+def bench_issue7() -> None:
+    """Accuracy, RotorPy side by side, ``--speedup`` (benchmarks/{accuracy,rotorpy_compare,
+    speedup}.py; figures kept in benchmarks/RESULTS.md)."""
+    import accuracy  # benchmarks/ is on sys.path: this file runs as a script
+    import rotorpy_compare
+    import speedup
+
+    print(f"machine: {speedup.machine()}")
+    accuracy.main()
+    rotorpy_compare.main()
+    speedup.main()
 
 
 def bench_sitl() -> None:

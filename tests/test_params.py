@@ -217,3 +217,11 @@ def test_dump_load_round_trip(tmp_path_factory, values):
     back = load_toml(path)
     assert back == p
     assert flatten(back) == flatten(p)
+
+
+def test_docs_parameters_md_is_the_generated_table():
+    from pathlib import Path
+
+    doc = Path(__file__).resolve().parent.parent / "docs" / "parameters.md"
+    assert doc.read_text() == pm.parameters_markdown(), "regenerate docs/parameters.md (see " \
+        "amsim.params.parameters_markdown)"

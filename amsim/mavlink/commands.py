@@ -37,6 +37,9 @@ class Command:
         Addressed ids (0 = broadcast).
     confirmation : int
         Retransmission counter (0 for the first send; always 0 for COMMAND_INT).
+    link_seq : int or None
+        MAVLink sequence number of the frame, when known: a datagram the link repeated
+        carries the same one (not part of :meth:`identity`).
     """
 
     command: int
@@ -48,6 +51,7 @@ class Command:
     target_system: int = 0
     target_component: int = 0
     confirmation: int = 0
+    link_seq: int | None = None
 
     @classmethod
     def from_message(cls, msg: MAVLinkMessage) -> Command:
@@ -170,6 +174,8 @@ class _Answer:
     result: int
     result_param2: int
     time_s: float
+    confirmation: int = 0
+    link_seq: int | None = None
 
 
 class CommandDedup:
@@ -188,8 +194,12 @@ class CommandDedup:
     def lookup(self, cmd: Command, now_s: float) -> tuple[int, int] | None:
         """Previous ``(result, result_param2)`` when ``cmd`` is a retransmission.
 
-        Only a command with ``confirmation > 0`` counts as a repeat; a fresh
-        send (confirmation 0) is always executed.
+        A command equal to one executed within the window is a repeat when it carries a
+        higher ``confirmation`` (a retransmission), the same MAVLink sequence number (the
+        link delivered the datagram twice), or a lower confirmation and an earlier sequence
+        number (the original, overtaken by its retransmission on a reordering link).  A
+        fresh send of the same command (confirmation not higher, later sequence number) is
+        executed again.
 
         Returns
         -------
@@ -197,16 +207,23 @@ class CommandDedup:
             The earlier answer, or None: execute the command.
         """
         self._expire(now_s)
-        if cmd.confirmation <= 0:
-            return None
         answer = self._answers.get(cmd.identity())
         if answer is None:
             return None
-        return answer.result, answer.result_param2
+        earlier = False
+        if cmd.link_seq is not None and answer.link_seq is not None:
+            if cmd.link_seq == answer.link_seq:
+                return answer.result, answer.result_param2  # the link repeated the datagram
+            earlier = (cmd.link_seq - answer.link_seq) % 256 >= 128  # sent before it
+        if cmd.confirmation > answer.confirmation or (cmd.confirmation < answer.confirmation
+                                                      and earlier):
+            return answer.result, answer.result_param2
+        return None
 
     def remember(self, cmd: Command, result: int, now_s: float, result_param2: int = 0) -> None:
         """Store the answer given to ``cmd``."""
-        self._answers[cmd.identity()] = _Answer(int(result), int(result_param2), now_s)
+        self._answers[cmd.identity()] = _Answer(int(result), int(result_param2), now_s,
+                                                cmd.confirmation, cmd.link_seq)
 
     def _expire(self, now_s: float) -> None:
         stale = [k for k, a in self._answers.items() if now_s - a.time_s > self.window_s]

@@ -163,6 +163,7 @@ class _UdpBase:
         self._codecs: dict[tuple[str, int], Codec] = {}
         self.bytes_out = 0
         self.bytes_in = 0
+        self.dropped_datagrams = 0  # the socket buffer was full: lost on our side
 
     def _peer_id(self, addr: tuple[str, int]) -> PeerId:
         return f"{self.url}@{addr[0]}:{addr[1]}"
@@ -209,8 +210,10 @@ class _UdpBase:
             return
         try:
             self.bytes_out += self._sock.sendto(data, addr)
-        except (BlockingIOError, InterruptedError, ConnectionRefusedError):
-            pass  # lossy link: a full buffer or an absent listener drops the datagram
+        except (BlockingIOError, InterruptedError):
+            self.dropped_datagrams += 1  # a full socket buffer drops the datagram
+        except ConnectionRefusedError:
+            pass  # nobody listens there (yet): UDP telemetry is best effort
         except OSError:
             pass  # e.g. network unreachable; UDP telemetry is best effort
 
@@ -543,6 +546,12 @@ class LinkSet:
     def send_to(self, peer_id: PeerId, data: bytes) -> bool:
         """Send to one peer, wherever it is; False if unknown."""
         return any(link.send_to(peer_id, data) for link in self._links)
+
+    def dropped(self) -> tuple[int, int]:
+        """What the vehicle side lost: (UDP datagrams, TCP bytes) it could not send."""
+        udp = sum(getattr(link, "dropped_datagrams", 0) for link in self._links)
+        tcp = sum(getattr(link, "dropped_bytes", 0) for link in self._links)
+        return udp, tcp
 
     def describe(self) -> list[str]:
         """One start-up line per link."""

@@ -83,11 +83,17 @@ class _Upload:
 
 @dataclass(frozen=True)
 class _LastAck:
-    """What the last finished upload answered, to repeat it if the ACK was lost."""
+    """What the last finished upload answered, to repeat it if the ACK was lost.
+
+    ``last_seq`` is the upload's last item: the same sender repeating it gets this answer
+    again (a cancelled upload: OPERATION_CANCELLED); repeating an earlier item gets it from
+    the second copy on (``stray_seq``), so that one late duplicate is not answered.
+    """
 
     sender: Hashable
     last_seq: int
     result: int
+    stray_seq: int | None = None
 
 
 def mission_current_message(
@@ -255,7 +261,9 @@ class MissionServer:
             target = (up.target_system, up.target_component)
             if up.retries >= self.max_retries:
                 del self._uploads[mission_type]
-                out.append(self._ack(target, mavlink.MAV_MISSION_OPERATION_CANCELLED, mission_type))
+                cancelled = mavlink.MAV_MISSION_OPERATION_CANCELLED
+                self._last_acks[mission_type] = _LastAck(up.sender, up.count - 1, cancelled)
+                out.append(self._ack(target, cancelled, mission_type))
                 continue
             self._uploads[mission_type] = replace(up, last_request_s=now_s, retries=up.retries + 1)
             out.append(self._request(self._uploads[mission_type]))
@@ -291,6 +299,7 @@ class MissionServer:
             legacy=False,
         )
         self._uploads[mission_type] = up
+        self._last_acks.pop(mission_type, None)  # that transfer is over for good
         return [self._request(up)]
 
     def _on_item(
@@ -304,9 +313,15 @@ class MissionServer:
         up = self._uploads.get(mission_type)
         seq = int(msg.seq)
         if up is None:
+            # a GCS still sending items of a finished (or timed-out) upload missed our final
+            # ACK: repeat it. An earlier item (which a late duplicate request made it send)
+            # is answered when it comes again: a GCS retrying, not one late duplicate
             last = self._last_acks.get(mission_type)
-            if last is not None and last.sender == sender and last.last_seq == seq:
+            if last is None or last.sender != sender or not 0 <= seq <= last.last_seq:
+                return []
+            if seq == last.last_seq or seq == last.stray_seq:
                 return [self._ack(reply_to, last.result, mission_type)]
+            self._last_acks[mission_type] = replace(last, stray_seq=seq)
             return []
         if up.sender != sender:
             return []

@@ -1,0 +1,449 @@
+"""``amgcs`` against real ``amsim run`` processes, as a user runs it (a subprocess)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+
+import pytest
+
+from amgcs.client import iter_tlog
+from amgcs.mission_files import load
+from amgcs.telemetry import LegTracker, VehicleState, format_status, update
+from amsim.mavlink.dialect import mavlink
+from tests.conftest import ROOT, SitlProcess, free_port, start_sitl, stop_sitl
+
+PLAN = ROOT / "missions" / "ground_hop.plan"
+WAYPOINTS = ROOT / "missions" / "ground_hop.waypoints"
+SPEEDUP = 20.0
+POLL_LIMIT_S = 60.0  # generous bound on polling loops, never an assertion on speed
+
+
+def amgcs(*args: str, sitl: SitlProcess | None = None, tcp: bool = False, timeout_s: float = 120.0,
+          env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+    """Run ``python -m amgcs.cli`` connected to ``sitl``."""
+    pre: list[str] = []
+    if sitl is not None:
+        url = sitl.tcp_url if tcp else f"udpin:127.0.0.1:{sitl.udp_port}"
+        pre = ["--connect", url]
+    run_env = dict(os.environ, **(env or {}))
+    run_env.pop("DISPLAY", None)
+    run_env.pop("WAYLAND_DISPLAY", None)
+    return subprocess.run([sys.executable, "-m", "amgcs.cli", *pre, *args], capture_output=True, text=True,
+                          cwd=ROOT, timeout=timeout_s, env=run_env)
+
+
+def ok(result: subprocess.CompletedProcess[str]) -> str:
+    assert result.returncode == 0, f"exit {result.returncode}\n{result.stdout}\n{result.stderr}"
+    assert "Traceback" not in result.stderr
+    return result.stdout
+
+
+def fails(result: subprocess.CompletedProcess[str]) -> str:
+    """A user error: exit 1, one ``Error:`` line, no traceback; returns that line."""
+    assert result.returncode == 1, f"exit {result.returncode}\n{result.stdout}\n{result.stderr}"
+    assert "Traceback" not in result.stderr, result.stderr
+    errors = [line for line in result.stderr.splitlines() if line.startswith("Error: ")]
+    assert errors, result.stderr
+    return errors[-1]
+
+
+def state(sitl: SitlProcess, **kw) -> dict:
+    return json.loads(ok(amgcs("status", "--json", sitl=sitl, **kw)))
+
+
+def poll_state(sitl: SitlProcess, predicate) -> dict:
+    deadline = time.monotonic() + POLL_LIMIT_S
+    while True:
+        s = state(sitl)
+        if predicate(s) or time.monotonic() > deadline:
+            return s
+        time.sleep(0.2)
+
+
+@pytest.fixture(scope="module")
+def ground() -> Iterator[SitlProcess]:
+    """A vehicle that stays disarmed on the ground (shared by the tests that do not move it)."""
+    s = start_sitl(speedup=SPEEDUP)
+    yield s
+    stop_sitl(s)
+
+
+@pytest.fixture
+def fresh() -> Iterator[SitlProcess]:
+    s = start_sitl(speedup=SPEEDUP)
+    yield s
+    stop_sitl(s)
+
+
+# --------------------------------------------------------------------------- connection
+
+def test_no_vehicle_is_a_one_line_no_heartbeat_error():
+    port = free_port(socket.SOCK_DGRAM)
+    line = fails(amgcs("--connect", f"udpin:127.0.0.1:{port}", "--timeout", "1", "status"))
+    assert "no heartbeat" in line and str(port) in line
+
+
+def test_bad_url_and_refused_tcp_are_one_line_errors():
+    assert "bad connection URL" in fails(amgcs("--connect", "bogus", "status"))
+    port = free_port()
+    assert "cannot open" in fails(amgcs("--connect", f"tcp:127.0.0.1:{port}", "--timeout", "1", "status"))
+
+
+def test_status_text_and_json_over_udp_and_tcp(ground):
+    out = ok(amgcs("status", sitl=ground))
+    for word in ("mode", "DRIVE", "environment", "ground", "armed", "disarmed", "battery", "GPS", "3D fix",
+                 "mission"):
+        assert word in out
+    s = state(ground, tcp=True)
+    assert s["sysid"] == 1 and s["mode"] == "DRIVE" and s["environment"] == "ground"
+    assert s["armed"] is False
+    assert abs(s["lat_deg"] - 47.397742) < 1e-4 and s["battery_v"] > 10 and s["gps_fix"] == "3D fix"
+
+
+def test_sysid_picks_one_of_several_vehicles(ground):
+    other = start_sitl("--out", f"udpout:127.0.0.1:{ground.udp_port}", speedup=SPEEDUP, sysid=2)
+    try:
+        assert state(ground, env=None)["sysid"] in (1, 2)
+        two = json.loads(ok(amgcs("--sysid", "2", "status", "--json", sitl=ground)))
+        assert two["sysid"] == 2 and set(two["systems"]) == {1, 2}
+        one = json.loads(ok(amgcs("--sysid", "1", "status", "--json", sitl=ground)))
+        assert one["sysid"] == 1
+        port = f"udpin:127.0.0.1:{ground.udp_port}"
+        line = fails(amgcs("--connect", port, "--sysid", "7", "--timeout", "2", "status"))
+        assert "system 7" in line and "heard systems" in line
+    finally:
+        stop_sitl(other)
+
+
+# --------------------------------------------------------------------------- modes and commands
+
+def test_unknown_mode_lists_the_valid_names():
+    line = fails(amgcs("--timeout", "1", "mode", "HOVER"))
+    assert "unknown mode 'HOVER'" in line
+    for name in ("FLY", "TAKEOFF", "HOLD", "AUTO", "RTL", "LAND", "DRIVE", "SAIL"):
+        assert name in line
+
+
+def test_refused_mode_carries_the_vehicle_reason(ground):
+    line = fails(amgcs("mode", "sail", sitl=ground))
+    assert "SAIL refused" in line and "DENIED" in line and "dry land" in line
+    assert "DRIVE" in ok(amgcs("mode", "DRIVE", sitl=ground))
+
+
+def test_arm_takeoff_goto_hold_land_rtl_disarm(fresh):
+    assert "armed" in ok(amgcs("arm", sitl=fresh))
+    assert state(fresh)["armed"] is True
+    ok(amgcs("takeoff", "3", sitl=fresh))
+    s = poll_state(fresh, lambda s: s["environment"] == "air" and s["alt_rel_m"] > 2.0)
+    assert s["environment"] == "air"
+    line = fails(amgcs("disarm", sitl=fresh))
+    assert "disarm refused" in line and "airborne" in line
+    lat, lon = 47.397742 + 5 / 111319.49, 8.545594
+    ok(amgcs("goto", f"{lat:.7f}", f"{lon:.7f}", "3", sitl=fresh))
+    s = poll_state(fresh, lambda s: abs(s["lat_deg"] - lat) * 111319.49 < 1.0)
+    assert abs(s["lat_deg"] - lat) * 111319.49 < 1.0
+    assert "HOLD" in ok(amgcs("hold", sitl=fresh))
+    assert state(fresh)["mode"] == "HOLD"
+    ok(amgcs("land", sitl=fresh))
+    s = poll_state(fresh, lambda s: s["environment"] == "ground")
+    assert s["environment"] == "ground" and s["mode"] == "DRIVE"
+    ok(amgcs("rtl", sitl=fresh))
+    poll_state(fresh, lambda s: s["mode"] == "HOLD")
+    ok(amgcs("disarm", sitl=fresh))
+    assert state(fresh)["armed"] is False
+
+
+def test_takeoff_disarmed_and_land_on_the_ground_are_refused(ground):
+    line = fails(amgcs("takeoff", "3", sitl=ground))
+    assert "takeoff to 3 m refused" in line and "disarmed" in line
+    assert "land refused by the vehicle (DENIED)" in fails(amgcs("land", sitl=ground))
+
+
+# --------------------------------------------------------------------------- missions
+
+@pytest.mark.parametrize("source", [PLAN, WAYPOINTS])
+def test_mission_upload_then_download_gives_the_same_items(ground, tmp_path, source):
+    out = ok(amgcs("mission", "upload", str(source), sitl=ground))
+    assert "uploaded 5 items" in out
+    for name in ("back.plan", "back.waypoints"):
+        target = tmp_path / name
+        ok(amgcs("mission", "download", "-o", str(target), sitl=ground, tcp=True))
+        original, back = load(source).items, load(target).items
+        assert len(back) == len(original)
+        for a, b in zip(original, back, strict=True):
+            assert (a.command, a.frame, a.autocontinue) == (b.command, b.frame, b.autocontinue)
+            for u, v in zip(a.params, b.params, strict=True):
+                assert (math.isnan(u) and math.isnan(v)) or abs(u - v) < 1e-6
+    data = json.loads(ok(amgcs("mission", "download", "--json", sitl=ground)))
+    assert [i["command"] for i in data["items"]] == [22, 16, 16, 21, 16]
+    assert "Take off to 3.0 m" in ok(amgcs("mission", "download", sitl=ground))
+
+
+def test_mission_clear(ground):
+    ok(amgcs("mission", "upload", str(PLAN), sitl=ground))
+    assert "cleared" in ok(amgcs("mission", "clear", sitl=ground))
+    assert json.loads(ok(amgcs("mission", "download", "--json", sitl=ground)))["items"] == []
+
+
+def test_rejected_upload_names_the_item_and_the_reason(ground, tmp_path):
+    bad = tmp_path / "bad.waypoints"
+    bad.write_text("QGC WPL 110\n"
+                   "0\t1\t3\t22\t0\t0\t0\tnan\t47.397742\t8.545594\t3\t1\n"
+                   "1\t0\t3\t17\t0\t0\t0\tnan\t47.3977959\t8.545594\t3\t1\n")
+    line = fails(amgcs("mission", "upload", str(bad), sitl=ground))
+    assert "rejected" in line and "item 1" in line and "UNSUPPORTED" in line
+
+
+def test_validate_names_the_line_and_item(tmp_path):
+    assert "5 items" in ok(amgcs("mission", "validate", str(PLAN)))
+    bad = tmp_path / "bad.waypoints"
+    bad.write_text("QGC WPL 110\n# comment\n"
+                   "0\t1\t3\t22\t0\t0\t0\tnan\t47.397742\t8.545594\t3\t1\n\n"
+                   "1\t0\t3\t17\t0\t0\t0\tnan\t47.3977959\t8.545594\t3\t1\n"
+                   "2\t0\t2\t177\t7\t1\t0\t0\t0\t0\t0\t1\n")
+    result = amgcs("mission", "validate", str(bad))
+    line = fails(result)
+    assert f"{bad}:5: seq 1: command 17 unsupported" in result.stderr
+    assert f"{bad}:6: seq 2: DO_JUMP to missing item" in result.stderr
+    assert "and 1 more" in line
+    data = json.loads(amgcs("mission", "validate", "--json", str(bad)).stdout)
+    assert data["ok"] is False and len(data["problems"]) == 2
+    plan = json.loads(PLAN.read_text())
+    plan["mission"]["items"][2]["frame"] = 1  # local NED: not for a waypoint of this vehicle
+    bad_plan = tmp_path / "bad.plan"
+    bad_plan.write_text(json.dumps(plan))
+    assert "item 3 (seq 2): frame 1 unsupported" in fails(amgcs("mission", "validate", str(bad_plan)))
+
+
+def test_bad_files_are_one_line_errors(tmp_path, ground):
+    broken = tmp_path / "broken.waypoints"
+    broken.write_text("QGC WPL 110\n0\t1\t3\t22\t0\n")
+    assert f"{broken}:2: expected 12 fields" in fails(amgcs("mission", "validate", str(broken)))
+    assert f"{broken}:2" in fails(amgcs("mission", "upload", str(broken), sitl=ground))
+    assert "no such file" in fails(amgcs("mission", "show", str(tmp_path / "none.plan"))).lower()
+    assert "unknown mission file extension" in fails(amgcs("mission", "show", str(tmp_path / "x.doc")))
+    bad_json = tmp_path / "bad.plan"
+    bad_json.write_text("{")
+    assert str(bad_json) in fails(amgcs("fly", str(bad_json)))
+
+
+def test_show_is_a_table_in_words():
+    out = ok(amgcs("mission", "show", str(PLAN)))
+    assert "Take off to 3.0 m" in out and "Land at" in out and "planned home" in out
+    data = json.loads(ok(amgcs("mission", "show", "--json", str(WAYPOINTS))))
+    assert len(data["items"]) == 5 and data["items"][0]["description"] == "Take off to 3.0 m"
+
+
+# --------------------------------------------------------------------------- fly
+
+def test_fly_ground_hop_completes_with_a_leg_summary_and_a_tlog(fresh, tmp_path):
+    tlog = tmp_path / "flight.tlog"
+    out = ok(amgcs("fly", str(PLAN), "--tlog", str(tlog), sitl=fresh))
+    assert "mission complete" in out
+    legs = [line for line in out.splitlines() if line.startswith("leg ")]
+    assert any(": air (" in line for line in legs) and any(": ground (" in line for line in legs)
+    table = out[out.index("environment  duration s"):]
+    rows = [line.split() for line in table.splitlines()[1:]]
+    envs = [r[1] for r in rows if r[0].isdigit()]
+    assert "air" in envs and envs[-1] == "ground"
+    total = rows[-1]
+    assert total[0] == "all" and float(total[2]) > 5.0 and float(total[3]) > 0.0
+    # the tlog reads back (pymavlink's format) and holds the flight
+    kinds = {m.get_type() for m in iter_tlog(tlog)}
+    assert {"HEARTBEAT", "GLOBAL_POSITION_INT", "MISSION_CURRENT", "STATUSTEXT"} <= kinds
+    dump = subprocess.run([sys.executable, "-m", "pymavlink.tools.mavlogdump", "--types", "HEARTBEAT",
+                           str(tlog)], capture_output=True, text=True, timeout=60)
+    if dump.returncode == 0:
+        assert "HEARTBEAT" in dump.stdout
+
+
+def test_fly_json_summary_into_an_rrd(fresh, tmp_path):
+    pytest.importorskip("amgcs.live_view")
+    rrd = tmp_path / "flight.rrd"
+    data = json.loads(ok(amgcs("fly", str(PLAN), "--json", "--save", str(rrd), sitl=fresh)))
+    assert data["completed"] is True and data["failure"] is None
+    assert [leg["environment"] for leg in data["legs"]][-1] == "ground"
+    assert sum(leg["energy_wh"] for leg in data["legs"]) > 0
+    assert rrd.stat().st_size > 0
+
+
+def test_fly_at_full_speed_into_an_rrd_as_make_demo_does(tmp_path):
+    """``amsim run --speedup 0`` outpaces the ground: messages get dropped, the flight still ends."""
+    pytest.importorskip("amgcs.live_view")
+    sitl = start_sitl(speedup=0)
+    try:
+        rrd = tmp_path / "demo.rrd"
+        out = ok(amgcs("--timeout", "30", "fly", str(PLAN), "--save", str(rrd), sitl=sitl))
+        assert "mission complete" in out and rrd.stat().st_size > 0
+    finally:
+        stop_sitl(sitl)
+
+
+@pytest.fixture
+def slow() -> Iterator[SitlProcess]:
+    """A vehicle slow enough for a second ground station to step in during a flight."""
+    s = start_sitl(speedup=2.0)
+    yield s
+    stop_sitl(s)
+
+
+def test_fly_fails_when_the_vehicle_is_disarmed_in_flight(slow):
+    fresh = slow
+    url = f"udpin:127.0.0.1:{fresh.udp_port}"
+    cmd = [sys.executable, "-m", "amgcs.cli", "--connect", url, "fly", str(PLAN)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    try:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            if ": air (" in line:
+                break
+        ok(amgcs("disarm", "--force", sitl=fresh, tcp=True))
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 1 and "Traceback" not in err
+    assert "disarmed" in err and "before the mission completed" in err
+    assert "mission NOT complete" in out
+
+
+def test_fly_fails_when_the_vehicle_times_out(fresh):
+    line = fails(amgcs("fly", str(PLAN), "--timeout", "2", sitl=fresh))
+    assert "not complete after 2 s" in line
+
+
+def test_fly_unsupported_item_is_refused_before_connecting(tmp_path):
+    bad = tmp_path / "bad.waypoints"
+    bad.write_text("QGC WPL 110\n0\t1\t3\t17\t0\t0\t0\tnan\t47.397742\t8.545594\t3\t1\n")
+    assert "command 17 unsupported" in fails(amgcs("--timeout", "1", "fly", str(bad)))
+
+
+# --------------------------------------------------------------------------- params
+
+def test_param_get_set_list_save_load(ground, tmp_path):
+    assert ok(amgcs("param", "get", "NAV_TKO_ALT", sitl=ground)).split() == ["NAV_TKO_ALT", "2.5"]
+    assert ok(amgcs("param", "set", "nav_tko_alt", "3.5", sitl=ground)).split() == ["NAV_TKO_ALT", "3.5"]
+    assert json.loads(ok(amgcs("param", "get", "NAV_TKO_ALT", "--json", sitl=ground))) == {"NAV_TKO_ALT": 3.5}
+    line = fails(amgcs("param", "set", "NAV_TKO_ALT", "1000", sitl=ground))
+    assert "refused" in line and "kept 3.5" in line and "outside" in line
+    assert "unknown parameter FOO_BAR" in fails(amgcs("param", "get", "FOO_BAR", sitl=ground))
+    params = json.loads(ok(amgcs("param", "list", "--json", sitl=ground)))
+    assert len(params) > 50 and params["NAV_TKO_ALT"] == 3.5
+    assert "NAV_TKO_ALT" in ok(amgcs("param", "list", "tko", sitl=ground))
+    saved = tmp_path / "vehicle.parm"
+    ok(amgcs("param", "save", str(saved), sitl=ground))
+    text = saved.read_text().replace("NAV_TKO_ALT 3.5", "NAV_TKO_ALT 2.5")
+    saved.write_text(text)
+    assert "set" in ok(amgcs("param", "load", str(saved), sitl=ground))
+    assert ok(amgcs("param", "get", "NAV_TKO_ALT", sitl=ground)).split() == ["NAV_TKO_ALT", "2.5"]
+    # the vehicle was started without --params: it says it has nowhere to save
+    line = fails(amgcs("param", "save", sitl=ground))
+    assert "FAILED" in line and "No --params file" in line
+
+
+# --------------------------------------------------------------------------- watch, replay
+
+def test_watch_for_a_while_records_a_tlog(ground, tmp_path):
+    tlog = tmp_path / "watch.tlog"
+    out = ok(amgcs("watch", "--duration", "1.5", "--interval", "0.5", "--tlog", str(tlog), sitl=ground))
+    assert out.count("environment") >= 2
+    assert sum(1 for _ in iter_tlog(tlog)) > 10
+
+
+def test_watch_rerun_into_an_rrd(ground, tmp_path):
+    pytest.importorskip("amgcs.live_view")
+    rrd = tmp_path / "watch.rrd"
+    ok(amgcs("watch", "--rerun", "--save", str(rrd), "--duration", "1", sitl=ground))
+    assert rrd.stat().st_size > 0
+
+
+def test_replay_of_a_missing_or_empty_tlog_is_an_error(tmp_path):
+    pytest.importorskip("amgcs.live_view")
+    assert "no such file" in fails(amgcs("replay", str(tmp_path / "none.tlog"), "--save",
+                                         str(tmp_path / "x.rrd")))
+    empty = tmp_path / "empty.tlog"
+    empty.write_bytes(b"")
+    assert "no MAVLink messages" in fails(amgcs("replay", str(empty), "--save", str(tmp_path / "x.rrd")))
+
+
+def test_replay_into_an_rrd(ground, tmp_path):
+    pytest.importorskip("amgcs.live_view")
+    tlog = tmp_path / "w.tlog"
+    ok(amgcs("watch", "--duration", "1", "--tlog", str(tlog), sitl=ground))
+    rrd = tmp_path / "w.rrd"
+    out = ok(amgcs("replay", str(tlog), "--save", str(rrd)))
+    assert "replayed" in out and rrd.stat().st_size > 0
+
+
+# --------------------------------------------------------------------------- pure parts
+
+def _msg(cls, *args, sysid=1):
+    from amsim.mavlink.dialect import roundtrip
+
+    return roundtrip(cls(*args), sysid, 1)
+
+
+def test_state_and_legs_from_messages():
+    M = mavlink
+    hb_ground = _msg(M.MAVLink_heartbeat_message, 10, 0, 128 | 1, 16 << 16, 4, 3)
+    hb_air = _msg(M.MAVLink_heartbeat_message, 2, 0, 128 | 1, (4 << 16) | (4 << 24), 4, 3)
+    s = update(VehicleState(), hb_ground)
+    assert (s.mode, s.environment, s.armed, s.sysid) == ("DRIVE", "ground", True, 1)
+    legs = LegTracker()
+    cells = [4000] * 3 + [65535] * 7
+    seq = [
+        hb_ground,
+        _msg(M.MAVLink_global_position_int_message, 1000, 473977420, 85455940, 488000, 0, 0, 0, 0, 0),
+        _msg(M.MAVLink_battery_status_message, 0, 0, 0, 2500, cells, 100, 10, -1, 90),
+        _msg(M.MAVLink_global_position_int_message, 2000, 473977510, 85455940, 488000, 0, 0, 0, 0, 0),
+        hb_air,
+        _msg(M.MAVLink_global_position_int_message, 3000, 473977600, 85455940, 491000, 0, 0, 0, 0, 0),
+        _msg(M.MAVLink_battery_status_message, 0, 0, 0, 2500, cells, 1000, 20, -1, 89),
+    ]
+    started = [legs.feed(m) for m in seq]
+    assert [leg.environment for leg in started if leg] == ["ground", "air"]
+    one, two = legs.legs
+    assert abs(one.distance_m - 1.0) < 0.05 and one.duration_s == pytest.approx(1.0)
+    assert abs(two.distance_m - 1.0) < 0.05
+    assert two.energy_wh == pytest.approx(10 / 1000 * 12.0)
+    for m in seq:
+        s = update(s, m)
+    assert s.mode == "AUTO" and s.battery_pct == 89 and s.battery_used_mah == 20
+    assert any("AUTO" in line for line in format_status(s))
+
+
+def test_connection_urls_as_pymavlink_spells_them():
+    from amgcs.client import ConnectionFailed, _check_url
+
+    assert _check_url("udpin:127.0.0.1:14550") == "udpin:127.0.0.1:14550"
+    assert _check_url("tcp:127.0.0.1:5760") == "tcp:127.0.0.1:5760"
+    assert _check_url("/dev/ttyUSB0,57600") == "/dev/ttyUSB0,57600"
+    assert _check_url("serial:/dev/ttyACM0:115200") == "/dev/ttyACM0,115200"
+    assert _check_url("serial:/dev/ttyACM0") == "/dev/ttyACM0"
+    for bad in ("udpin:14550", "http://x", "tcp:host"):
+        with pytest.raises(ConnectionFailed):
+            _check_url(bad)
+
+
+def test_tlog_written_is_read_back(tmp_path):
+    from amgcs.client import TlogWriter
+    from amsim.mavlink.dialect import roundtrip
+
+    path = tmp_path / "t.tlog"
+    writer = TlogWriter(path, clock=lambda: 1_700_000_000.5)
+    hb = roundtrip(mavlink.MAVLink_heartbeat_message(10, 0, 1, 16 << 16, 4, 3), 1, 1)
+    for _ in range(3):
+        writer.write(hb)
+    writer.close()
+    assert path.stat().st_size == 3 * (8 + len(hb.get_msgbuf()))
+    back = list(iter_tlog(path))
+    assert [m.get_type() for m in back] == ["HEARTBEAT"] * 3
+    assert back[0]._timestamp == pytest.approx(1_700_000_000.5)

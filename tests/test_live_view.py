@@ -1,0 +1,517 @@
+"""The live Rerun view (amgcs.live_view): telemetry dicts in, a recording read back with Rerun's API."""
+
+from __future__ import annotations
+
+import itertools
+import math
+import socket
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pyarrow as pa
+import pytest
+from rerun.chunk import Chunk, RrdReader
+
+from amgcs import live_view as lv
+from amgcs import mission_files as mf
+from amgcs.live_view import ViewerError, ViewerOptions, open_viewer
+from amsim import viz_blueprint as vb
+from amsim.geo import Home
+from amsim.world import default_world
+
+LAT0, LON0, ALT0 = 47.397742, 8.545594, 488.0
+HOME = Home(LAT0, LON0, ALT0)
+AUTO = (4 << 16) | (4 << 24)
+DRIVE = 16 << 16
+#: The message types the vehicle streams (DESIGN §3), as the synthetic feed sends them.
+STREAMED = ("ATTITUDE", "ATTITUDE_QUATERNION", "GLOBAL_POSITION_INT", "GPS_RAW_INT",
+            "LOCAL_POSITION_NED", "VFR_HUD", "SERVO_OUTPUT_RAW", "SCALED_IMU", "SCALED_PRESSURE",
+            "SYS_STATUS", "BATTERY_STATUS", "EXTENDED_SYS_STATE", "MISSION_CURRENT", "SYSTEM_TIME",
+            "CURRENT_MODE", "HEARTBEAT", "HOME_POSITION")
+
+
+def _lla(n: float, e: float, d: float) -> tuple[float, float, float]:
+    return HOME.lla_from_ned(n, e, d)
+
+
+def feed(sysid: int, seconds: float, rate_hz: float = 50.0, t0_ms: int = 1000,
+         skip: tuple[str, ...] = ()) -> list[dict]:
+    """A synthetic telemetry stream: every streamed type at ``rate_hz``.
+
+    The vehicle drives (ground) for the first third, flies for the second, sails for the
+    last, moving on a circle of 5 m; ``time_boot_ms`` runs from ``t0_ms``.
+    """
+    out: list[dict] = []
+    n = int(seconds * rate_hz)
+    for k in range(n):
+        t_ms = t0_ms + round(k * 1000 / rate_hz)
+        s = k / rate_hz
+        mav_type = 10 if s < seconds / 3 else (2 if s < 2 * seconds / 3 else 11)
+        north, east = 5 * math.sin(s / 5), 5 - 5 * math.cos(s / 5)
+        down = -3.0 if mav_type == 2 else 0.0
+        lat, lon, alt = _lla(north, east, down)
+        b = {"_sysid": sysid}
+        msgs = {
+            "HEARTBEAT": {"type": mav_type, "autopilot": 0, "base_mode": 129 if s > 1 else 1,
+                          "custom_mode": AUTO if s > 1 else DRIVE, "system_status": 4,
+                          "mavlink_version": 3},
+            "ATTITUDE": {"time_boot_ms": t_ms, "roll": 0.1, "pitch": -0.05, "yaw": (s / 5) % math.pi,
+                         "rollspeed": 0.01, "pitchspeed": 0.02, "yawspeed": 0.2},
+            "ATTITUDE_QUATERNION": {"time_boot_ms": t_ms, "q1": 1.0, "q2": 0.0, "q3": 0.0, "q4": 0.0,
+                                    "rollspeed": 0.0, "pitchspeed": 0.0, "yawspeed": 0.0,
+                                    "repr_offset_q": [0.0] * 4},
+            "GLOBAL_POSITION_INT": {"time_boot_ms": t_ms, "lat": round(lat * 1e7), "lon": round(lon * 1e7),
+                                    "alt": round(alt * 1000), "relative_alt": round(-down * 1000),
+                                    "vx": 100, "vy": -20, "vz": 0, "hdg": 9000},
+            "GPS_RAW_INT": {"time_usec": t_ms * 1000, "fix_type": 3, "lat": round(lat * 1e7),
+                            "lon": round(lon * 1e7), "alt": round(alt * 1000), "eph": 120, "epv": 180,
+                            "vel": 100, "cog": 0, "satellites_visible": 10},
+            "LOCAL_POSITION_NED": {"time_boot_ms": t_ms, "x": north, "y": east, "z": down, "vx": 1.0,
+                                   "vy": -0.2, "vz": 0.0},
+            "VFR_HUD": {"airspeed": 1.0, "groundspeed": 1.02, "heading": 90, "throttle": 50, "alt": alt,
+                        "climb": 0.0},
+            "SERVO_OUTPUT_RAW": {"time_usec": t_ms * 1000, "port": 0,
+                                 **{f"servo{i}_raw": 1000 + 100 * i for i in range(1, 9)}},
+            "SCALED_IMU": {"time_boot_ms": t_ms, "xacc": 0, "yacc": 0, "zacc": -1000, "xgyro": 0,
+                           "ygyro": 0, "zgyro": 0, "xmag": 210, "ymag": 0, "zmag": 430},
+            "SCALED_PRESSURE": {"time_boot_ms": t_ms, "press_abs": 955.0, "press_diff": 0.0,
+                                "temperature": 2000},
+            "SYS_STATUS": {"voltage_battery": 12000, "current_battery": 500, "battery_remaining": 90},
+            "BATTERY_STATUS": {"id": 0, "voltages": [4000, 4000, 4100] + [65535] * 7, "current_battery": 550,
+                               "battery_remaining": 80, "voltages_ext": [0, 0, 0, 0]},
+            "EXTENDED_SYS_STATE": {"vtol_state": 0, "landed_state": 2},
+            "MISSION_CURRENT": {"seq": min(int(s // 5), 2), "total": 3, "mission_state": 3,
+                                "mission_mode": 1},
+            "SYSTEM_TIME": {"time_unix_usec": 0, "time_boot_ms": t_ms},
+            "CURRENT_MODE": {"standard_mode": 3, "custom_mode": AUTO, "intended_custom_mode": AUTO},
+            "HOME_POSITION": {"latitude": round(LAT0 * 1e7), "longitude": round(LON0 * 1e7),
+                              "altitude": round(ALT0 * 1000), "x": 0.0, "y": 0.0, "z": 0.0,
+                              "q": [1.0, 0, 0, 0], "approach_x": 0.0, "approach_y": 0.0, "approach_z": 0.0},
+        }
+        for kind in STREAMED:
+            if kind not in skip:
+                out.append({**b, "mavpackettype": kind, **msgs[kind]})
+    return out
+
+
+def _chunks(path: Path) -> dict[str, list[Chunk]]:
+    by_entity: dict[str, list[Chunk]] = defaultdict(list)
+    for chunk in RrdReader(path).stream().to_chunks():
+        by_entity[chunk.entity_path.lstrip("/")].append(chunk)
+    return by_entity
+
+
+def _temporal(chunks: list[Chunk], component: str) -> tuple[np.ndarray, list]:
+    """``(sim_time ns, rows)`` of a temporal component, time-sorted (rows are instance lists)."""
+    times, rows = [], []
+    for c in chunks:
+        if c.is_static:
+            continue
+        batch = c.to_record_batch()
+        if component not in batch.schema.names:
+            continue
+        times.append(batch.column(vb.TIMELINE).cast(pa.int64()).to_numpy())
+        rows += batch.column(component).to_pylist()
+    t = np.concatenate(times) if times else np.zeros(0, dtype=np.int64)
+    order = np.argsort(t, kind="stable")
+    return t[order], [rows[i] for i in order]
+
+
+def _static(chunks: list[Chunk], component: str) -> list:
+    rows = []
+    for c in chunks:
+        batch = c.to_record_batch()
+        if c.is_static and component in batch.schema.names:
+            rows += batch.column(component).to_pylist()
+    return rows
+
+
+def _record(tmp_path: Path, messages: list[dict], mission: dict[int, mf.MissionPlan] | None = None,
+            world=None) -> dict[str, list[Chunk]]:
+    path = tmp_path / "live.rrd"
+    viewer = open_viewer(ViewerOptions(save_path=path))
+    assert viewer.url is None
+    for sysid, plan in (mission or {}).items():
+        viewer.log_mission(sysid, plan)
+    if world is not None:
+        viewer.log_world(world)
+    for m in messages:
+        viewer.log_message(m)
+    viewer.close()
+    viewer.close()  # twice is harmless
+    return _chunks(path)
+
+
+def _item(command: int, lat: float = math.nan, lon: float = math.nan, alt: float = math.nan,
+          frame: int = mf.FRAME_GLOBAL_RELATIVE_ALT) -> mf.PlanItem:
+    return mf.PlanItem(command, frame, (0.0, 0.0, 0.0, math.nan, lat, lon, alt), True, False)
+
+
+def _plan() -> mf.MissionPlan:
+    lat, lon, _ = _lla(10.0, 0.0, 0.0)
+    return mf.MissionPlan(items=(
+        _item(mf.CMD_NAV_TAKEOFF, alt=3.0, frame=mf.FRAME_MISSION),
+        _item(mf.CMD_NAV_WAYPOINT, lat, lon, 3.0),
+        _item(mf.CMD_NAV_LAND, frame=mf.FRAME_MISSION),
+        mf.set_mode_item("DRIVE"),
+        _item(mf.CMD_NAV_RETURN_TO_LAUNCH, frame=mf.FRAME_MISSION),
+    ), planned_home=(LAT0, LON0, ALT0))
+
+
+# ---------------------------------------------------------------------------------- recording
+
+
+@pytest.fixture(scope="module")
+def two_vehicles(tmp_path_factory):
+    msgs1, msgs2 = feed(1, 12.0), feed(7, 6.0, t0_ms=3000)
+    messages = [*msgs1[:17 * 50], *msgs2, *msgs1[17 * 50:]]
+    messages.append({"_sysid": 1, "mavpackettype": "STATUSTEXT", "severity": 4, "text": "Battery low"})
+    messages.append({"_sysid": 1, "mavpackettype": "MISSION_ITEM_REACHED", "seq": 1})
+    messages.append({"_sysid": 200, "mavpackettype": "HEARTBEAT", "type": 6, "autopilot": 8,
+                     "base_mode": 0, "custom_mode": 0})  # a GCS: no vehicle
+    chunks = _record(tmp_path_factory.mktemp("live"), messages, mission={1: _plan()})
+    return chunks, msgs1, msgs2
+
+
+def test_entities_of_each_vehicle(two_vehicles):
+    chunks, _, _ = two_vehicles
+    for sysid in (1, 7):
+        v = vb.vehicle_entities(lv.vehicle_prefix(sysid))
+        assert v.world == f"world/vehicles/{sysid}"
+        for path in (v.body, f"{v.body}/frame", f"{v.body}/arms", f"{v.body}/rotors", f"{v.body}/wheels",
+                     f"{v.body}/pumps", v.trail_block(0), v.home, v.log):
+            assert path in chunks, path
+        for g in vb.LIVE_SERIES:  # one entity per panel, one Scalars instance per signal
+            assert v.group(g.name) in chunks, (sysid, g.name)
+            assert _static(chunks[v.group(g.name)], "SeriesLines:names") == [[s.label for s in g.series]]
+            _, rows = _temporal(chunks[v.group(g.name)], "Scalars:scalars")
+            assert rows and all(len(r) == len(g.series) for r in rows), g.name
+    assert not any("vehicles/200" in e for e in chunks)
+    assert _static(chunks["world"], "ViewCoordinates:xyz")
+
+
+def test_rows_and_time_range_match_the_feed(two_vehicles):
+    chunks, msgs1, msgs2 = two_vehicles
+    for sysid, msgs in ((1, msgs1), (7, msgs2)):
+        v = vb.vehicle_entities(lv.vehicle_prefix(sysid))
+        count = defaultdict(int)
+        for m in msgs:
+            count[m["mavpackettype"]] += 1
+        stamps = [m["time_boot_ms"] for m in msgs if "time_boot_ms" in m]
+        span = (min(stamps) * 1_000_000, max(stamps) * 1_000_000)
+        expected = {
+            "position": count["GLOBAL_POSITION_INT"], "altitude": count["GLOBAL_POSITION_INT"],
+            "velocity": count["GLOBAL_POSITION_INT"], "attitude": count["ATTITUDE"],
+            "rates": count["ATTITUDE"], "actuators": count["SERVO_OUTPUT_RAW"], "speed": count["VFR_HUD"],
+        }
+        for group, n in expected.items():
+            t, _ = _temporal(chunks[v.group(group)], "Scalars:scalars")
+            assert len(t) == n, (sysid, group)
+            assert (t[0], t[-1]) == span, group
+        _, act = _temporal(chunks[v.group("actuators")], "Scalars:scalars")
+        np.testing.assert_allclose(act[-1], [0.1, 0.2, 0.3, 0.4, 0.0, 0.2, 0.7, 0.8])  # PWM 1100..1800
+        # battery from BATTERY_STATUS once it is seen (SYS_STATUS only before the first one)
+        t, batt = _temporal(chunks[v.group("battery")], "Scalars:scalars")
+        assert count["BATTERY_STATUS"] <= len(t) <= count["BATTERY_STATUS"] + 1
+        assert batt[-1] == [pytest.approx(12.1), pytest.approx(5.5), 80.0]
+        # the pose: a row per position and per attitude sample, once a position is known
+        # (the feed's first ATTITUDE comes before its first GLOBAL_POSITION_INT)
+        t, _ = _temporal(chunks[v.body], "Transform3D:translation")
+        assert len(t) == count["GLOBAL_POSITION_INT"] + count["ATTITUDE"] - 1
+        assert (t[0], t[-1]) == span
+        _, quats = _temporal(chunks[v.body], "Transform3D:quaternion")
+        assert np.allclose(np.linalg.norm(np.array(quats).reshape(-1, 4), axis=1), 1.0, atol=1e-6)
+        # every time in the recording for this vehicle is within the fed span
+        for path, cs in chunks.items():
+            if f"vehicles/{sysid}" in path and "/" + str(sysid) + "/" in path + "/":
+                for c in cs:
+                    if not c.is_static and vb.TIMELINE in c.to_record_batch().schema.names:
+                        tt = c.to_record_batch().column(vb.TIMELINE).cast(pa.int64()).to_numpy()
+                        assert span[0] <= tt.min() and tt.max() <= span[1], path
+
+
+def test_positions_are_ned_from_home(two_vehicles):
+    chunks, msgs1, _ = two_vehicles
+    v = vb.vehicle_entities(lv.vehicle_prefix(1))
+    gpi = [m for m in msgs1 if m["mavpackettype"] == "GLOBAL_POSITION_INT"]
+    lpn = [m for m in msgs1 if m["mavpackettype"] == "LOCAL_POSITION_NED"]
+    _, ned = _temporal(chunks[v.group("position")], "Scalars:scalars")
+    np.testing.assert_allclose(np.array(ned), [[m["x"], m["y"], m["z"]] for m in lpn], atol=0.02)
+    np.testing.assert_allclose([p[2] for p in ned], [m["z"] for m in lpn], atol=0.002)
+    assert len(ned) == len(gpi)
+    np.testing.assert_allclose(_static(chunks[v.home], "Points3D:positions")[0][0], [0, 0, 0], atol=1e-6)
+
+
+def test_trail_coloured_by_environment(two_vehicles):
+    chunks, _, _ = two_vehicles
+    v = vb.vehicle_entities(lv.vehicle_prefix(1))
+    t, strips = _temporal(chunks[v.trail_block(0)], "LineStrips3D:strips")
+    _, colors = _temporal(chunks[v.trail_block(0)], "LineStrips3D:colors")
+    assert len(t) >= 12 / lv.FLUSH_S * 0.8  # a row per flush
+    final = strips[-1]
+    assert len(final) == 3  # ground, air, water runs
+    packed = [vb.ENVIRONMENT_COLORS[e] for e in ("ground", "air", "water")]
+    as_int = [(r << 24) | (g << 16) | (b << 8) | 255 for r, g, b in packed]
+    assert colors[-1] == as_int
+    # runs join: each starts where the previous ended
+    for a, b in itertools.pairwise(final):
+        assert a[-1] == b[0]
+    points = sum(len(s) for s in final) - 2
+    assert abs(points - 12 / lv.TRAIL_DT_S) <= 3  # one point per TRAIL_DT_S
+
+
+def test_log_has_events(two_vehicles):
+    chunks, _, _ = two_vehicles
+    v = vb.vehicle_entities(lv.vehicle_prefix(1))
+    _, texts = _temporal(chunks[v.log], "TextLog:text")
+    _, levels = _temporal(chunks[v.log], "TextLog:level")
+    texts = [x[0] for x in texts]
+    levels = [x[0] for x in levels]
+    assert texts[:2] == ["environment ground", "mode DRIVE"]
+    for want in ("mode DRIVE → AUTO", "armed", "environment ground → air", "environment air → water",
+                 "Battery low", "reached mission item 1: Waypoint"):
+        assert any(x.startswith(want) for x in texts), want
+    assert levels[texts.index("Battery low")] == "WARN"
+
+
+def test_mission_waypoints_and_path(two_vehicles):
+    chunks, _, _ = two_vehicles
+    v = vb.vehicle_entities(lv.vehicle_prefix(1))
+    pts = _static(chunks[f"{v.mission}/waypoints"], "Points3D:positions")[-1]
+    labels = _static(chunks[f"{v.mission}/waypoints"], "Points3D:labels")[-1]
+    assert labels == ["0 TAKEOFF", "1 WP", "2 LAND", "4 RTL"]
+    np.testing.assert_allclose(pts, [[0, 0, -3], [10, 0, -3], [10, 0, 0], [0, 0, 0]], atol=0.01)
+    path = _static(chunks[f"{v.mission}/path"], "LineStrips3D:strips")[-1][0]
+    np.testing.assert_allclose(path, [[0, 0, 0], [0, 0, -3], [10, 0, -3], [10, 0, 0], [0, 0, 0], [0, 0, 0]],
+                               atol=0.01)
+    t, cur = _temporal(chunks[f"{v.mission}/current"], "Points3D:positions")
+    assert [c[0] for c in cur] == [pytest.approx(p, abs=0.01) for p in pts[:3]]
+    assert len(t) == 3
+
+
+def test_blueprint_has_every_vehicle(two_vehicles, tmp_path):
+    path = tmp_path / "bp.rrd"
+    viewer = open_viewer(ViewerOptions(save_path=path))
+    for m in feed(3, 0.2) + feed(4, 0.2):
+        viewer.log_message(m)
+    viewer.close()
+    reader = RrdReader(path)
+    layouts = []
+    for store in reader.blueprints():  # one sent per new vehicle
+        origins = set()
+        for chunk in reader.stream(store=store).to_chunks():
+            batch = chunk.to_record_batch()
+            if "ViewBlueprint:space_origin" in batch.schema.names:
+                origins |= {o[0] for o in batch.column("ViewBlueprint:space_origin").to_pylist()}
+        layouts.append(origins)
+    assert len(layouts) == 2
+    assert {"world", "log"} | {f"plots/vehicles/{s}/{g.name}" for s in (3, 4)
+                               for g in vb.LIVE_SERIES} in layouts
+
+
+def test_fallback_sources_and_early_messages(tmp_path):
+    msgs = feed(2, 2.0, skip=("ATTITUDE", "GLOBAL_POSITION_INT", "BATTERY_STATUS"))
+    # a HEARTBEAT before any time_boot_ms: held and logged at the first time
+    msgs = [m for m in msgs if m["mavpackettype"] == "HEARTBEAT"][:1] + msgs
+    chunks = _record(tmp_path, msgs)
+    v = vb.vehicle_entities(lv.vehicle_prefix(2))
+    n = 100
+    t, att = _temporal(chunks[v.group("attitude")], "Scalars:scalars")
+    assert len(t) == n and att[0] == [0.0, 0.0, 0.0]  # from ATTITUDE_QUATERNION (identity)
+    t, _ = _temporal(chunks[v.group("position")], "Scalars:scalars")
+    assert len(t) == n  # from LOCAL_POSITION_NED
+    t, batt = _temporal(chunks[v.group("battery")], "Scalars:scalars")
+    assert len(t) == n and batt[0] == [12.0, 5.0, 90.0]  # from SYS_STATUS
+    t, texts = _temporal(chunks[v.log], "TextLog:text")
+    assert t[0] == 1000 * 1_000_000 and texts[0] == ["environment ground"]
+
+
+def test_malformed_messages_are_skipped(tmp_path):
+    path = tmp_path / "bad.rrd"
+    viewer = open_viewer(ViewerOptions(save_path=path))
+    good = feed(1, 0.1)
+    viewer.log_message({"mavpackettype": "ATTITUDE", "_sysid": 1, "time_boot_ms": 5})  # no angles
+    viewer.log_message({"mavpackettype": "GLOBAL_POSITION_INT", "_sysid": 1, "time_boot_ms": 6,
+                        "lat": None, "lon": 1, "alt": 0, "relative_alt": 0, "vx": 0, "vy": 0, "vz": 0})
+    viewer.log_message({"mavpackettype": "NOT_A_MESSAGE", "_sysid": 1})
+    for m in good:
+        viewer.log_message(m)
+    viewer.close()
+    assert viewer.dropped == 2
+    assert "world/vehicles/1/body" in _chunks(path)
+
+
+def test_trail_blocks_keep_the_cost_linear(tmp_path):
+    msgs = feed(1, 70.0, rate_hz=10.0, skip=tuple(k for k in STREAMED if k not in (
+        "GLOBAL_POSITION_INT", "HEARTBEAT")))
+    chunks = _record(tmp_path, msgs)
+    v = vb.vehicle_entities(lv.vehicle_prefix(1))
+    blocks = sorted(p for p in chunks if p.startswith(f"{v.trail}/"))
+    assert blocks == [v.trail_block(i) for i in range(3)]  # 0-30, 30-60, 60-70 s
+    ends = []
+    for b in blocks:
+        _, strips = _temporal(chunks[b], "LineStrips3D:strips")
+        pts = [p for s in strips[-1] for p in s]
+        assert len(pts) <= vb.TRAIL_BLOCK_S / lv.TRAIL_DT_S + 4
+        ends.append((pts[0], pts[-1]))
+    for (_, end), (start, _) in itertools.pairwise(ends):
+        assert end == start  # blocks join
+
+
+# ---------------------------------------------------------------------------------- world, geometry
+
+
+def test_water_bodies_drawn_at_their_level(tmp_path):
+    ring = np.array([_lla(n, e, 0)[:2] for n, e in ((0, 0), (20, 0), (20, 20), (10, 5), (0, 20))])
+    hole = np.array([_lla(n, e, 0)[:2] for n, e in ((15, 2), (17, 2), (17, 4))])
+    world = SimpleNamespace(water_bodies=(SimpleNamespace(name="lake one", rings_lat_lon_deg=(ring, hole),
+                                                          level_alt_m=ALT0 - 0.5, rings_ne_m=()),))
+    chunks = _record(tmp_path, feed(1, 0.2), world=world)
+    tris = _static(chunks["world/water/lake_one"], "Mesh3D:triangle_indices")[0]
+    verts = np.array(_static(chunks["world/water/lake_one"], "Mesh3D:vertex_positions")[0])
+    assert len(tris) == 3  # 5 vertices (closed ring) -> 3 triangles
+    np.testing.assert_allclose(verts[:, 2], 0.5, atol=1e-6)  # half a metre below home: down +0.5
+    strips = _static(chunks["world/water/lake_one/outline"], "LineStrips3D:strips")[0]
+    assert len(strips) == 2 and strips[0][0] == strips[0][-1]
+    # a world without water bodies (before issue 4) draws nothing
+    chunks = _record(tmp_path, feed(1, 0.2), world=SimpleNamespace(origin=HOME))
+    assert not any(p.startswith("world/water") for p in chunks)
+
+
+def test_default_world_lake(tmp_path):
+    world = default_world(HOME)
+    chunks = _record(tmp_path, feed(1, 0.2), world=world)
+    for body in world.water_bodies:
+        tris = _static(chunks[f"world/water/{body.name}"], "Mesh3D:triangle_indices")[0]
+        outer = body.rings_ne_m[0]
+        unique = len(outer) - (1 if np.allclose(outer[0], outer[-1]) else 0)
+        assert len(tris) == unique - 2
+        verts = np.array(_static(chunks[f"world/water/{body.name}"], "Mesh3D:vertex_positions")[0])
+        np.testing.assert_allclose(verts[:, :2], outer, atol=0.05)  # same NED as the SITL's world
+
+
+def test_triangulate_concave_polygon_covers_its_area():
+    ring = np.array([[0, 0], [4, 0], [4, 1], [1, 1], [1, 3], [0, 3]], dtype=float)  # an L, area 6
+    for r in (ring, ring[::-1], np.vstack([ring, ring[:1]])):
+        tris = lv.triangulate_polygon(r)
+        assert len(tris) == 4
+        a = r[tris]
+        area = 0.5 * np.abs((a[:, 1, 0] - a[:, 0, 0]) * (a[:, 2, 1] - a[:, 0, 1])
+                            - (a[:, 1, 1] - a[:, 0, 1]) * (a[:, 2, 0] - a[:, 0, 0]))
+        assert area.sum() == pytest.approx(6.0)
+    assert lv.triangulate_polygon(ring[:2]).shape == (0, 3)
+
+
+def test_mission_geometry_amsl_and_relative():
+    lat, lon, _ = _lla(0.0, 10.0, 0.0)
+    plan = mf.MissionPlan(items=(_item(mf.CMD_NAV_WAYPOINT, lat, lon, ALT0 + 7, frame=mf.FRAME_GLOBAL),
+                                 _item(mf.CMD_NAV_WAYPOINT, lat, lon, 2.0)))
+    g = lv.mission_geometry(plan, HOME, home_lla=(LAT0, LON0, ALT0 + 1))
+    np.testing.assert_allclose(g.points, [[0, 10, -7], [0, 10, -3]], atol=0.01)
+    assert g.seqs == (0, 1)
+
+
+def test_mission_before_any_position_is_drawn_later(tmp_path):
+    path = tmp_path / "m.rrd"
+    viewer = open_viewer(ViewerOptions(save_path=path))
+    viewer.log_mission(5, _plan())
+    for m in feed(5, 0.5):
+        viewer.log_message(m)
+    viewer.close()
+    chunks = _chunks(path)
+    assert "world/vehicles/5/mission/waypoints" in chunks
+
+
+# ---------------------------------------------------------------------------------- options, errors
+
+
+def test_bad_options_are_one_line_errors(tmp_path, monkeypatch):
+    with pytest.raises(ViewerError, match="bad Rerun URL"):
+        open_viewer(ViewerOptions(connect_url="http://localhost:9876"))
+    with pytest.raises(ViewerError, match="directory"):
+        open_viewer(ViewerOptions(save_path=tmp_path))
+    with pytest.raises(ViewerError, match="port"):
+        open_viewer(ViewerOptions(web=True, web_port=70000))
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(lv.sys, "platform", "linux")
+    with pytest.raises(ViewerError, match="no display"):
+        open_viewer(ViewerOptions(spawn=True))
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        busy = s.getsockname()[1]
+        with pytest.raises(ViewerError, match=f"port {busy} is already in use") as err:
+            open_viewer(ViewerOptions(web=True, web_port=busy, grpc_port=0))
+        assert "\n" not in str(err.value)
+
+
+def test_connect_url_forms():
+    assert lv.normalize_connect_url("9877") == "rerun+http://127.0.0.1:9877/proxy"
+    assert lv.normalize_connect_url("host:1234") == "rerun+http://host:1234/proxy"
+    assert lv.normalize_connect_url("rerun+http://h:1/proxy") == "rerun+http://h:1/proxy"
+    for bad in ("rerun+http://h/proxy", "rerun+http://h:1/x", "ftp://h:1/proxy", "h:notaport"):
+        with pytest.raises(ViewerError):
+            lv.normalize_connect_url(bad)
+
+
+def test_default_without_display_is_the_web_viewer(monkeypatch):
+    monkeypatch.setattr(lv, "has_display", lambda: False)
+    viewer = open_viewer(ViewerOptions(web_port=0, grpc_port=0))
+    try:
+        assert viewer.url is not None and viewer.url.startswith("http://127.0.0.1:")
+        assert "url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A" in viewer.url
+    finally:
+        viewer.close()
+
+
+def test_exit_without_close_completes_the_file_and_stops_the_server(tmp_path):
+    script = (
+        "import os, sys\n"
+        "from amgcs.live_view import ViewerOptions, open_viewer\n"
+        "from tests.test_live_view import feed\n"
+        "v = open_viewer(ViewerOptions(web=True, web_port=0, grpc_port=0, save_path=sys.argv[1]))\n"
+        "[v.log_message(m) for m in feed(1, 1.0)]\n"
+        "print(v.url.split(':')[2].split('/')[0], flush=True)\n"
+        "os._exit(0) if sys.argv[2] == 'kill' else sys.exit(0)\n"
+    )
+    for how in ("exit", "kill"):
+        rrd = tmp_path / f"{how}.rrd"
+        out = subprocess.run([sys.executable, "-c", script, str(rrd), how], capture_output=True, text=True,
+                             timeout=120, cwd=Path(__file__).resolve().parent.parent, check=True)
+        port = int(out.stdout.strip())
+        deadline = time.monotonic() + 10
+        while _listening(port) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not _listening(port), f"web viewer server still up after {how}"
+        if how == "exit":  # atexit closed the viewer: the file is complete
+            assert "world/vehicles/1/body" in _chunks(rrd)
+
+
+def _listening(port: int) -> bool:
+    with socket.socket() as s:
+        s.settimeout(0.2)
+        return s.connect_ex(("127.0.0.1", port)) == 0
+
+
+# ---------------------------------------------------------------------------------- throughput
+
+
+def test_keeps_up_with_ten_vehicles_at_50_hz(tmp_path):
+    """10 vehicles x 17 message types x 50 Hz = 8500 messages per second of telemetry."""
+    seconds = 10.0
+    streams = [feed(sysid, seconds) for sysid in range(1, 11)]
+    messages = [m for tick in zip(*streams, strict=True) for m in tick]
+    viewer = open_viewer(ViewerOptions(save_path=tmp_path / "bench.rrd"))
+    start = time.perf_counter()
+    for m in messages:
+        viewer.log_message(m)
+    viewer.close()
+    rate = len(messages) / (time.perf_counter() - start)
+    print(f"\nlive view: {rate:.0f} messages/s ({len(messages)} messages, 10 vehicles)")
+    assert rate > 8500, f"{rate:.0f} messages/s"
