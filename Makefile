@@ -37,9 +37,10 @@ lint: $(STAMP)
 test: $(STAMP) lint
 	$(VENV)/bin/pytest -q
 
-# an hour of sim time at 50x with a looping mission (AMSIM_SOAK_SIM_S to change it)
+# the long runs: an hour of sim time at 50x with a looping mission (AMSIM_SOAK_SIM_S), 100
+# lossy-link trials at 30 % loss, 10^6 fuzzed frames
 soak: $(STAMP)
-	$(VENV)/bin/pytest -q -s -m soak tests/test_soak.py
+	$(VENV)/bin/pytest -q -s -m soak tests/
 
 $(BENCH_STAMP): $(STAMP) pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test,bench]'

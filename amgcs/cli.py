@@ -173,9 +173,12 @@ def _viewer(opts: Any) -> Iterator[Any]:
     if opts is None:
         yield None
         return
+    world = _world_to_draw()
     viewer = _live_view().open_viewer(opts)
     if getattr(viewer, "url", None):
         click.echo(f"web viewer: {viewer.url}", err=True)
+    if world is not None:
+        viewer.log_world(world)
     try:
         yield viewer
     finally:
@@ -197,7 +200,32 @@ def _feed_viewer(client: Client, viewer: Any) -> None:
         client.listeners.append(lambda msg: viewer.log_message(message_dict(msg)))
 
 
+def _world_to_draw() -> Any:
+    """The world whose water bodies the 3D view draws: ``--world FILE``, else amsim's
+    default world (``--world none`` draws none)."""
+    ctx = click.get_current_context(silent=True)
+    choice = ctx.meta.get("amgcs.world") if ctx is not None else None
+    if choice is not None and str(choice).lower() == "none":
+        return None
+    from amsim.geo import Home
+    from amsim.world import WorldError, default_world, load_world
+
+    try:
+        return default_world(Home()) if choice is None else load_world(choice, Home())
+    except (WorldError, OSError) as exc:
+        raise click.ClickException(str(exc)) from None
+
+
+def _remember_world(ctx: click.Context, _param: click.Parameter, value: str | None) -> None:
+    if value is not None:
+        ctx.meta["amgcs.world"] = value
+
+
 def _rerun_options(func: Callable[..., Any]) -> Callable[..., Any]:
+    func = click.option("--world", metavar="FILE", default=None, expose_value=False,
+                        callback=_remember_world,
+                        help="world file whose lakes the 3D view draws (default: amsim's default "
+                             "world; 'none' for none)")(func)
     func = click.option("--connect-rerun", metavar="URL", default=None,
                         help="stream to a running Rerun viewer (e.g. rerun+http://127.0.0.1:9876/proxy)")(func)
     func = click.option("--save", "save", metavar="FILE.rrd", default=None,
@@ -807,6 +835,8 @@ def param_load(ctx: click.Context, file: str | None) -> None:
               help="write a Rerun .rrd file")
 @click.option("--spawn", is_flag=True, help="start the Rerun viewer")
 @click.option("--web", is_flag=True, help="serve the Rerun web viewer (prints its URL; Ctrl-C stops)")
+@click.option("--world", metavar="FILE", default=None, expose_value=False, callback=_remember_world,
+              help="world file whose lakes the 3D view draws (default: amsim's default world; 'none')")
 def replay(file: str, save: str | None, spawn: bool, web: bool) -> None:
     """Feed a recorded FILE.tlog into Rerun."""
     opts = _viewer_options(spawn, web, save, None, default=True)

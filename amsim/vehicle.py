@@ -178,6 +178,7 @@ class Vehicle:
         # sensors + estimator; None: perfect sensors (the paper's assumption)
         self.nav = Navigation(sensors or SensorConfig(perfect=True), params)
         self.nav.update(Truth.of_vehicle(self, 0.0))
+        self._wet = self.nav.water_detected
         self._hold_here()
 
     # ----------------------------------------------------------------- parameters
@@ -589,6 +590,9 @@ class Vehicle:
             self._advance_water(ticks, dt)
         self.time_s += ticks * dt
         self.nav.update(Truth.of_vehicle(self, ticks * dt))
+        if self.nav.water_detected is not self._wet:  # the paper's water sensor (SparkFun H2O)
+            self._wet = self.nav.water_detected
+            self.say("Water sensor: wet" if self._wet else "Water sensor: dry")
         self._battery_failsafe()
         self._fence_failsafe()
         if self.mode is Mode.AUTO:

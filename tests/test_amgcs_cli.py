@@ -381,6 +381,15 @@ def test_replay_into_an_rrd(ground, tmp_path):
     rrd = tmp_path / "w.rrd"
     out = ok(amgcs("replay", str(tlog), "--save", str(rrd)))
     assert "replayed" in out and rrd.stat().st_size > 0
+    from rerun.chunk import RrdReader
+
+    paths = {c.entity_path for c in RrdReader(rrd).stream().to_chunks()}
+    assert any(p.startswith("/world/water/lake") for p in paths), sorted(paths)  # default world
+    bare = tmp_path / "bare.rrd"
+    ok(amgcs("replay", str(tlog), "--save", str(bare), "--world", "none"))
+    assert not any("/world/water" in c.entity_path for c in RrdReader(bare).stream().to_chunks())
+    assert "missing.toml: cannot read" in fails(amgcs("replay", str(tlog), "--save", str(bare), "--world",
+                                  str(tmp_path / "missing.toml")))
 
 
 # --------------------------------------------------------------------------- pure parts

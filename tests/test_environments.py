@@ -95,6 +95,8 @@ def test_land_on_water_floats_then_sails_and_takes_off_again():
     assert _run(v, 30, lambda v: not v.airborne)
     assert v.env is Environment.WATER and v.mode is Mode.SAIL
     assert any(t.startswith("Touchdown on water") and "now SAIL" in t for t in _texts(v))
+    _run(v, 0.2)
+    assert v.nav.water_detected and "Water sensor: wet" in _texts(v)
     dips: list[float] = []
     _run(v, 4, each=lambda v: dips.append(float(v.x[2] - v.surface[1])))
     assert 0.005 < max(dips) < 0.1  # the hull dips into the water, buoyancy lifts it back
@@ -103,6 +105,9 @@ def test_land_on_water_floats_then_sails_and_takes_off_again():
     assert v.takeoff(2.0).ok and v.env is Environment.AIR
     assert _run(v, 15, lambda v: v.mode is Mode.FLY)
     assert v.height_above_surface_m > 1.5
+    texts = _texts(v)
+    assert not v.nav.water_detected
+    assert texts.index("Water sensor: dry") > texts.index("Water sensor: wet")
 
 
 def test_takeoff_from_ground_lifts_it_out_and_flies():
