@@ -100,11 +100,18 @@ def _clean(value: Any) -> Any:
               help="vehicle system id when several talk (default: the first heard)")
 @click.option("--timeout", "timeout_s", type=click.FloatRange(min=0.1), default=10.0, show_default=True,
               help="seconds to wait for the vehicle's heartbeat and for each answer")
+@click.option("--retry-s", "retry_s", type=click.FloatRange(min=0.001), default=None, envvar="AMGCS_RETRY_S",
+              help="re-send a mission, command or parameter message after this many seconds without "
+                   "an answer  [default: 1.5 for missions, 1 for commands and parameters]")
+@click.option("--retries", type=click.IntRange(min=0), default=None, envvar="AMGCS_RETRIES",
+              help="re-sends of one message before giving up  [default: 5 for missions, 4 for commands, "
+                   "3 for a parameter]")
 @click.version_option(package_name="amsim", prog_name="amgcs")
 @click.pass_context
-def main(ctx: click.Context, url: str, sysid: int | None, timeout_s: float) -> None:
+def main(ctx: click.Context, url: str, sysid: int | None, timeout_s: float, retry_s: float | None,
+         retries: int | None) -> None:
     """Ground station for the amsim multi-environment robot."""
-    ctx.obj = {"url": url, "sysid": sysid, "timeout_s": timeout_s}
+    ctx.obj = {"url": url, "sysid": sysid, "timeout_s": timeout_s, "retry_s": retry_s, "retries": retries}
 
 
 @contextlib.contextmanager
@@ -112,6 +119,7 @@ def _vehicle(ctx: click.Context, tlog: str | None = None) -> Iterator[Client]:
     o = ctx.find_root().obj
     client = Client(o["url"], o["sysid"], o["timeout_s"], tlog=tlog)
     client.on_note = lambda text: click.echo(text, err=True)
+    client.retry_s, client.retries = o.get("retry_s"), o.get("retries")
     try:
         client.open()
         yield client

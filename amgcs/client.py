@@ -313,7 +313,16 @@ class Client:
         Called with every received message (after the state update).
     on_note : callable
         Called with a line of information for the user (e.g. several vehicles).
+    retry_s : float or None
+        Re-send timer of the mission, command and parameter exchanges (wall seconds);
+        None: their defaults (1.5 s for missions, 1 s for commands and parameters).
+    retries : int or None
+        Re-sends of one message before giving up; None: their defaults (5 for missions,
+        4 for commands, 3 for a parameter).
     """
+
+    retry_s: float | None = None
+    retries: int | None = None
 
     def __init__(self, url: str = DEFAULT_URL, sysid: int | None = None, timeout_s: float = 10.0,
                  source_system: int = GCS_SYSID, source_component: int = GCS_COMPID,
@@ -516,7 +525,7 @@ class Client:
 
     # ------------------------------------------------------------ commands
     def command(self, command: int, params: Sequence[float], what: str, *, frame: int | None = None,
-                ack_timeout_s: float = 1.0, retries: int = 4) -> int:
+                ack_timeout_s: float | None = None, retries: int | None = None) -> int:
         """Send a command and wait for its COMMAND_ACK; re-send on silence.
 
         Parameters
@@ -529,8 +538,9 @@ class Client:
             The command in words, for errors.
         frame : int, optional
             Send as COMMAND_INT in this MAV_FRAME (else COMMAND_LONG).
-        ack_timeout_s, retries : float, int
-            Wait per try and number of re-sends.
+        ack_timeout_s, retries : float, int, optional
+            Wait per try and number of re-sends (default :attr:`retry_s` or 1 s, and
+            :attr:`retries` or 4).
 
         Returns
         -------
@@ -541,6 +551,10 @@ class Client:
         ------
         CommandRefused, CommandTimeout
         """
+        if ack_timeout_s is None:
+            ack_timeout_s = 1.0 if self.retry_s is None else float(self.retry_s)
+        if retries is None:
+            retries = 4 if self.retries is None else int(self.retries)
         p = [float(v) for v in params]
         mark = self.text_mark()
         ts, tc = self.target_system, self.target_component
@@ -694,12 +708,21 @@ class Client:
         if rally:
             self._upload(rally, mavlink.MAV_MISSION_TYPE_RALLY)
 
+    def _timing(self) -> dict[str, Any]:
+        """Keyword arguments of a :mod:`amgcs.mission_transfer` machine: the re-send timing."""
+        out: dict[str, Any] = {}
+        if self.retry_s is not None:
+            out["timeout_s"] = float(self.retry_s)
+        if self.retries is not None:
+            out["max_retries"] = int(self.retries)
+        return out
+
     def _upload(self, items: Sequence[PlanItem], mission_type: int,
                 progress: Callable[[int, int], None] | None = None, attempts: int = 3) -> None:
         """One list; an upload the vehicle cancelled (it lost our items) is started again."""
         for attempt in range(attempts):
             try:
-                self.run_transfer(mt.Upload(items, mission_type), progress)
+                self.run_transfer(mt.Upload(items, mission_type, **self._timing()), progress)
                 return
             except MissionRejected as exc:
                 if exc.result != mavlink.MAV_MISSION_OPERATION_CANCELLED or attempt == attempts - 1:
@@ -710,7 +733,7 @@ class Client:
     def download_items(self, mission_type: int = 0,
                        progress: Callable[[int, int], None] | None = None) -> list[PlanItem]:
         """Download one list."""
-        return list(self.run_transfer(mt.Download(mission_type), progress).items)
+        return list(self.run_transfer(mt.Download(mission_type, **self._timing()), progress).items)
 
     def download_mission(self, progress: Callable[[int, int], None] | None = None) -> MissionPlan:
         """Download mission, fence and rally points (fence/rally skipped if refused)."""
@@ -730,7 +753,7 @@ class Client:
 
     def clear_mission(self, mission_type: int = mavlink.MAV_MISSION_TYPE_ALL) -> None:
         """MISSION_CLEAR_ALL (default: mission, fence and rally)."""
-        self.run_transfer(mt.Clear(mission_type))
+        self.run_transfer(mt.Clear(mission_type, **self._timing()))
 
     # ------------------------------------------------------------ parameters
     @staticmethod
@@ -762,7 +785,7 @@ class Client:
         deadline = self.now() + self.timeout_s
         while count is None or len(got) < count:
             before = len(got)
-            self.pump(1.0, on_msg)
+            self.pump(1.0 if self.retry_s is None else min(1.0, float(self.retry_s)), on_msg)
             if count is not None and len(got) >= count:
                 break
             if self.now() > deadline:
@@ -780,10 +803,11 @@ class Client:
 
     def _param_exchange(self, name: str, send: Callable[[], None], what: str) -> ParamValue:
         mark = self.text_mark()
-        for _attempt in range(4):
+        wait_s = 1.0 if self.retry_s is None else float(self.retry_s)
+        for _attempt in range(4 if self.retries is None else int(self.retries) + 1):
             send()
             m = self.wait_for(lambda m: m.get_type() == "PARAM_VALUE"
-                              and self._param_value(m).name == name, 1.0)
+                              and self._param_value(m).name == name, wait_s)
             if m is not None:
                 return self._param_value(m)
             refused = [t for t in self.texts_since(mark) if name in t]

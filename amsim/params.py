@@ -238,6 +238,8 @@ class NavParams:
     fly_speed_m_s: float = _p(2.0, "NAV_FLY_SPD", "m/s", "default horizontal flying speed", 0.1, 20.0)
     arrive_alt_m: float = _p(0.3, "NAV_ALT_ACC", "m", "altitude acceptance of takeoff/waypoints",
                              0.05, 10.0)
+    loiter_radius_m: float = _p(2.0, "NAV_LOIT_R", "m", "a parked rover or boat moves again when "
+                                "its estimate is this far from its goal", 0.1, 100.0)
     shore_action: float = _p(1.0, "NAV_SHORE", "-",
                              "at a shoreline on the surface: 0 stop (HOLD), 1 cross and switch "
                              "DRIVE/SAIL", 0.0, 1.0)

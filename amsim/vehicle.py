@@ -167,6 +167,7 @@ class Vehicle:
         self._heave_m = 0.0  # depth below the floating rest (m, down), after a splash-down
         self._heave_rate_m_s = 0.0
         self._at_shore = False  # stopped at a shoreline (NAV_SHORE = 0), reported once
+        self._parked_goal: tuple[float, float] | None = None  # see _surface_goal
         self._target = np.zeros(4)  # n, e, d, psi of the current goal
         self._ctrl_fly = np.zeros(fly_ctl.N_CTRL)
         self._ctrl_drive = np.zeros(drive_ctl.N_CTRL)
@@ -623,8 +624,9 @@ class Vehicle:
         x3 = np.array([self.x[0], self.x[1], self.x[5]])
         err = self._x_err()
         vmax = self.speed_cap_m_s if self.armed else 0.0
+        tn, te = self._surface_goal()
         x3, self._ctrl_drive, last = closed_loop.run_drive_estimated(
-            x3, drive_ctl.make_target(self._target[0], self._target[1], vmax),
+            x3, drive_ctl.make_target(tn, te, vmax),
             self._ctrl_drive, k["drive"], k["limits"], k["ground"], dt, ticks, False,
             np.array([err[0], err[1], err[5]]))
         wheels = last[0, 3:5]
@@ -643,8 +645,8 @@ class Vehicle:
         k = self._k
         x6 = np.array([self.x[0], self.x[1], self.x[5], self.x[6], self.x[7], self.x[11]])
         err = self._x_err()
-        tgt = sail_ctl.make_target(self._target[0], self._target[1],
-                                   self.speed_cap_m_s if self.armed else 0.0)
+        tn, te = self._surface_goal()
+        tgt = sail_ctl.make_target(tn, te, self.speed_cap_m_s if self.armed else 0.0)
         x6, self._ctrl_sail, last = closed_loop.run_sail_estimated(
             x6, tgt, self._ctrl_sail,
             self.world.water_disturbance(self.time_s, float(x6[2]), float(x6[0]), float(x6[1])),
@@ -661,6 +663,19 @@ class Vehicle:
                           if self.env is Environment.WATER else np.zeros(8))
         self.battery.drain(Environment.WATER, float(pumps.sum()), ticks * dt)
         self._surface_update()
+
+    def _surface_goal(self) -> tuple[float, float]:
+        """Where the rover or boat steers to. Once at its goal (within NAV_WP_RADIUS of the
+        estimate) it parks: it aims at wherever it believes it is, so it does not chase the
+        GPS error, until the estimate wanders NAV_LOIT_R away or the goal changes (like
+        ArduPilot Rover's LOIT_RADIUS)."""
+        nav, xe, goal = self.params.nav, self.xe, (float(self._target[0]), float(self._target[1]))
+        dist = math.hypot(xe[0] - goal[0], xe[1] - goal[1])
+        if self._parked_goal != goal or dist > nav.loiter_radius_m:
+            self._parked_goal = None
+        if self._parked_goal is None and dist < nav.wp_radius_m:
+            self._parked_goal = goal
+        return (float(xe[0]), float(xe[1])) if self._parked_goal is not None else goal
 
     def _heave(self, duration_s: float) -> None:
         """Float after a splash-down: buoyancy rho g A_wp z and a damper bring the hull back

@@ -365,3 +365,16 @@ def test_shipped_cross_environment_missions_are_what_generate_writes(tmp_path):
             mission_files.save(gen.plan_of(items), tmp_path / f"{name}{ext}")
             assert (tmp_path / f"{name}{ext}").read_text() == (ROOT / "missions" / f"{name}{ext}"
                                                                ).read_text(), name + ext
+
+
+def test_a_parked_rover_does_not_chase_the_gps_error():
+    from amsim.sensors import SensorConfig
+
+    v = Vehicle(Params(), HOME, default_world(HOME), sensors=SensorConfig(seed=3))
+    assert v.arm().ok
+    path: list[np.ndarray] = []
+    _run(v, 120, each=lambda v: path.append(v.x[:2].copy()))
+    travelled_m = float(np.sum(np.hypot(*np.diff(np.array(path), axis=0).T)))
+    # it re-parks only when its estimate wanders NAV_LOIT_R (2 m) from the goal
+    assert travelled_m < 15.0, travelled_m
+    assert v.mode is Mode.DRIVE and v.env is Environment.GROUND

@@ -1,0 +1,184 @@
+"""``amgcs`` itself through a lossy link: ``amsim run`` behind :class:`LossyProxy`.
+
+The same rig as ``tests/test_lossy_links.py`` (the vehicle's only ground link goes through
+the proxy, a second lossless ``udpout`` link goes to a monitor socket), but the ground
+station is the ``amgcs`` command line, run as a user runs it (a subprocess connected with
+``--connect udpout:127.0.0.1:<proxy gcs port>``).  ``amgcs`` re-sends as the MAVLink
+mission and command microservices say; its timer is shortened with ``--retry-s`` (loopback
+answers in about 1 ms) and it is allowed more re-sends (``--retries``) since at 20 % loss
+each way a round trip fails 36 % of the time.  Nothing here asserts on wall-clock durations.
+Figures: docs/robustness.md ("amgcs through loss").
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import struct
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+from amgcs import mission_files as mf
+from amsim.mavlink.dialect import mavlink
+from amsim.params import Params, flatten
+from tests.conftest import ROOT
+from tests.test_lossy_links import LOSS, Rig, start_rig, stop_rig
+
+M = mavlink
+TRIALS = 20
+ITEMS = 200
+RIGS = 4  # vehicles side by side (trials mostly wait on the link)
+RETRY_S = "0.05"
+RETRIES = "40"
+HOME_LAT, HOME_LON = 47.397742, 8.545594
+REL = M.MAV_FRAME_GLOBAL_RELATIVE_ALT
+MISSION = M.MAV_FRAME_MISSION
+
+
+def amgcs(rig: Rig, *args: str, timeout_s: float = 180.0) -> subprocess.CompletedProcess[str]:
+    """``amgcs`` through the proxy, with the short re-send timer."""
+    env = dict(os.environ)
+    env.pop("DISPLAY", None)
+    env.pop("WAYLAND_DISPLAY", None)
+    cmd = [sys.executable, "-m", "amgcs.cli", "--connect", f"udpout:127.0.0.1:{rig.proxy.gcs_port}",
+           "--retry-s", RETRY_S, "--retries", RETRIES, *args]
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=timeout_s, env=env)
+
+
+def ok(result: subprocess.CompletedProcess[str]) -> str:
+    assert result.returncode == 0, f"exit {result.returncode}\n{result.stdout}\n{result.stderr}"
+    assert "Traceback" not in result.stderr
+    return result.stdout
+
+
+def f32(x: float) -> float:
+    return struct.unpack("<f", struct.pack("<f", x))[0]
+
+
+def degE7(x: float) -> float:
+    return round(x * 1e7) / 1e7
+
+
+def make_plan(seed: int, n: int = ITEMS) -> mf.MissionPlan:
+    """``n`` mixed items around the default home, every value exact through MISSION_ITEM_INT."""
+    rng = random.Random(seed)
+    z = (0.0, 0.0, 0.0, 0.0)
+
+    def near(spread: float) -> tuple[float, float]:
+        return (degE7(HOME_LAT + rng.uniform(-spread, spread)), degE7(HOME_LON + rng.uniform(-spread, spread)))
+
+    items = [mf.PlanItem(M.MAV_CMD_NAV_TAKEOFF, REL, (*z, *near(0), 3.0))]
+    while len(items) < n - 1:
+        i, kind = len(items), rng.random()
+        if kind < 0.55:
+            lat, lon = near(5e-4)
+            items.append(mf.PlanItem(M.MAV_CMD_NAV_WAYPOINT, REL,
+                                     (f32(rng.uniform(0, 5)), 0.0, 0.0, 0.0, lat, lon, f32(rng.uniform(1, 5)))))
+        elif kind < 0.65:
+            items.append(mf.PlanItem(M.MAV_CMD_DO_CHANGE_SPEED, MISSION,
+                                     (1.0, f32(rng.uniform(0.5, 3)), -1.0, 0.0, 0.0, 0.0, 0.0)))
+        elif kind < 0.75:
+            lat, lon = near(1e-4)
+            items.append(mf.PlanItem(M.MAV_CMD_NAV_LOITER_TIME, REL,
+                                     (f32(rng.uniform(0, 3)), 0.0, 0.0, 0.0, lat, lon, 3.0)))
+        elif kind < 0.85:
+            items.append(mf.PlanItem(M.MAV_CMD_NAV_DELAY, MISSION,
+                                     (float(rng.randint(0, 3)), -1.0, -1.0, -1.0, 0.0, 0.0, 0.0)))
+        elif kind < 0.92 and i > 1:
+            items.append(mf.PlanItem(M.MAV_CMD_DO_JUMP, MISSION,
+                                     (float(rng.randrange(1, i)), float(rng.randint(0, 2)), 0, 0, 0, 0, 0)))
+        else:
+            items.append(mf.set_mode_item(rng.choice(["HOLD", "DRIVE", "FLY"])))
+    lat, lon = near(1e-4)
+    items.append(mf.PlanItem(M.MAV_CMD_NAV_LAND, REL, (*z, lat, lon, 0.0)))
+    return mf.MissionPlan(items=tuple(items))
+
+
+def _trials(worker: int, tmp: Path) -> list[tuple]:
+    """This worker's share of the trials, on its own vehicle and proxy."""
+    rig = start_rig(seed=worker)
+    out: list[tuple] = []
+    try:
+        for trial in range(worker, TRIALS, RIGS):
+            rig.proxy.reseed(2000 + trial)
+            plan = make_plan(trial)
+            src = tmp / f"trial{trial}.plan"
+            back = tmp / f"trial{trial}.back.{'plan' if trial % 2 else 'waypoints'}"
+            mf.save(plan, src)
+            before = rig.proxy.stats["to_vehicle"].received
+            assert f"uploaded {ITEMS} items" in ok(amgcs(rig, "mission", "upload", str(src))), trial
+            ok(amgcs(rig, "mission", "download", "-o", str(back)))
+            got = mf.load(back).items
+            assert len(got) == ITEMS, (trial, len(got))
+            for seq, (a, b) in enumerate(zip(mf.load(src).items, got, strict=True)):
+                assert a == b, f"trial {trial}, item {seq}: {a} != {b}"
+            out.append((trial, rig.proxy.stats["to_vehicle"].received - before))
+        assert rig.proc.poll() is None
+        st = rig.proxy.stats
+        out.append((-1, st["to_vehicle"].dropped, st["to_vehicle"].received))
+        out.append((-2, st["to_gcs"].dropped, st["to_gcs"].received))
+    finally:
+        stop_rig(rig)
+    return out
+
+
+def test_amgcs_mission_upload_and_download_200_items_through_20_percent_loss(tmp_path):
+    """20 seeded trials: ``amgcs mission upload`` of 200 items, ``mission download -o``,
+    the two files' items identical, through 20 % loss each way (plus duplicates, delays and
+    reordering)."""
+    with ThreadPoolExecutor(RIGS) as pool:
+        results = [r for part in pool.map(lambda w: _trials(w, tmp_path), range(RIGS)) for r in part]
+    done = sorted(r for r in results if r[0] >= 0)
+    assert [t for t, _ in done] == list(range(TRIALS))
+    for direction in (-1, -2):
+        dropped = sum(r[1] for r in results if r[0] == direction)
+        received = sum(r[2] for r in results if r[0] == direction)
+        assert LOSS - 0.05 < dropped / received < LOSS + 0.05, (direction, dropped, received)
+    print(f"\n{TRIALS} trials x {ITEMS} items at {LOSS:.0%} loss: amgcs datagrams per trial "
+          f"{[n for _, n in done]}; (dropped, received) {[r for r in results if r[0] < 0]}")
+
+
+@pytest.fixture(scope="module")
+def rig():
+    r = start_rig(seed=77)
+    yield r
+    assert r.proc.poll() is None, r.proc.stderr.read()
+    stop_rig(r)
+
+
+def test_amgcs_param_list_through_20_percent_loss(rig):
+    got = json.loads(ok(amgcs(rig, "param", "list", "--json")))
+    expected = {k: v for k, v in flatten(Params()).items() if len(k) <= 16}
+    assert set(got) == set(expected)
+    for name, value in expected.items():
+        assert got[name] == pytest.approx(value, rel=1e-6, abs=1e-30), name
+
+
+def _texts(rig: Rig) -> list[str]:
+    return [m.text for m in rig.monitor.messages() if m.get_type() == "STATUSTEXT"]
+
+
+def test_amgcs_commands_have_exactly_one_effect_through_loss(rig):
+    """Each command re-sent until acknowledged (confirmation + 1) runs once on the vehicle:
+    counted by the vehicle's STATUSTEXTs on the lossless monitor link."""
+    _texts(rig)
+    steps = [("mode", "HOLD"), ("mode", "DRIVE"), ("arm",), ("disarm",)] * 3
+    for step in steps:
+        ok(amgcs(rig, *step))
+    for i in range(6):
+        ok(amgcs(rig, "arm"))
+        ok(amgcs(rig, "goto", f"{HOME_LAT + (i + 1) * 1e-5:.7f}", f"{HOME_LON:.7f}"))
+        ok(amgcs(rig, "disarm"))
+    texts = _texts(rig)
+    going = [t for t in texts if t.startswith("Going to")]
+    assert len(going) == 6 and len(set(going)) == 6, going
+    arms = [t for t in texts if t.lower().startswith("armed")]
+    disarms = [t for t in texts if t.lower().startswith("disarmed")]
+    modes = [t for t in texts if t.lower().startswith("mode ")]
+    assert (len(arms), len(disarms)) == (9, 9), texts
+    assert modes == ["Mode HOLD", "Mode DRIVE"] * 3, texts
