@@ -34,6 +34,7 @@ from amgcs.client import (
 from amgcs.mission_transfer import result_name as mission_result_name
 from amgcs.telemetry import LegTracker, format_legs, format_status
 from amsim.mavlink.mission_items import MissionItem, validate_items
+from amsim.mavlink.signing import SigningKeyError, read_key
 
 __all__ = ["main"]
 
@@ -106,18 +107,27 @@ def _clean(value: Any) -> Any:
 @click.option("--retries", type=click.IntRange(min=0), default=None, envvar="AMGCS_RETRIES",
               help="re-sends of one message before giving up  [default: 5 for missions, 4 for commands, "
                    "3 for a parameter]")
+@click.option("--signing-key", "signing_key_path", metavar="FILE", default=None, envvar="AMGCS_SIGNING_KEY",
+              help="MAVLink 2 signing key (32 bytes, 64 hex digits or a passphrase): sign what is sent, "
+                   "accept only what is signed with it (docs/signing.md)")
 @click.version_option(package_name="amsim", prog_name="amgcs")
 @click.pass_context
 def main(ctx: click.Context, url: str, sysid: int | None, timeout_s: float, retry_s: float | None,
-         retries: int | None) -> None:
+         retries: int | None, signing_key_path: str | None) -> None:
     """Ground station for the amsim multi-environment robot."""
-    ctx.obj = {"url": url, "sysid": sysid, "timeout_s": timeout_s, "retry_s": retry_s, "retries": retries}
+    ctx.obj = {"url": url, "sysid": sysid, "timeout_s": timeout_s, "retry_s": retry_s, "retries": retries,
+               "signing_key_path": signing_key_path}
 
 
 @contextlib.contextmanager
 def _vehicle(ctx: click.Context, tlog: str | None = None) -> Iterator[Client]:
     o = ctx.find_root().obj
-    client = Client(o["url"], o["sysid"], o["timeout_s"], tlog=tlog)
+    key_path = o.get("signing_key_path")
+    try:
+        key = None if key_path is None else read_key(key_path)
+    except SigningKeyError as exc:
+        raise click.ClickException(str(exc)) from None
+    client = Client(o["url"], o["sysid"], o["timeout_s"], tlog=tlog, signing_key=key)
     client.on_note = lambda text: click.echo(text, err=True)
     client.retry_s, client.retries = o.get("retry_s"), o.get("retries")
     try:
@@ -500,16 +510,18 @@ def _upload(client: Client, plan: mf.MissionPlan, name: str = "") -> None:
         try:
             client.upload_mission(plan, progress)
         except MissionRejected as exc:
-            # the vehicle's STATUSTEXT is cut at 50 characters: add what our copy of its
-            # check says about the same item
-            if exc.item is None:
-                raise
-            marks = (f"seq {exc.item})", f"seq {exc.item}:")
-            local = [p for p in check_plan(plan, name) if any(m in p for m in marks)]
-            if not local:
-                raise
-            ours = local[0].split(f"seq {exc.item}", 1)[1].lstrip("):").strip()
-            raise click.ClickException(f"{exc} [our check: {ours}]") from None
+            # name the file and the place (line or item); the vehicle's STATUSTEXT is cut at
+            # 50 characters: add what our copy of its check says about the same item
+            where, ours = name, ""
+            if exc.item is not None and str(exc).startswith("mission "):
+                key = f"seq {exc.item}"
+                local = [p for p in check_plan(plan, name) if f"{key})" in p or f"{key}:" in p]
+                if local:
+                    end = local[0].index(key) + len(key)
+                    end += local[0][end:end + 1] == ")"
+                    where, ours = local[0][:end], local[0][end:].lstrip("):").strip()
+            extra = f" [our check: {ours}]" if ours and ours not in str(exc) else ""
+            raise click.ClickException(f"{where}: {exc}{extra}" if where else f"{exc}{extra}") from None
 
 
 @mission.command("upload")
@@ -766,8 +778,9 @@ def param_set(ctx: click.Context, name: str, value: float) -> None:
     click.echo(f"{name} {actual:g}")
 
 
-def _read_param_file(path: str) -> dict[str, float]:
-    """``NAME VALUE`` / ``NAME,VALUE`` lines (MAVProxy) or QGC's tab-separated .params."""
+def _read_param_file(path: str, lines: dict[str, int] | None = None) -> dict[str, float]:
+    """``NAME VALUE`` / ``NAME,VALUE`` lines (MAVProxy) or QGC's tab-separated .params
+    (``lines``, when given, gets each name's line number)."""
     try:
         text = Path(path).read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
@@ -786,6 +799,8 @@ def _read_param_file(path: str) -> dict[str, float]:
             out[fields[0]] = float(fields[1])
         except ValueError:
             raise ParamError(f"{path}:{n}: {fields[1]!r} is not a number") from None
+        if lines is not None:
+            lines[fields[0]] = n
     if not out:
         raise ParamError(f"{path}: no parameters in this file")
     return out
@@ -813,25 +828,46 @@ def param_save(ctx: click.Context, file: str | None) -> None:
 @click.argument("file", required=False, type=click.Path(dir_okay=False))
 @click.pass_context
 def param_load(ctx: click.Context, file: str | None) -> None:
-    """Set every parameter in FILE; without FILE, make the vehicle reload its own."""
-    wanted = _read_param_file(file) if file is not None else None
+    """Set every parameter in FILE (all or none); without FILE, make the vehicle reload its own."""
+    lines: dict[str, int] = {}
+    wanted = _read_param_file(file, lines) if file is not None else None
+    if wanted is not None:
+        _check_param_values(file, wanted, lines)  # offline: names and ranges amsim knows
     with _vehicle(ctx) as client:
         if wanted is None:
             client.param_storage(write=False)
             click.echo("parameters loaded by the vehicle")
             return
-        failures = []
+        before = client.param_list()
+        for name in wanted:
+            if name not in before:
+                raise ParamError(f"{file}:{lines[name]}: {name}: the vehicle has no such parameter; "
+                                 "nothing set")
+        done: list[str] = []
         for name, value in wanted.items():
             try:
                 client.param_set(name, value)
             except ParamError as exc:
-                failures.append(str(exc))
-    for line in failures[1:]:
-        click.echo(f"Error: {line}", err=True)
-    if failures:
-        raise click.ClickException(f"{len(wanted) - len(failures)} of {len(wanted)} parameters set; "
-                                   f"{failures[0]}")
+                for earlier in reversed(done):  # all or none: put back what was set
+                    with contextlib.suppress(ParamError):
+                        client.param_set(earlier, before[earlier])
+                raise ParamError(f"{file}:{lines[name]}: {exc}; nothing changed") from None
+            done.append(name)
     click.echo(f"set {len(wanted)} parameters from {file}")
+
+
+def _check_param_values(file: str, wanted: dict[str, float], lines: dict[str, int]) -> None:
+    """Values out of amsim's ranges fail before anything is sent (names it does not know are
+    left to the vehicle's list)."""
+    from amsim.params import ParamsError, check_value, param_table
+
+    known = {info.name for info in param_table()}
+    for name, value in wanted.items():
+        if name in known:
+            try:
+                check_value(name, value)
+            except ParamsError as exc:
+                raise ParamError(f"{file}:{lines[name]}: {exc}; nothing set") from None
 
 
 # --------------------------------------------------------------------------- replay

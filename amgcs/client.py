@@ -45,6 +45,7 @@ from amgcs import mission_transfer as mt  # noqa: E402
 from amgcs.mission_files import MissionPlan, PlanItem, fence_from_mission_items  # noqa: E402
 from amgcs.telemetry import VehicleState, update  # noqa: E402
 from amsim.mavlink.modes import Mode  # noqa: E402
+from amsim.mavlink.signing import SigningState  # noqa: E402
 
 __all__ = [
     "DEFAULT_URL",
@@ -302,6 +303,9 @@ class Client:
         Record every received frame there.
     clock : callable
         Monotonic wall clock (seconds).
+    signing_key : bytes, optional
+        MAVLink 2 signing key (32 bytes): what we send is signed, and only correctly
+        signed messages are accepted (see docs/signing.md); None: no signing.
 
     Attributes
     ----------
@@ -327,8 +331,12 @@ class Client:
     def __init__(self, url: str = DEFAULT_URL, sysid: int | None = None, timeout_s: float = 10.0,
                  source_system: int = GCS_SYSID, source_component: int = GCS_COMPID,
                  tlog: str | os.PathLike[str] | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, signing_key: bytes | None = None) -> None:
         self.url = url
+        self.signing = None if signing_key is None else SigningState(signing_key)
+        self.unsigned_in = 0  # unsigned frames dropped (with a key)
+        self.vehicle_signs = False  # the vehicle's frames carry signatures
+        self._sig_checked = False
         self.wanted_sysid = sysid
         self.timeout_s = float(timeout_s)
         self.source_system = source_system
@@ -378,10 +386,48 @@ class Client:
 
             self.conn.handle_eof = closed
             self.conn.handle_disconnect = closed
+        if self.signing is not None:
+            self._setup_signing()
         if self._tlog_path is not None:
             self.tlog = TlogWriter(self._tlog_path)
         self.wait_heartbeat()
         return self
+
+    def _setup_signing(self) -> None:
+        """Sign what we send; accept only frames signed with our key (the spec's checks)."""
+        assert self.signing is not None
+        mav = self.conn.mav
+        self.conn.setup_signing(self.signing.key, sign_outgoing=True,
+                                allow_unsigned_callback=self._unsigned_frame)
+
+        def check(msgbuf: bytearray, src_system: int, src_component: int) -> bool:
+            # pymavlink's own check moves a stream's timestamp before checking the signature
+            self._sig_checked = True
+            ok = self.signing.check(bytes(msgbuf), src_system, src_component) is None
+            if ok:
+                mav.signing.timestamp = max(mav.signing.timestamp, self.signing.timestamp)
+            return ok
+
+        mav.check_signature = check
+
+    def _unsigned_frame(self, _mav: Any, _msg_id: int) -> bool:
+        if not self._sig_checked:
+            self.unsigned_in += 1
+        self._sig_checked = False
+        return False
+
+    def signing_hint(self) -> str:
+        """Why the vehicle may be ignoring us or we it, as signing goes ('' when not that)."""
+        if self.signing is None:
+            if self.vehicle_signs:
+                return (" (the vehicle signs its messages: it ignores unsigned commands and writes; "
+                        "give --signing-key FILE)")
+            return ""
+        if self.signing.bad_signatures:
+            return " (messages arrive signed with another key: wrong --signing-key?)"
+        if self.unsigned_in:
+            return " (the vehicle's messages are unsigned: is signing off on the vehicle?)"
+        return ""
 
     def close(self) -> None:
         """Close the link and the tlog."""
@@ -418,6 +464,9 @@ class Client:
                              f"talking to system {self.target_system} (choose with --sysid)")
         if self.target_system is not None and src == self.target_system:
             self.last_vehicle_message_s = self.now()
+            header = getattr(msg, "_header", None)
+            if header is not None and header.incompat_flags & mavlink.MAVLINK_IFLAG_SIGNED:
+                self.vehicle_signs = True
             self.state = update(self.state, msg)
             if msg.get_type() == "STATUSTEXT":
                 self.texts.append((self.now(), int(msg.severity), self.state.texts[-1].text))
@@ -498,7 +547,8 @@ class Client:
                 raise NoHeartbeat(f"no heartbeat from system {self.wanted_sysid} on {self.url} within "
                                   f"{self.timeout_s:g} s (heard systems {heard})")
             raise NoHeartbeat(f"no heartbeat on {self.url} within {self.timeout_s:g} s "
-                              "(is the vehicle running and sending there?)")
+                              + (self.signing_hint().strip()
+                                 or "(is the vehicle running and sending there?)"))
 
     def check_alive(self, silence_s: float = 5.0) -> None:
         """Raise LinkLost when the vehicle has been silent for ``silence_s`` seconds."""
@@ -540,7 +590,7 @@ class Client:
             Send as COMMAND_INT in this MAV_FRAME (else COMMAND_LONG).
         ack_timeout_s, retries : float, int, optional
             Wait per try and number of re-sends (default :attr:`retry_s` or 1 s, and
-            :attr:`retries` or 4).
+            :attr:`retries` or 6).
 
         Returns
         -------
@@ -554,7 +604,7 @@ class Client:
         if ack_timeout_s is None:
             ack_timeout_s = 1.0 if self.retry_s is None else float(self.retry_s)
         if retries is None:
-            retries = 4 if self.retries is None else int(self.retries)
+            retries = 6 if self.retries is None else int(self.retries)
         p = [float(v) for v in params]
         mark = self.text_mark()
         ts, tc = self.target_system, self.target_component
@@ -572,7 +622,8 @@ class Client:
             if ack is not None:
                 break
         if ack is None:
-            raise CommandTimeout(f"{what}: no answer from the vehicle after {retries + 1} tries")
+            raise CommandTimeout(f"{what}: no answer from the vehicle after {retries + 1} tries"
+                                 + self.signing_hint())
         if ack.result == mavlink.MAV_RESULT_IN_PROGRESS:
             ack = self.wait_for(lambda m: m.get_type() == "COMMAND_ACK" and m.command == command
                                 and m.result != mavlink.MAV_RESULT_IN_PROGRESS)
@@ -694,7 +745,7 @@ class Client:
             verb = {"Upload": "upload", "Download": "download", "Clear": "clear"}[type(machine).__name__]
             what = f"{kind} {verb}"
             if failure.kind == "timeout":
-                raise MissionTimeout(f"{what}: {failure.reason}")
+                raise MissionTimeout(f"{what}: {failure.reason}{self.signing_hint()}")
             raise MissionRejected(what, failure.item, failure.result, failure.reason)
         return machine
 
@@ -813,7 +864,8 @@ class Client:
             refused = [t for t in self.texts_since(mark) if name in t]
             if refused:
                 raise ParamError(f"{what}: {refused[-1]}")
-        raise ParamError(f"{what}: no answer from the vehicle (unknown parameter?)")
+        raise ParamError(f"{what}: no answer from the vehicle"
+                         + (self.signing_hint() or " (unknown parameter?)"))
 
     def param_get(self, name: str) -> float:
         """One parameter's value."""

@@ -58,7 +58,7 @@ __all__ = [
 
 TIMEOUT_S = 1.5
 """Time without an answer before the last message is sent again (as QGC)."""
-MAX_RETRIES = 5
+MAX_RETRIES = 10  # per step: at 20 % loss each way a step fails 0.36^11 = 1e-5 of the time
 """Re-sends of one message before the transfer fails."""
 REASON_WAIT_S = 1.0
 """How long a refused upload waits for the vehicle's STATUSTEXT."""
@@ -373,6 +373,8 @@ class Upload(_Transfer):
         self.items = tuple(items)
         self.requested = 0
         self._last_seq: int | None = None
+        self._asked = False  # a request of this upload has come
+        self._sent_last = False  # the last item has gone out at least once
 
     @property
     def count(self) -> int:
@@ -394,19 +396,38 @@ class Upload(_Transfer):
         if kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST") and self._matches(msg):
             seq = int(msg.seq)
             if not 0 <= seq < self.count:
+                if not self._asked:
+                    return []  # a late request of an earlier, longer upload
                 self._fail("protocol", f"the vehicle asked for item {seq} of {self.count}", item=seq)
                 return [SendAck(13, self.mission_type)]  # MAV_MISSION_INVALID_SEQUENCE
+            self._asked = True
+            self._sent_last = self._sent_last or seq == self.count - 1
             self.requested = max(self.requested, seq + 1)
             self._last_seq = seq
             return self._send([SendItem(seq, self.items[seq], self.mission_type)], now)
         if kind == "MISSION_ACK" and self._matches(msg):
             result = int(msg.type)
+            if not self._ack_is_ours(result):
+                return []
             if result == MAV_MISSION_ACCEPTED:
                 self.requested = self.count
                 self._finish()
             else:
                 self._reject(result, self._last_seq if result in range(2, 13) else None, now)
         return []
+
+
+    def _ack_is_ours(self, result: int) -> bool:
+        """A MISSION_ACK does not say which upload it ends: a late one of an earlier upload
+        (the vehicle repeats its final ACK for each repeated last item) is no answer to this
+        one.  ACCEPTED can only be ours once our last item has gone out (or for an empty
+        list); OPERATION_CANCELLED only once the vehicle has asked us for an item.  Other
+        errors can answer MISSION_COUNT (NO_SPACE, DENIED, ...) and are always taken."""
+        if result == MAV_MISSION_ACCEPTED:
+            return self.count == 0 or self._sent_last
+        if result == MAV_MISSION_OPERATION_CANCELLED:
+            return self._asked
+        return True
 
 
 class Download(_Transfer):

@@ -62,6 +62,10 @@ def paper(csv_dir: Path | None, rrd_path: Path | None, params_path: Path | None,
               help="TCP server for ground stations, or 'off'")
 @click.option("--sysid", type=click.IntRange(1, 255), default=1, show_default=True,
               help="MAVLink system id")
+@click.option("--count", type=click.IntRange(1, 1000), default=1, show_default=True,
+              help="vehicles in this process, one loop: vehicle i (0, 1, ...) has sysid SYSID+i, "
+                   "every --out and --tcp port +10*i (like ArduPilot's --instance i), home i*5 m "
+                   "east of --home and seed SEED+i")
 @click.option("--home", "home_text", default="47.397742,8.545594,488.0,0", show_default=True,
               metavar="LAT,LON,ALT_M,HEADING_DEG", help="start position")
 @click.option("--speedup", type=click.FloatRange(min=0.0), default=1.0, show_default=True,
@@ -76,18 +80,26 @@ def paper(csv_dir: Path | None, rrd_path: Path | None, params_path: Path | None,
               help="seed of the world's wind gusts and waves and of the sensor noise (same seed, same run)")
 @click.option("--perfect-sensors", is_flag=True, default=False,
               help="noise-free sensors; the estimate is the true state (the paper's assumption)")
-def run(outs: tuple[str, ...], tcp: str, sysid: int, home_text: str, speedup: float,
+@click.option("--signing-key", "signing_key_path", metavar="FILE", default=None,
+              help="MAVLink 2 signing key (32 bytes, 64 hex digits or a passphrase): sign what is sent, "
+                   "ignore unsigned commands and writes (docs/signing.md)")
+def run(outs: tuple[str, ...], tcp: str, sysid: int, count: int, home_text: str, speedup: float,
         params_path: Path | None, duration: float | None, world_path: Path | None,
-        seed: int, perfect_sensors: bool) -> None:
+        seed: int, perfect_sensors: bool, signing_key_path: str | None) -> None:
     """Run the vehicle as a MAVLink SITL (starts on the ground, disarmed, in DRIVE)."""
     from amsim.geo import Home
     from amsim.mavlink.links import LinkError
+    from amsim.mavlink.signing import SigningKeyError, read_key
     from amsim.sitl import Sitl, SitlConfig, install_signal_handlers
     from amsim.world import WorldError
 
     try:
         home = Home.parse(home_text)
     except ValueError as exc:
+        raise click.ClickException(str(exc)) from None
+    try:
+        signing_key = None if signing_key_path is None else read_key(signing_key_path)
+    except SigningKeyError as exc:
         raise click.ClickException(str(exc)) from None
     params = Params()
     if params_path is not None and params_path.exists():
@@ -97,7 +109,10 @@ def run(outs: tuple[str, ...], tcp: str, sysid: int, home_text: str, speedup: fl
         urls.append(f"tcpin:{tcp}")
     config = SitlConfig(urls=urls, system_id=sysid, home=home, speedup=speedup, params=params,
                         params_path=params_path, duration_s=duration, world_path=world_path,
-                        seed=seed, perfect_sensors=perfect_sensors)
+                        seed=seed, perfect_sensors=perfect_sensors, signing_key=signing_key)
+    if count > 1:
+        _run_fleet(config, count)
+        return
     try:
         sitl = Sitl(config)
     except (LinkError, WorldError) as exc:
@@ -107,10 +122,37 @@ def run(outs: tuple[str, ...], tcp: str, sysid: int, home_text: str, speedup: fl
     click.echo(f"amsim: system {sysid}, home {home.lat_deg:.6f},{home.lon_deg:.6f},"
                f"{home.alt_m:.1f} m, speedup {speedup:g}", err=False)
     click.echo(f"amsim: {sitl.vehicle.world.describe()}")
+    if signing_key is not None:
+        click.echo("amsim: MAVLink 2 signing on: unsigned commands, mission and parameter writes are ignored")
     install_signal_handlers(sitl)
     started = time.monotonic()
     sitl.run()
     click.echo(f"amsim: stopped: {sitl.summary(time.monotonic() - started)}")
+
+
+def _run_fleet(config, count: int) -> None:
+    """``amsim run --count N`` with N > 1: every vehicle in one loop (amsim.sitl.Fleet)."""
+    from amsim.mavlink.links import LinkError
+    from amsim.sitl import Fleet, install_signal_handlers
+    from amsim.world import WorldError
+
+    try:
+        fleet = Fleet(config, count)
+    except (LinkError, WorldError, ValueError) as exc:
+        raise click.ClickException(str(exc)) from None
+    for line in fleet.describe():
+        click.echo(f"amsim: {line}")
+    last = config.system_id + count - 1
+    click.echo(f"amsim: {count} vehicles, systems {config.system_id}..{last}, home "
+               f"{config.home.lat_deg:.6f},{config.home.lon_deg:.6f},{config.home.alt_m:.1f} m "
+               f"(+5 m east per vehicle), speedup {config.speedup:g}")
+    click.echo(f"amsim: {fleet.units[0].vehicle.world.describe()}")
+    if getattr(config, "signing_key", None) is not None:
+        click.echo("amsim: MAVLink 2 signing on: unsigned commands, mission and parameter writes are ignored")
+    install_signal_handlers(fleet)
+    started = time.monotonic()
+    fleet.run()
+    click.echo(f"amsim: stopped: {fleet.summary(time.monotonic() - started)}")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -39,6 +39,14 @@ class Home:
         return cls(lat, lon, alt, hdg % 360.0)
 
     def _radii(self) -> tuple[float, float]:
+        memo = self.__dict__.get("_radii_memo")  # a Home never changes: computed once
+        if memo is not None:
+            return memo
+        memo = self._radii_at_lat()
+        object.__setattr__(self, "_radii_memo", memo)
+        return memo
+
+    def _radii_at_lat(self) -> tuple[float, float]:
         s = math.sin(math.radians(self.lat_deg))
         w = math.sqrt(1.0 - _E2 * s * s)
         r_n = _A * (1.0 - _E2) / (w ** 3)  # meridian radius

@@ -33,6 +33,7 @@ from amsim.mavlink.mission_items import MissionItem
 from amsim.mavlink.mission_protocol import MissionServer, mission_item_reached_message
 from amsim.mavlink.modes import Mode
 from amsim.mavlink.param_protocol import ParamServer
+from amsim.mavlink.signing import SigningState, unsigned_allowed
 from amsim.mavlink.streams import StreamScheduler
 from amsim.params import ParamsError, dump_toml, flatten, load_toml, with_values
 from amsim.physics.frames import quaternion_from_euler
@@ -138,11 +139,15 @@ class MavlinkVehicle:
         self.gcs_last_heartbeat_s: float | None = None
         self._gcs_lost = False
         self.commands_handled = 0
+        self.signing: SigningState | None = None  # set by the Sitl; while on, see _unsigned_refused
 
     # ------------------------------------------------------------------ inbound
     def handle(self, msg: MAVLinkMessage) -> list[MAVLinkMessage]:
         """Answer one message from a ground station."""
         kind = msg.get_type()
+        if self.signing is not None and self.signing.key is not None and not msg.get_signed() \
+                and self._unsigned_refused(kind, msg):
+            return []
         now = self._wall()
         if kind == "HEARTBEAT":
             if msg.type == M.MAV_TYPE_GCS:
@@ -184,6 +189,17 @@ class MavlinkVehicle:
                 self.vehicle.set_mode(mode)
             return []
         return []
+
+    def _unsigned_refused(self, kind: str, msg: MAVLinkMessage) -> bool:
+        """Signing is on and ``msg`` is unsigned: True (ignore it, silently, as the spec says)
+        unless it is a read-only request (:func:`amsim.mavlink.signing.unsigned_allowed`)."""
+        if kind == "HEARTBEAT":
+            return True  # not counted: it changes nothing, except that it must not hold off the GCS failsafe
+        if unsigned_allowed(kind, getattr(msg, "command", None)):
+            return False
+        assert self.signing is not None
+        self.signing.unsigned_rejected += 1
+        return True
 
     def _for_me(self, msg: MAVLinkMessage) -> bool:
         return getattr(msg, "target_system", 0) in (0, self.system_id)

@@ -230,6 +230,10 @@ class Truth:
     surface_is_water: bool
     surface_d_m: float
     origin: Home
+    # R_BE of x and the NED velocity R_BE v_b, when the maker computed them (of_vehicle):
+    # the next update and the navigation reuse them instead of computing them again
+    R_be: np.ndarray | None = field(default=None, repr=False, compare=False)
+    v_ned_m_s: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     @classmethod
     def of_vehicle(cls, vehicle, dt_s: float) -> Truth:
@@ -238,8 +242,17 @@ class Truth:
         x = vehicle.x.copy()
         prev = vehicle.nav.truth
         kind, surf_d = vehicle.world.surface_at(float(x[0]), float(x[1]))
-        f = specific_force_b(x, x if prev is None else prev.x, dt_s, vehicle.params.air.g_m_s2)
-        return cls(vehicle.time_s, x, f, kind.value == "water", float(surf_d), vehicle.origin)
+        R = R_BE(x[3], x[4], x[5])
+        v_ned = R @ x[6:9]
+        if prev is None:
+            v_prev = v_ned
+        elif prev.v_ned_m_s is not None:
+            v_prev = prev.v_ned_m_s
+        else:
+            v_prev = R_BE(prev.x[3], prev.x[4], prev.x[5]) @ prev.x[6:9]
+        f = _specific_force(R, v_ned, v_prev, dt_s, vehicle.params.air.g_m_s2)
+        return cls(vehicle.time_s, x, f, kind.value == "water", float(surf_d), vehicle.origin,
+                   R, v_ned)
 
 
 @dataclass(frozen=True)
@@ -316,9 +329,16 @@ def specific_force_b(x: np.ndarray, x_prev: np.ndarray, dt_s: float, g_m_s2: flo
         Gravity (``params.air.g_m_s2``).
     """
     R = R_BE(x[3], x[4], x[5])
+    return _specific_force(R, R @ x[6:9], R_BE(x_prev[3], x_prev[4], x_prev[5]) @ x_prev[6:9],
+                           dt_s, g_m_s2)
+
+
+def _specific_force(R: np.ndarray, v_ned: np.ndarray, v_prev_ned: np.ndarray, dt_s: float,
+                    g_m_s2: float) -> np.ndarray:
+    """:func:`specific_force_b` from ``R = R_BE(x)`` and the NED velocities now and before."""
     a = np.zeros(3)
     if dt_s > 0.0:
-        a = (R @ x[6:9] - R_BE(x_prev[3], x_prev[4], x_prev[5]) @ x_prev[6:9]) / dt_s
+        a = (v_ned - v_prev_ned) / dt_s
     a[2] -= g_m_s2
     return R.T @ a
 
@@ -459,7 +479,7 @@ class Navigation:
         first = self.truth is None
         s, rng, perfect = self.specs, self._rng, self.perfect
         x = truth.x
-        R = R_BE(x[3], x[4], x[5])
+        R = R_BE(x[3], x[4], x[5]) if truth.R_be is None else truth.R_be
         imu_now = np.concatenate((x[9:12], truth.accel_b_m_s2))
         # --- accelerometer + gyro (same ODR, one compiled pass over this update's samples)
         # and compass; one draw of random numbers for both
@@ -516,7 +536,7 @@ class Navigation:
         k0, k1 = _ticks(t0, t1, g_s.rate_hz)
         gps_ned = gps_vel = None
         if k1 > k0:
-            gps_vel = R @ x[6:9]
+            gps_vel = R @ x[6:9] if truth.v_ned_m_s is None else truth.v_ned_m_s.copy()
             gps_ned = x[0:3].copy()
             if not perfect:
                 z = rng.standard_normal(6)
@@ -599,6 +619,12 @@ class Navigation:
 
     @property
     def velocity_ned_m_s(self) -> np.ndarray:
-        """The estimated velocity in NED (m/s)."""
+        """The estimated velocity in NED (m/s); computed once per estimate (each update makes
+        a new one), so several telemetry messages of a tick share it (do not modify it)."""
         e = self.estimate
-        return R_BE(e[3], e[4], e[5]) @ e[6:9]
+        memo = self.__dict__.get("_v_ned_memo")
+        if memo is not None and memo[0] is e:
+            return memo[1]
+        v = R_BE(e[3], e[4], e[5]) @ e[6:9]
+        self._v_ned_memo = (e, v)
+        return v

@@ -9,16 +9,18 @@ pass, so the process stops within one pass and writes nothing half-way.
 
 from __future__ import annotations
 
+import select
 import signal
 import struct
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from amsim.geo import Home
-from amsim.mavlink.dialect import Codec
-from amsim.mavlink.links import LinkSet
+from amsim.mavlink.dialect import Codec, MAVLinkMessage
+from amsim.mavlink.links import LinkSet, PeerId, is_trusted_peer
+from amsim.mavlink.signing import SigningState
 from amsim.mavlink_vehicle import MavlinkVehicle
 from amsim.params import Params
 from amsim.sensors import SensorConfig
@@ -42,6 +44,7 @@ class SitlConfig:
     world_path: Path | None = None  # world file (docs/world.md); None: the default world
     seed: int = 0  # seeds the world's gusts and waves, and the sensor noise
     perfect_sensors: bool = False  # noise-free sensors, estimate = truth (the paper's assumption)
+    signing_key: bytes | None = None  # MAVLink 2 signing (docs/signing.md); None: off
 
 
 class Sitl:
@@ -57,6 +60,12 @@ class Sitl:
                                sensors=SensorConfig(seed=config.seed, perfect=config.perfect_sensors))
         self.mav = MavlinkVehicle(self.vehicle, config.system_id, config.params_path)
         self.codec = Codec(config.system_id, 1)
+        # one signing state for every link and peer: a frame replayed anywhere is a replay
+        self.signing = SigningState(config.signing_key)
+        self.links.use_signing(self.signing)
+        self.mav.signing = self.signing
+        self._link_codecs = [Codec(config.system_id, 1, signing=self.signing, link_id=i)
+                             for i, _ in enumerate(self.links)]
         self.stop_requested = False
         self.messages_out = 0
         self.messages_in = 0
@@ -70,9 +79,11 @@ class Sitl:
         udp, tcp = self.links.dropped()
         sim_s = self.vehicle.time_s
         rate = sim_s / wall_s if wall_s > 0 else float("inf")
+        signing = (f"; {self.signing.describe()}"
+                   if self.signing.active or self.signing.rejected else "")
         return (f"sim {sim_s:.1f} s in {wall_s:.1f} s wall ({rate:.1f}x); messages out "
                 f"{self.messages_out}, in {self.messages_in}, rejected {self.rejected_messages}; "
-                f"dropped {udp} UDP datagrams, {tcp} TCP bytes")
+                f"dropped {udp} UDP datagrams, {tcp} TCP bytes{signing}")
 
     def request_stop(self, *_: object) -> None:
         self.stop_requested = True
@@ -82,11 +93,17 @@ class Sitl:
         self.vehicle.advance(CONTROL_TICKS)
         self._send(self.mav.tick())
         self.serve_links()
+        warning = self.signing.warning(time.monotonic())
+        if warning is not None:
+            self.vehicle.say(warning, Severity.WARNING)
 
     def serve_links(self) -> None:
         """Read every link and answer what came in."""
-        for _peer, msg in self.links.poll_all():
+        for peer, msg in self.links.poll_all():
             self.messages_in += 1
+            if msg.get_type() == "SETUP_SIGNING":
+                self._setup_signing(peer, msg)
+                continue
             try:
                 replies = self.mav.handle(msg)
                 self._send(replies)  # inside: a reply with a value no field holds raises here
@@ -96,9 +113,27 @@ class Sitl:
                 self.vehicle.say(f"Ignored bad {msg.get_type()}: {type(exc).__name__}"[:50],
                                  Severity.WARNING)
 
+    def _setup_signing(self, peer: PeerId, msg: MAVLinkMessage) -> None:
+        """SETUP_SIGNING: only from a trusted link (a loopback TCP client) and, while
+        signing is on, only signed with the current key (docs/signing.md)."""
+        if msg.target_system != self.config.system_id or msg.target_component not in (0, 1):
+            return
+        if not is_trusted_peer(peer) or (self.signing.active and not msg.get_signed()):
+            self.signing.setup_refused += 1
+            self.vehicle.say("SETUP_SIGNING refused: untrusted link" if not is_trusted_peer(peer)
+                             else "SETUP_SIGNING refused: unsigned", Severity.WARNING)
+            return
+        self.signing.set_key(bytes(msg.secret_key), int(msg.initial_timestamp))
+        self.vehicle.say("Signing on: key installed" if self.signing.active else "Signing off",
+                         Severity.NOTICE)
+
     def _send(self, msgs: list) -> None:
         if msgs:
-            self.links.broadcast(self.codec.encode_all(msgs))
+            if self.signing.active:  # signed per link: each link has its link id
+                for link, codec in zip(self.links, self._link_codecs, strict=True):
+                    link.send(codec.encode_all(msgs))
+            else:
+                self.links.broadcast(self.codec.encode_all(msgs))
             self.messages_out += len(msgs)
 
     def run(self, clock: Callable[[], float] = time.monotonic) -> None:
@@ -131,7 +166,157 @@ class Sitl:
             self.links.close()
 
 
-def install_signal_handlers(sitl: Sitl) -> None:
+def install_signal_handlers(sitl: Sitl | Fleet) -> None:
     """Ctrl-C and SIGTERM end the loop cleanly."""
     signal.signal(signal.SIGINT, sitl.request_stop)
     signal.signal(signal.SIGTERM, sitl.request_stop)
+
+
+# ----------------------------------------------------------------------------- many vehicles
+PORT_STEP = 10  # port offset per vehicle, as ArduPilot's --instance N adds 10 N
+HOME_STEP_EAST_M = 5.0  # vehicle i starts i * 5 m east of --home, so the vehicles do not overlap
+
+
+def instance_url(url: str, index: int) -> str:
+    """``url`` of vehicle ``index`` (0-based): its port + 10 index (port 0, any free port,
+    stays 0)."""
+    from amsim.mavlink.links import LinkError, LinkUrl
+
+    parsed = LinkUrl.parse(url)
+    if parsed.port == 0 or index == 0:
+        return str(parsed)
+    port = parsed.port + PORT_STEP * index
+    if port > 65535:
+        raise LinkError(f"{url}: vehicle {index + 1} would need port {port} (> 65535)")
+    return str(LinkUrl(parsed.scheme, parsed.host, port))
+
+
+def instance_config(config: SitlConfig, index: int) -> SitlConfig:
+    """The configuration of vehicle ``index`` (0-based) of a fleet started with ``config``:
+    sysid + index, every port + 10 index, home index * 5 m east (same altitude and heading),
+    seed + index; the rest shared (parameters, world file, speed-up, duration)."""
+    h = config.home
+    lat, lon, _ = h.lla_from_ned(0.0, HOME_STEP_EAST_M * index, 0.0)
+    return replace(config, urls=[instance_url(u, index) for u in config.urls],
+                   system_id=config.system_id + index,
+                   home=h if index == 0 else Home(lat, lon, h.alt_m, h.heading_deg),
+                   seed=config.seed + index)
+
+
+class Fleet:
+    """Several vehicles in one process and one loop (``amsim run --count N``).
+
+    Each vehicle is a whole :class:`Sitl` (its own world frame, vehicle, MAVLink side,
+    links and sysid, see :func:`instance_config`); one pass of :meth:`run` advances every
+    vehicle by one control period, sends each one's telemetry on its own links and serves
+    all links; the wait for the wall clock watches every vehicle's sockets.
+    """
+
+    def __init__(self, config: SitlConfig, count: int) -> None:
+        if count < 1:
+            raise ValueError("a fleet has at least one vehicle")
+        last = config.system_id + count - 1
+        if last > 255:
+            raise ValueError(f"sysids {config.system_id}..{last}: a MAVLink system id is at most 255")
+        self.config = config
+        self.units: list[Sitl] = []
+        try:
+            for i in range(count):
+                self.units.append(Sitl(instance_config(config, i)))
+        except Exception:
+            for unit in self.units:
+                unit.links.close()
+            raise
+        self.stop_requested = False
+        # every vehicle's sockets in one poll set (not select: a large fleet has over 1024),
+        # kept up to date after each vehicle's links were served (TCP clients come and go)
+        self._poller = select.poll()
+        self._owner: dict[int, Sitl] = {}
+        self._fds: dict[int, set[int]] = {}
+        for unit in self.units:
+            self._sync(unit)
+
+    @property
+    def time_s(self) -> float:
+        return self.units[0].vehicle.time_s
+
+    def describe(self) -> list[str]:
+        return [f"vehicle {i + 1} (sysid {u.config.system_id}): {line}"
+                for i, u in enumerate(self.units) for line in u.describe()]
+
+    def summary(self, wall_s: float) -> str:
+        sim_s = self.time_s
+        rate = sim_s / wall_s if wall_s > 0 else float("inf")
+        out = sum(u.messages_out for u in self.units)
+        inn = sum(u.messages_in for u in self.units)
+        rejected = sum(u.rejected_messages for u in self.units)
+        udp = sum(u.links.dropped()[0] for u in self.units)
+        tcp = sum(u.links.dropped()[1] for u in self.units)
+        return (f"{len(self.units)} vehicles, sim {sim_s:.1f} s in {wall_s:.1f} s wall ({rate:.1f}x); "
+                f"messages out {out}, in {inn}, rejected {rejected}; dropped {udp} UDP datagrams, "
+                f"{tcp} TCP bytes")
+
+    def request_stop(self, *_: object) -> None:
+        self.stop_requested = True
+
+    def step(self) -> None:
+        """One control period of every vehicle (physics, telemetry, links), in sysid order."""
+        for unit in self.units:
+            unit.step()
+            self._sync(unit)
+
+    def _sync(self, unit: Sitl) -> None:
+        """Bring the poll set up to date with ``unit``'s sockets."""
+        now = {sock.fileno() for link in unit.links for sock in link.sockets()}
+        now.discard(-1)
+        before = self._fds.get(id(unit), set())
+        if now == before:
+            return
+        for fd in before - now:
+            self._poller.unregister(fd)
+            self._owner.pop(fd, None)
+        for fd in now - before:
+            self._poller.register(fd, select.POLLIN)
+            self._owner[fd] = unit
+        self._fds[id(unit)] = now
+
+    def _wait(self, timeout_s: float) -> None:
+        """Block until a socket of any vehicle has input (or ``timeout_s``); serve those
+        vehicles' links."""
+        if not self._owner:
+            time.sleep(max(timeout_s, 0.0))
+            return
+        ready = self._poller.poll(max(timeout_s, 0.0) * 1000.0)
+        served: set[int] = set()
+        for fd, _event in ready:
+            unit = self._owner.get(fd)
+            if unit is not None and id(unit) not in served:
+                served.add(id(unit))
+                unit.serve_links()
+                self._sync(unit)
+
+    def run(self, clock: Callable[[], float] = time.monotonic) -> None:
+        """Loop until stopped (or ``duration_s`` of sim time has passed), paced as
+        :meth:`Sitl.run` is: all vehicles share one sim clock."""
+        speedup = self.config.speedup
+        duration = self.config.duration_s
+        t0_wall = clock()
+        t0_sim = self.time_s
+        try:
+            while not self.stop_requested:
+                if duration is not None and self.time_s >= duration:
+                    break
+                self.step()
+                if speedup <= 0:
+                    continue
+                ahead = 0.0
+                while not self.stop_requested:
+                    ahead = (self.time_s - t0_sim) / speedup - (clock() - t0_wall)
+                    if ahead <= 0:
+                        break
+                    self._wait(min(ahead, 0.05))
+                if ahead < -1.0:
+                    t0_wall, t0_sim = clock(), self.time_s  # far behind: re-anchor
+        finally:
+            for unit in self.units:
+                unit.links.close()

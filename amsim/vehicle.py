@@ -48,6 +48,14 @@ NAV_DELAY, DO_SET_MODE, DO_JUMP, DO_CHANGE_SPEED = 93, 176, 177, 178
 FRAME_GLOBAL, FRAME_MISSION, FRAME_GLOBAL_REL, FRAME_GLOBAL_INT, FRAME_GLOBAL_REL_INT = 0, 2, 3, 5, 6
 
 
+def _compiled(dispatcher, args: tuple):
+    """The compiled entry point of a numba function for the types of ``args`` (loaded from
+    numba's cache or compiled on first use). Calling it skips numba's per-call type
+    dispatch, which costs ~4 µs a call for the parameter named tuples; the callers pass the
+    same types every time (float64 arrays, and scalars made float/int/bool explicitly)."""
+    return dispatcher.compile(tuple(dispatcher.typeof_pyval(a) for a in args))
+
+
 def _environment_on(kind: SurfaceKind) -> Environment:
     """The environment of a robot resting on a surface of ``kind``."""
     return Environment.WATER if kind is SurfaceKind.WATER else Environment.GROUND
@@ -186,6 +194,7 @@ class Vehicle:
     def set_params(self, params: Params) -> None:
         """Use ``params`` from the next tick on (a gain change changes the response)."""
         self.params = params
+        self._entry: dict = {}  # compiled entry points per numba function (see _compiled)
         self._k = {
             "air": kernel(params.air), "ground": kernel(params.ground),
             "water": kernel(params.water), "fly": kernel(params.fly),
@@ -422,8 +431,13 @@ class Vehicle:
 
     @property
     def home_ned(self) -> tuple[float, float, float]:
-        """Home in the local frame (m)."""
-        return self.origin.ned_from_lla(self.home.lat_deg, self.home.lon_deg, self.home.alt_m)
+        """Home in the local frame (m) (kept while home and origin stay the same objects)."""
+        memo = self.__dict__.get("_home_ned_memo")
+        if memo is not None and memo[0] is self.home and memo[1] is self.origin:
+            return memo[2]
+        ned = self.origin.ned_from_lla(self.home.lat_deg, self.home.lon_deg, self.home.alt_m)
+        self._home_ned_memo = (self.home, self.origin, ned)
+        return ned
 
     # ----------------------------------------------------------------- mission
     def set_mission(self, items: tuple[MissionItem, ...]) -> None:
@@ -580,6 +594,13 @@ class Vehicle:
         return False
 
     # ----------------------------------------------------------------- simulation
+    def _run(self, dispatcher, *args):
+        """``dispatcher(*args)`` through its compiled entry point (:func:`_compiled`)."""
+        fn = self._entry.get(dispatcher)
+        if fn is None:
+            fn = self._entry[dispatcher] = _compiled(dispatcher, args)
+        return fn(*args)
+
     def advance(self, ticks: int = CONTROL_TICKS) -> None:
         """Run ``ticks`` physics steps with the current commands, then update the modes."""
         dt = 1.0 / PHYSICS_RATE_HZ
@@ -608,9 +629,11 @@ class Vehicle:
         if self.landed_state is LandedState.LANDING:
             target[2] = self._surface_d_est() + 1.0  # aim below the surface; contact stops it
             target[5] = nav.land_speed_m_s
-        self.x, self._ctrl_fly, last, impact = closed_loop.run_fly_estimated(
+        self.x, self._ctrl_fly, last, impact = self._run(
+            closed_loop.run_fly_estimated,
             self.x, target, self._ctrl_fly, self.world.wind_ned(self.time_s), k["fly"],
-            k["limits"], k["air"], dt, ticks, False, surf_d, self.armed, self._x_err())
+            k["limits"], k["air"], float(dt), int(ticks), False, float(surf_d), bool(self.armed),
+            self._x_err())
         cmd = last[0, 16:20]  # rotor commands of the last step (0 when disarmed)
         self.actuators = normalised(Environment.AIR, cmd, self.params)
         if impact > 0.0:
@@ -625,12 +648,12 @@ class Vehicle:
         err = self._x_err()
         vmax = self.speed_cap_m_s if self.armed else 0.0
         tn, te = self._surface_goal()
-        x3, self._ctrl_drive, last = closed_loop.run_drive_estimated(
-            x3, drive_ctl.make_target(tn, te, vmax),
-            self._ctrl_drive, k["drive"], k["limits"], k["ground"], dt, ticks, False,
+        x3, self._ctrl_drive, last = self._run(
+            closed_loop.run_drive_estimated, x3, drive_ctl.make_target(tn, te, vmax),
+            self._ctrl_drive, k["drive"], k["limits"], k["ground"], float(dt), int(ticks), False,
             np.array([err[0], err[1], err[5]]))
         wheels = last[0, 3:5]
-        u, r = ground.body_velocity(wheels[0], wheels[1], k["ground"])
+        u, r = self._run(ground.body_velocity, float(wheels[0]), float(wheels[1]), k["ground"])
         if self._at_shoreline(x3[0], x3[1], Environment.GROUND):
             return
         self._settle_on_surface(x3[0], x3[1], x3[2])
@@ -647,11 +670,11 @@ class Vehicle:
         err = self._x_err()
         tn, te = self._surface_goal()
         tgt = sail_ctl.make_target(tn, te, self.speed_cap_m_s if self.armed else 0.0)
-        x6, self._ctrl_sail, last = closed_loop.run_sail_estimated(
-            x6, tgt, self._ctrl_sail,
+        x6, self._ctrl_sail, last = self._run(
+            closed_loop.run_sail_estimated, x6, tgt, self._ctrl_sail,
             self.world.water_disturbance(self.time_s, float(x6[2]), float(x6[0]), float(x6[1])),
-            k["sail"], k["limits"], k["water"], self.params.air.mass_kg,
-            self.params.air.Izz_kg_m2, dt, ticks, False,
+            k["sail"], k["limits"], k["water"], float(self.params.air.mass_kg),
+            float(self.params.air.Izz_kg_m2), float(dt), int(ticks), False,
             np.array([err[0], err[1], err[5], err[6], err[7], err[11]]))
         pumps = last[0, 6:8]
         if self._at_shoreline(x6[0], x6[1], Environment.WATER):

@@ -273,7 +273,11 @@ class World:
         self._gust_omega = np.zeros((3, k))
         self._gust_amp = np.zeros((3, k))
         self._gust_phase = np.zeros((3, k))
+        # without gusts the wind is one constant: evaluated once (the same floats the sum of
+        # zero-amplitude sinusoids gives at any time), copied out per call
+        self._wind_steady: np.ndarray | None = None
         if w.gust_sigma_m_s <= 0.0:
+            self._wind_steady = self._wind_gusty(0.0)
             return
         sig_u, sig_w, len_u, len_w = dryden_low_altitude(w.gust_sigma_m_s, w.gust_alt_m)
         v = max(w.speed_m_s, GUST_MIN_ADVECTION_M_S)
@@ -293,6 +297,12 @@ class World:
 
     def wind_ned(self, time_s: float) -> np.ndarray:
         """Air velocity (m/s, NED) at sim time ``time_s``: mean wind plus gusts."""
+        steady = self._wind_steady
+        if steady is not None:
+            return steady.copy()
+        return self._wind_gusty(time_s)
+
+    def _wind_gusty(self, time_s: float) -> np.ndarray:
         g = np.sum(self._gust_amp * np.cos(self._gust_omega * time_s + self._gust_phase), axis=1)
         return self._wind_mean_ned + self._gust_axes @ g
 
@@ -311,7 +321,9 @@ class World:
         self._wave_omega = np.zeros(k)
         self._wave_amp_m = np.zeros(k)
         self._wave_phase = np.zeros(k)
+        self._wave_accel_steady: np.ndarray | None = None  # no waves: a constant (as for wind)
         if wv.significant_height_m <= 0.0:
+            self._wave_accel_steady = self._wave_acceleration(0.0)
             return
         wp = 2.0 * math.pi / wv.peak_period_s
         rng = np.random.default_rng([self.seed, 2])
@@ -330,6 +342,12 @@ class World:
 
     def wave_acceleration_ne_m_s2(self, time_s: float) -> np.ndarray:
         """Horizontal water particle acceleration at the surface ``[n, e]`` (m/s^2)."""
+        steady = self._wave_accel_steady
+        if steady is not None:
+            return steady.copy()
+        return self._wave_acceleration(time_s)
+
+    def _wave_acceleration(self, time_s: float) -> np.ndarray:
         a = -float(np.sum(self._wave_amp_m * self._wave_omega ** 2
                           * np.sin(self._wave_omega * time_s + self._wave_phase)))
         return a * self._wave_dir_ne

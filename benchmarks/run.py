@@ -81,6 +81,8 @@ def main() -> None:
     bench_sitl()
     bench_mavlink()
     bench_issue7()
+    bench_fleet()
+    bench_gcs()
 
 
 def bench_issue7() -> None:
@@ -94,6 +96,22 @@ def bench_issue7() -> None:
     accuracy.main()
     rotorpy_compare.main()
     speedup.main()
+
+
+def bench_gcs() -> None:
+    """Mission transfers with amgcs and MAVProxy, and the cost of the live Rerun view
+    (benchmarks/gcs.py; figures kept in benchmarks/RESULTS.md)."""
+    import gcs  # benchmarks/ is on sys.path: this file runs as a script
+
+    gcs.main()
+
+
+def bench_fleet() -> None:
+    """The largest fleet (``amsim run --count N``) one core keeps at 1x (benchmarks/fleet.py;
+    figures kept in benchmarks/RESULTS.md)."""
+    import fleet  # benchmarks/ is on sys.path: this file runs as a script
+
+    fleet.main()
 
 
 def bench_sitl() -> None:

@@ -33,8 +33,8 @@ M = mavlink
 TRIALS = 20
 ITEMS = 200
 RIGS = 4  # vehicles side by side (trials mostly wait on the link)
-RETRY_S = "0.05"
-RETRIES = "40"
+RETRY_S = "0.01"  # as the test GCS of test_lossy_links.py
+RETRIES = "200"  # 2 s of silence before giving up
 HOME_LAT, HOME_LON = 47.397742, 8.545594
 REL = M.MAV_FRAME_GLOBAL_RELATIVE_ALT
 MISSION = M.MAV_FRAME_MISSION
@@ -70,15 +70,16 @@ def make_plan(seed: int, n: int = ITEMS) -> mf.MissionPlan:
     z = (0.0, 0.0, 0.0, 0.0)
 
     def near(spread: float) -> tuple[float, float]:
-        return (degE7(HOME_LAT + rng.uniform(-spread, spread)), degE7(HOME_LON + rng.uniform(-spread, spread)))
+        return (degE7(HOME_LAT + rng.uniform(-spread, spread)),
+                degE7(HOME_LON + rng.uniform(-spread, spread)))
 
     items = [mf.PlanItem(M.MAV_CMD_NAV_TAKEOFF, REL, (*z, *near(0), 3.0))]
     while len(items) < n - 1:
         i, kind = len(items), rng.random()
         if kind < 0.55:
             lat, lon = near(5e-4)
-            items.append(mf.PlanItem(M.MAV_CMD_NAV_WAYPOINT, REL,
-                                     (f32(rng.uniform(0, 5)), 0.0, 0.0, 0.0, lat, lon, f32(rng.uniform(1, 5)))))
+            hold, alt = f32(rng.uniform(0, 5)), f32(rng.uniform(1, 5))
+            items.append(mf.PlanItem(M.MAV_CMD_NAV_WAYPOINT, REL, (hold, 0.0, 0.0, 0.0, lat, lon, alt)))
         elif kind < 0.65:
             items.append(mf.PlanItem(M.MAV_CMD_DO_CHANGE_SPEED, MISSION,
                                      (1.0, f32(rng.uniform(0.5, 3)), -1.0, 0.0, 0.0, 0.0, 0.0)))
@@ -163,22 +164,31 @@ def _texts(rig: Rig) -> list[str]:
     return [m.text for m in rig.monitor.messages() if m.get_type() == "STATUSTEXT"]
 
 
-def test_amgcs_commands_have_exactly_one_effect_through_loss(rig):
-    """Each command re-sent until acknowledged (confirmation + 1) runs once on the vehicle:
-    counted by the vehicle's STATUSTEXTs on the lossless monitor link."""
+def _commands(rig: Rig) -> list[str]:
+    """mode HOLD, mode DRIVE, arm, disarm; then twice arm, goto, disarm: the vehicle's texts."""
     _texts(rig)
-    steps = [("mode", "HOLD"), ("mode", "DRIVE"), ("arm",), ("disarm",)] * 3
-    for step in steps:
+    for step in [("mode", "HOLD"), ("mode", "DRIVE"), ("arm",), ("disarm",)]:
         ok(amgcs(rig, *step))
-    for i in range(6):
+    for i in range(2):
         ok(amgcs(rig, "arm"))
         ok(amgcs(rig, "goto", f"{HOME_LAT + (i + 1) * 1e-5:.7f}", f"{HOME_LON:.7f}"))
         ok(amgcs(rig, "disarm"))
-    texts = _texts(rig)
-    going = [t for t in texts if t.startswith("Going to")]
-    assert len(going) == 6 and len(set(going)) == 6, going
-    arms = [t for t in texts if t.lower().startswith("armed")]
-    disarms = [t for t in texts if t.lower().startswith("disarmed")]
-    modes = [t for t in texts if t.lower().startswith("mode ")]
-    assert (len(arms), len(disarms)) == (9, 9), texts
-    assert modes == ["Mode HOLD", "Mode DRIVE"] * 3, texts
+    return _texts(rig)
+
+
+def test_amgcs_commands_have_exactly_one_effect_through_loss(rig):
+    """Each command, re-sent until acknowledged (COMMAND_LONG with confirmation + 1, or
+    COMMAND_INT unchanged), runs once on the vehicle: counted by the vehicle's STATUSTEXTs
+    on the lossless monitor link.  Two vehicles side by side, 10 commands each."""
+    other = start_rig(seed=78)
+    try:
+        with ThreadPoolExecutor(2) as pool:
+            runs = list(pool.map(_commands, [rig, other]))
+        assert other.proc.poll() is None
+    finally:
+        stop_rig(other)
+    for texts in runs:
+        going = [t for t in texts if t.startswith("Going to")]
+        assert going == ["Going to 1.1 N 0.0 E", "Going to 2.2 N 0.0 E"], texts
+        assert [t for t in texts if t in ("Armed", "Disarmed")] == ["Armed", "Disarmed"] * 3, texts
+        assert [t for t in texts if t.startswith("Mode ")] == ["Mode HOLD", "Mode DRIVE"], texts

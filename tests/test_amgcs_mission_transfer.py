@@ -158,9 +158,43 @@ def test_upload_ignores_other_mission_types_and_foreign_messages():
 def test_upload_request_out_of_range_fails():
     up = mt.Upload(ITEMS[:2])
     up.start(0.0)
+    up.handle(request(0), 0.05)
     out = up.handle(request(7), 0.1)
     assert out == [mt.SendAck(M.MAV_MISSION_INVALID_SEQUENCE, 0)]
     assert up.failure.kind == "protocol" and up.failure.item == 7
+
+
+def test_upload_ignores_late_answers_of_an_earlier_upload():
+    """A MISSION_ACK (or request) does not say which upload it belongs to.  The vehicle
+    repeats its final ACK for each repeated last item, so a late ACCEPTED of the previous
+    upload can arrive after our MISSION_COUNT: it must not end this upload (whose items
+    were never sent).  Likewise a late OPERATION_CANCELLED of a timed-out attempt (before
+    the vehicle asked us for anything) and a late request beyond our count."""
+    up = mt.Upload(ITEMS)
+    up.start(0.0)
+    assert up.handle(ack(), 0.01) == []  # ACCEPTED, but none of our items went out
+    assert up.handle(ack(M.MAV_MISSION_OPERATION_CANCELLED), 0.02) == []
+    assert up.handle(request(150), 0.03) == []  # of an earlier 200-item upload
+    assert not up.done and up.phase is mt.Phase.RUNNING
+    assert up.tick(T) == [mt.SendCount(5, 0)]  # still announcing
+    for seq in range(4):
+        up.handle(request(seq), T + 0.1)
+    assert up.handle(ack(), T + 0.2) == [] and not up.done  # item 4 not sent yet
+    up.handle(request(4), T + 0.3)
+    up.handle(ack(), T + 0.4)
+    assert up.ok
+    # once the vehicle has asked for items, a cancel is ours
+    up = mt.Upload(ITEMS)
+    up.start(0.0)
+    up.handle(request(0), 0.1)
+    up.handle(ack(M.MAV_MISSION_OPERATION_CANCELLED), 0.2)
+    up.tick(0.2 + mt.REASON_WAIT_S)
+    assert up.done and up.failure.result == M.MAV_MISSION_OPERATION_CANCELLED
+    # an empty list is ACCEPTED at once (nothing tells a late ACK from ours)
+    empty = mt.Upload([])
+    empty.start(0.0)
+    empty.handle(ack(), 0.1)
+    assert empty.ok
 
 
 # --------------------------------------------------------------------------- download

@@ -67,6 +67,25 @@ def test_dedup_answers_retransmission_without_execution():
     assert dedup.lookup(long(confirmation=2), 13.5) is None  # expired
 
 
+def test_dedup_identical_command_int_is_a_repeat():
+    """COMMAND_INT has no confirmation: a GCS retransmits it unchanged (amgcs goto through
+    loss ran twice: two "Going to" texts)."""
+    from dataclasses import replace
+
+    def goto(lat_e7, seq):
+        msg = M.MAVLink_command_int_message(1, 1, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                                            M.MAV_CMD_DO_REPOSITION, 0, 0, -1, 1, 0, math.nan,
+                                            lat_e7, 85455940, math.nan)
+        return replace(Command.from_message(roundtrip(msg, 255, 190)), link_seq=seq)
+
+    dedup = CommandDedup(window_s=3.0)
+    assert dedup.lookup(goto(473977420, 10), 0.0) is None
+    dedup.remember(goto(473977420, 10), M.MAV_RESULT_ACCEPTED, 0.0)
+    assert dedup.lookup(goto(473977420, 11), 0.5) == (M.MAV_RESULT_ACCEPTED, 0)  # re-sent
+    assert dedup.lookup(goto(473977421, 12), 0.5) is None  # another target
+    assert dedup.lookup(goto(473977420, 13), 3.5) is None  # after the window
+
+
 def test_dedup_matches_nan_params():
     dedup = CommandDedup()
     c = long(p7=math.nan)

@@ -198,8 +198,9 @@ class CommandDedup:
         higher ``confirmation`` (a retransmission), the same MAVLink sequence number (the
         link delivered the datagram twice), or a lower confirmation and an earlier sequence
         number (the original, overtaken by its retransmission on a reordering link).  A
-        fresh send of the same command (confirmation not higher, later sequence number) is
-        executed again.
+        fresh send of the same COMMAND_LONG (confirmation not higher, later sequence number)
+        is executed again.  COMMAND_INT has no ``confirmation``: its retransmission is an
+        identical message, so an identical COMMAND_INT within the window is a repeat.
 
         Returns
         -------
@@ -215,6 +216,8 @@ class CommandDedup:
             if cmd.link_seq == answer.link_seq:
                 return answer.result, answer.result_param2  # the link repeated the datagram
             earlier = (cmd.link_seq - answer.link_seq) % 256 >= 128  # sent before it
+        if cmd.is_int:
+            return answer.result, answer.result_param2  # no confirmation: identical is a repeat
         if cmd.confirmation > answer.confirmation or (cmd.confirmation < answer.confirmation
                                                       and earlier):
             return answer.result, answer.result_param2

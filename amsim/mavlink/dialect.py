@@ -15,9 +15,11 @@ Examples
 from __future__ import annotations
 
 import struct
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
 from pymavlink.dialects.v20 import all as mavlink
+
+from amsim.mavlink.signing import SigningState
 
 __all__ = ["Codec", "MAVLinkMessage", "ProtocolVersionMessage", "encode_text", "mavlink",
            "roundtrip"]
@@ -74,6 +76,61 @@ class ProtocolVersionMessage(mavlink.MAVLink_message):
 mavlink.mavlink_map.setdefault(MSG_ID_PROTOCOL_VERSION, ProtocolVersionMessage)
 
 _PREFIX_REASON = "Bad prefix"
+_HEADER_V2 = struct.Struct("<BBBBBBBHB")
+_mcrf4xx = getattr(mavlink, "mcrf4xx", None)  # pymavlink's C CRC (fastcrc), when installed
+_fast_fields: dict[type, Callable[[MAVLinkMessage], tuple] | None] = {}
+
+
+def _field_values(cls: type) -> Callable[[MAVLinkMessage], tuple] | None:
+    """A function giving a generated message's values in the order its own ``pack`` hands
+    them to ``unpacker.pack`` (wire order; char arrays as their raw bytes, other arrays
+    element by element), or None for a class that packs itself otherwise (hand-written ones,
+    like :class:`ProtocolVersionMessage`). Built once per class."""
+    if cls in _fast_fields:
+        return _fast_fields[cls]
+    fn = None
+    if getattr(cls.pack, "__module__", None) == mavlink.__name__ and cls is not mavlink.MAVLink_message:
+        char = {n for n, t in zip(cls.fieldnames, cls.fieldtypes, strict=True) if t == "char"}
+        parts: list[str] = []
+        for name, n in zip(cls.ordered_fieldnames, cls.array_lengths, strict=True):
+            if name in char:
+                parts.append(f"m._{name}_raw")
+            elif n:
+                parts.extend(f"m.{name}[{i}]" for i in range(n))
+            else:
+                parts.append(f"m.{name}")
+        fn = eval(f"lambda m: ({', '.join(parts)},)")  # the dialect's own field names
+    _fast_fields[cls] = fn
+    return fn
+
+
+def _accept_unsigned(_mav: object, _msg_id: int) -> bool:
+    return True  # unsigned frames parse; the vehicle's policy decides what they may do
+
+
+class _CheckedMAVLink(mavlink.MAVLink):
+    """pymavlink's parser with the signature checked by a shared :class:`SigningState`.
+
+    pymavlink decides, our check fills in why a signed frame failed (``_sig_verdict`` on
+    the decoded message): the codec drops those and keeps unsigned ones, marked unsigned.
+    """
+
+    def __init__(self, state: SigningState, src_system: int, src_component: int) -> None:
+        super().__init__(None, srcSystem=src_system, srcComponent=src_component)
+        self.state = state
+        self.verdict: str | None = None
+        self.signing.allow_unsigned_callback = _accept_unsigned
+
+    def check_signature(self, msgbuf: bytearray, srcSystem: int, srcComponent: int) -> bool:
+        self.verdict = self.state.check(bytes(msgbuf), srcSystem, srcComponent)
+        return self.verdict is None
+
+    def decode(self, msgbuf: bytearray) -> mavlink.MAVLink_message:
+        self.verdict = None
+        self.signing.secret_key = self.state.key
+        msg = super().decode(msgbuf)
+        msg._sig_verdict = self.verdict
+        return msg
 _PARSE_ERRORS = (mavlink.MAVError, struct.error, ValueError, TypeError, IndexError)
 
 
@@ -119,10 +176,20 @@ class Codec:
         Frames with a valid layout but a message id outside the dialect.
     frames_in : int
         Messages decoded and returned by :meth:`parse`.
+    signing : SigningState or None
+        With a state, frames are signed (when it has a key) with ``link_id`` and
+        received signed frames are checked: badly signed and replayed ones are dropped
+        (counted in the state), unsigned ones are returned with ``get_signed()`` False.
     """
 
-    def __init__(self, src_system: int = 1, src_component: int = 1) -> None:
-        self._mav = mavlink.MAVLink(None, srcSystem=src_system, srcComponent=src_component)
+    def __init__(self, src_system: int = 1, src_component: int = 1,
+                 signing: SigningState | None = None, link_id: int = 0) -> None:
+        self.signing = signing
+        self.link_id = link_id
+        if signing is None:
+            self._mav = mavlink.MAVLink(None, srcSystem=src_system, srcComponent=src_component)
+        else:
+            self._mav = _CheckedMAVLink(signing, src_system, src_component)
         self._mav.robust_parsing = True
         self.bad_frames = 0
         self.unknown_frames = 0
@@ -156,11 +223,33 @@ class Codec:
         bytes
             The complete frame.
         """
-        data = msg.pack(self._mav)
+        if self.signing is not None:
+            sig = self._mav.signing
+            sig.secret_key, sig.sign_outgoing = self.signing.key, self.signing.key is not None
+            if sig.sign_outgoing:
+                sig.link_id, sig.timestamp = self.link_id, self.signing.next_timestamp()
+        data = self._pack(msg)
         self._mav.seq = (self._mav.seq + 1) % 256
         self._mav.total_packets_sent += 1
         self._mav.total_bytes_sent += len(data)
         return data
+
+    def _pack(self, msg: MAVLinkMessage) -> bytes:
+        """The frame pymavlink's ``msg.pack`` builds (MAVLink 2, unsigned), without its
+        per-call header object and bytearray copies; pymavlink's own when signing, for a
+        hand-written class, or without the C CRC. Byte for byte the same frame
+        (tests/test_mavlink_encode.py compares every message of the dialect)."""
+        mav = self._mav
+        values = None if mav.signing.sign_outgoing or _mcrf4xx is None else _field_values(type(msg))
+        if values is None:
+            return msg.pack(mav)
+        payload = msg.unpacker.pack(*values(msg)).rstrip(b"\x00") or b"\x00"  # MAVLink 2 trims
+        msg_id = msg._header.msgId  # (a field may be called "id", as in STATUSTEXT)
+        header = _HEADER_V2.pack(253, len(payload), 0, 0, mav.seq, mav.srcSystem,
+                                 mav.srcComponent, msg_id & 0xFFFF, msg_id >> 16)
+        body = header + payload
+        crc = _mcrf4xx(body[1:] + bytes((msg.crc_extra,)), 0xFFFF)
+        return body + bytes((crc & 0xFF, crc >> 8))
 
     def encode_all(self, msgs: Iterable[MAVLinkMessage]) -> bytes:
         """Encode several messages back to back."""
@@ -213,6 +302,8 @@ class Codec:
                 # hiding real frames, so scan its bytes again.
                 self.unknown_frames += 1
                 self._resync(bytes(msg.get_msgbuf()))
+            elif getattr(msg, "_sig_verdict", None) is not None:
+                pass  # badly signed or replayed: dropped, counted by the signing state
             else:
                 self.frames_in += 1
                 out.append(msg)

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from amsim.mavlink.dialect import Codec, MAVLinkMessage
+from amsim.mavlink.signing import SigningState
 
 __all__ = [
     "Link",
@@ -35,6 +36,7 @@ __all__ = [
     "TcpServer",
     "UdpIn",
     "UdpOut",
+    "is_trusted_peer",
     "open_link",
 ]
 
@@ -157,6 +159,8 @@ class Link(Protocol):
 class _UdpBase:
     """Shared datagram reading for both UDP links."""
 
+    signing: SigningState | None = None  # checks received signatures (LinkSet.use_signing)
+
     def __init__(self, url: LinkUrl) -> None:
         self.url = url
         self._sock: socket.socket | None = None
@@ -202,7 +206,7 @@ class _UdpBase:
         if codec is None:
             if len(self._codecs) >= _MAX_UDP_PEERS:
                 del self._codecs[next(iter(self._codecs))]
-            codec = self._codecs[addr] = Codec()
+            codec = self._codecs[addr] = Codec(signing=self.signing)
         return codec
 
     def _sendto(self, data: bytes, addr: tuple[str, int]) -> None:
@@ -351,6 +355,8 @@ class TcpServer:
         If the address cannot be bound (e.g. already in use).
     """
 
+    signing: SigningState | None = None  # checks received signatures (LinkSet.use_signing)
+
     def __init__(self, host: str, port: int, max_buffer_bytes: int = 1 << 20) -> None:
         self.url = LinkUrl("tcpin", host, port)
         self.max_buffer_bytes = max_buffer_bytes
@@ -451,7 +457,8 @@ class TcpServer:
             conn.setblocking(False)
             conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             addr = (addr[0], addr[1])
-            self._clients[self._peer_id(addr)] = _TcpClient(conn, addr, Codec(), bytearray())
+            self._clients[self._peer_id(addr)] = _TcpClient(conn, addr, Codec(signing=self.signing),
+                                                            bytearray())
 
     def _flush(self, peer: PeerId) -> None:
         client = self._clients[peer]
@@ -469,6 +476,16 @@ class TcpServer:
         client = self._clients.pop(peer, None)
         if client is not None:
             client.sock.close()
+
+
+def is_trusted_peer(peer_id: PeerId) -> bool:
+    """Whether a peer may send SETUP_SIGNING: a TCP client connected from loopback.
+
+    The SITL's stand-in for the USB port over which ArduPilot and the MAVLink spec
+    share a signing key; never UDP, whose source address anyone can forge.
+    """
+    url, _, addr = peer_id.partition("@")
+    return url.startswith("tcpin:") and _is_loopback(addr.rpartition(":")[0])
 
 
 def open_link(url: str) -> Link:
@@ -515,6 +532,11 @@ class LinkSet:
     def add(self, link: Link) -> None:
         """Add a link."""
         self._links.append(link)
+
+    def use_signing(self, state: SigningState) -> None:
+        """Check received signatures with ``state`` on every link (before any peer arrives)."""
+        for link in self._links:
+            link.signing = state  # type: ignore[attr-defined]
 
     def __iter__(self) -> Iterator[Link]:
         return iter(self._links)

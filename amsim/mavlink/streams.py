@@ -117,6 +117,7 @@ class StreamScheduler:
         self._interval_s: dict[int, float] = {}
         self._next_s: dict[int, float] = {}
         self._last_s: dict[int, float] = {}
+        self._earliest_s = -math.inf  # no stream is due before this (any change resets it)
         self.reset()
 
     def reset(self) -> None:
@@ -124,6 +125,7 @@ class StreamScheduler:
         self._interval_s = {m: i for m, i in self._defaults_s.items() if m in self.supported}
         self._next_s.clear()
         self._last_s.clear()
+        self._earliest_s = -math.inf
 
     def due(self, now_s: float) -> list[int]:
         """Message ids to send at ``now_s``, in table order.
@@ -133,14 +135,23 @@ class StreamScheduler:
         restarts from ``now_s`` instead of bursting.
         """
         out: list[int] = []
+        if now_s < self._earliest_s:
+            return out  # nothing due yet (most control periods between the 25 Hz streams)
+        earliest = math.inf
         for msg_id, interval_s in self._interval_s.items():
             next_s = self._next_s.get(msg_id, -math.inf)
             if now_s < next_s:
+                if next_s < earliest:
+                    earliest = next_s
                 continue
             out.append(msg_id)
             self._last_s[msg_id] = now_s
             next_s += interval_s
-            self._next_s[msg_id] = next_s if next_s > now_s else now_s + interval_s
+            next_s = next_s if next_s > now_s else now_s + interval_s
+            self._next_s[msg_id] = next_s
+            if next_s < earliest:
+                earliest = next_s
+        self._earliest_s = earliest
         return out
 
     def set_interval(self, msg_id: int, interval_us: float) -> bool:
@@ -224,6 +235,7 @@ class StreamScheduler:
     def _set(self, msg_id: int, interval_s: float) -> None:
         interval_s = max(interval_s, self.min_interval_s)
         self._interval_s[msg_id] = interval_s
+        self._earliest_s = -math.inf
         last_s = self._last_s.get(msg_id)
         next_s = self._next_s.get(msg_id)
         if last_s is not None and next_s is not None:
@@ -232,3 +244,4 @@ class StreamScheduler:
     def _disable(self, msg_id: int) -> None:
         self._interval_s.pop(msg_id, None)
         self._next_s.pop(msg_id, None)
+        self._earliest_s = -math.inf
