@@ -137,6 +137,9 @@ class MavlinkVehicle:
         self.dedup = CommandDedup()
         self._modes_seq = 0
         self.gcs_last_heartbeat_s: float | None = None
+        # sim seconds per wall second, set by the loop: a GCS beats on its own (wall) clock,
+        # so FS_GCS_TIMEOUT is stretched by it and a fast run loses the GCS as a slow one would
+        self.time_scale = 1.0
         self._gcs_lost = False
         self.commands_handled = 0
         self.signing: SigningState | None = None  # set by the Sitl; while on, see _unsigned_refused
@@ -406,7 +409,7 @@ class MavlinkVehicle:
         v, fs = self.vehicle, self.vehicle.params.failsafe
         if fs.gcs_timeout_s <= 0 or self.gcs_last_heartbeat_s is None:
             return
-        lost = v.time_s - self.gcs_last_heartbeat_s > fs.gcs_timeout_s
+        lost = v.time_s - self.gcs_last_heartbeat_s > fs.gcs_timeout_s * max(1.0, self.time_scale)
         if lost and not self._gcs_lost:
             self._gcs_lost = True
             v.say("Failsafe: GCS heartbeat lost", Severity.CRITICAL)

@@ -145,12 +145,15 @@ class Sitl:
         speedup = self.config.speedup
         t0_wall = clock()
         t0_sim = self.vehicle.time_s
+        self.mav.time_scale = speedup if speedup > 0 else 1.0
         try:
             while not self.stop_requested:
                 if self.config.duration_s is not None and self.vehicle.time_s >= self.config.duration_s:
                     break
                 self.step()
                 if speedup <= 0:
+                    self.mav.time_scale = _measured_scale(self.vehicle.time_s - t0_sim,
+                                                          clock() - t0_wall)
                     continue
                 ahead = 0.0
                 while not self.stop_requested:
@@ -164,6 +167,11 @@ class Sitl:
                     t0_wall, t0_sim = clock(), self.vehicle.time_s
         finally:
             self.links.close()
+
+
+def _measured_scale(sim_s: float, wall_s: float) -> float:
+    """Sim seconds per wall second so far (``--speedup 0``), once a second has passed."""
+    return sim_s / wall_s if wall_s >= 1.0 else 1.0
 
 
 def install_signal_handlers(sitl: Sitl | Fleet) -> None:
@@ -302,12 +310,17 @@ class Fleet:
         duration = self.config.duration_s
         t0_wall = clock()
         t0_sim = self.time_s
+        for unit in self.units:
+            unit.mav.time_scale = speedup if speedup > 0 else 1.0
         try:
             while not self.stop_requested:
                 if duration is not None and self.time_s >= duration:
                     break
                 self.step()
                 if speedup <= 0:
+                    scale = _measured_scale(self.time_s - t0_sim, clock() - t0_wall)
+                    for unit in self.units:
+                        unit.mav.time_scale = scale
                     continue
                 ahead = 0.0
                 while not self.stop_requested:

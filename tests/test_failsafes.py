@@ -144,28 +144,36 @@ def test_fence_uploaded_over_mavlink_is_enforced_and_reported():
         stop_sitl(sitl)
 
 
-def test_gcs_heartbeat_loss_failsafe_and_recovery(tmp_path):
+def test_gcs_heartbeat_loss_failsafe_scales_with_speedup_and_recovers(tmp_path):
     from tests.conftest import start_sitl, stop_sitl
     from tests.test_sitl import M, command, connect, custom_mode, wait_for
 
     params = tmp_path / "p.toml"
-    params.write_text("[params]\nFS_GCS_TIMEOUT = 3.0\nFS_GCS_ACTION = 1.0\n")
-    sitl = start_sitl("--params", str(params), speedup=5.0)
+    params.write_text("[params]\nFS_GCS_TIMEOUT = 1.0\nFS_GCS_ACTION = 1.0\n")
+    sitl = start_sitl("--params", str(params), speedup=10.0)
     try:
         conn = connect(sitl.tcp_url)
-        conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+
+        def beat_for(beats: int) -> list[str]:  # a GCS beating at 2 Hz on its own clock
+            texts = []
+            for _ in range(beats):
+                conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+                end = time.monotonic() + 0.5
+                while time.monotonic() < end:
+                    m = conn.recv_match(type="STATUSTEXT", blocking=True, timeout=0.1)
+                    if m is not None:
+                        texts.append(m.text)
+            return texts
+
         assert command(conn, M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
-        # no more GCS heartbeats: 3 s of sim time later the vehicle holds
+        # 5 s of sim time between heartbeats at 10x, yet no failsafe: the 1 s timeout is
+        # stretched by the speed-up, as a real GCS beats on the wall clock
+        assert "Failsafe: GCS heartbeat lost" not in beat_for(6)
+        # silence: the failsafe holds the vehicle
         wait_for(conn, "STATUSTEXT", lambda t: t.text == "Failsafe: GCS heartbeat lost")
         hb = wait_for(conn, "HEARTBEAT", lambda h: h.custom_mode == custom_mode(4, 3))
         assert hb.system_status == M.MAV_STATE_CRITICAL
-        deadline = time.monotonic() + 30.0
-        regained = False
-        while time.monotonic() < deadline and not regained:
-            conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
-            m = conn.recv_match(type="STATUSTEXT", blocking=True, timeout=0.2)
-            regained = m is not None and m.text == "GCS link regained"
-        assert regained
+        assert "GCS link regained" in beat_for(4)
         wait_for(conn, "HEARTBEAT", lambda h: h.system_status == M.MAV_STATE_ACTIVE)
     finally:
         stop_sitl(sitl)
