@@ -20,6 +20,33 @@ os.environ.setdefault("MAVLINK20", "1")
 ROOT = Path(__file__).resolve().parent.parent
 
 
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """Compile and cache the numba code once, before any test starts an ``amsim`` process
+    (on a fresh checkout the first vehicle update would otherwise compile for tens of
+    seconds inside the first SITL a test starts)."""
+    import numpy as np
+
+    from amsim import closed_loop
+    from amsim.control import sail as sail_ctl
+    from amsim.geo import Home
+    from amsim.params import Params, kernel
+    from amsim.sensors import SensorConfig
+    from amsim.vehicle import Vehicle
+    from amsim.world import default_world
+
+    params = Params()
+    v = Vehicle(params, Home(), default_world(Home()), sensors=SensorConfig(seed=0))
+    v.advance()  # ground, sensors, estimator
+    v.arm()
+    v.takeoff(1.0)
+    v.advance()  # air
+    closed_loop.run_sail_estimated(np.zeros(6), sail_ctl.make_target(1.0, 1.0, 1.0),
+                                   np.zeros(sail_ctl.N_CTRL), np.zeros(5), kernel(params.sail),
+                                   kernel(params.limits), kernel(params.water),
+                                   params.air.mass_kg, params.air.Izz_kg_m2, 0.0025, 8, False,
+                                   np.zeros(6))
+
+
 def free_port(kind: int = socket.SOCK_STREAM) -> int:
     """A loopback port nobody listens on now."""
     with socket.socket(socket.AF_INET, kind) as s:
@@ -59,17 +86,21 @@ def start_sitl(*extra: str, speedup: float = 10.0, sysid: int = 1) -> SitlProces
            *extra]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             cwd=ROOT)
-    deadline = time.monotonic() + 60.0
+    # ready when its loop runs: the first telemetry on TCP. On a fresh checkout the first
+    # vehicle update compiles the numba code (tens of seconds), after the ports are open.
+    deadline = time.monotonic() + 180.0
     while time.monotonic() < deadline:
         try:
-            with socket.create_connection(("127.0.0.1", tcp), timeout=0.2):
-                return SitlProcess(proc, tcp, udp, sysid)
+            with socket.create_connection(("127.0.0.1", tcp), timeout=0.2) as conn:
+                conn.settimeout(max(deadline - time.monotonic(), 0.1))
+                if conn.recv(1):
+                    return SitlProcess(proc, tcp, udp, sysid)
         except OSError:
             if proc.poll() is not None:
                 raise RuntimeError(f"amsim exited: {proc.stderr.read()}") from None
             time.sleep(0.1)
     proc.kill()
-    raise RuntimeError("amsim did not open its TCP port")
+    raise RuntimeError("amsim sent no telemetry within 180 s")
 
 
 def stop_sitl(sitl: SitlProcess) -> None:

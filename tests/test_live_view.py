@@ -23,6 +23,7 @@ from amgcs.live_view import ViewerError, ViewerOptions, open_viewer
 from amsim import viz_blueprint as vb
 from amsim.geo import Home
 from amsim.world import default_world
+from tests.rrd_read import chunks_by_entity, static_rows, temporal_rows
 
 LAT0, LON0, ALT0 = 47.397742, 8.545594, 488.0
 HOME = Home(LAT0, LON0, ALT0)
@@ -99,36 +100,7 @@ def feed(sysid: int, seconds: float, rate_hz: float = 50.0, t0_ms: int = 1000,
     return out
 
 
-def _chunks(path: Path) -> dict[str, list[Chunk]]:
-    by_entity: dict[str, list[Chunk]] = defaultdict(list)
-    for chunk in RrdReader(path).stream().to_chunks():
-        by_entity[chunk.entity_path.lstrip("/")].append(chunk)
-    return by_entity
-
-
-def _temporal(chunks: list[Chunk], component: str) -> tuple[np.ndarray, list]:
-    """``(sim_time ns, rows)`` of a temporal component, time-sorted (rows are instance lists)."""
-    times, rows = [], []
-    for c in chunks:
-        if c.is_static:
-            continue
-        batch = c.to_record_batch()
-        if component not in batch.schema.names:
-            continue
-        times.append(batch.column(vb.TIMELINE).cast(pa.int64()).to_numpy())
-        rows += batch.column(component).to_pylist()
-    t = np.concatenate(times) if times else np.zeros(0, dtype=np.int64)
-    order = np.argsort(t, kind="stable")
-    return t[order], [rows[i] for i in order]
-
-
-def _static(chunks: list[Chunk], component: str) -> list:
-    rows = []
-    for c in chunks:
-        batch = c.to_record_batch()
-        if c.is_static and component in batch.schema.names:
-            rows += batch.column(component).to_pylist()
-    return rows
+_chunks, _temporal, _static = chunks_by_entity, temporal_rows, static_rows
 
 
 def _record(tmp_path: Path, messages: list[dict], mission: dict[int, mf.MissionPlan] | None = None,

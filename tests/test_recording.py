@@ -5,11 +5,9 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
-from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
-import pyarrow as pa
 import pytest
 import rerun as rr
 from rerun.chunk import Chunk, RrdReader
@@ -18,6 +16,7 @@ from amsim import paper, recording
 from amsim import viz_blueprint as vb
 from amsim.params import Params
 from amsim.physics.frames import R_BE
+from tests.rrd_read import chunks_by_entity, static_rows, temporal_rows
 
 TIMELINE_NS = 1e9
 
@@ -34,41 +33,14 @@ def rrd(runs, tmp_path_factory) -> Path:
     return path
 
 
-def _chunks(path: Path) -> dict[str, list[Chunk]]:
-    """The recording's chunks by entity path (no leading slash)."""
-    by_entity: dict[str, list[Chunk]] = defaultdict(list)
-    for chunk in RrdReader(path).stream().to_chunks():
-        by_entity[chunk.entity_path.lstrip("/")].append(chunk)
-    return by_entity
+_chunks, _static = chunks_by_entity, static_rows
 
 
 def _temporal(chunks: list[Chunk], component: str) -> tuple[np.ndarray, list]:
     """``(sim_time in ns, values)`` of a one-instance temporal component, time-sorted."""
-    times: list[np.ndarray] = []
-    values: list = []
-    for c in chunks:
-        if c.is_static:
-            continue
-        batch = c.to_record_batch()
-        if component not in batch.schema.names:
-            continue
-        times.append(batch.column(vb.TIMELINE).cast(pa.int64()).to_numpy())
-        rows = batch.column(component).to_pylist()
-        assert all(len(r) == 1 for r in rows), component
-        values += [r[0] for r in rows]
-    t = np.concatenate(times) if times else np.zeros(0, dtype=np.int64)
-    order = np.argsort(t, kind="stable")
-    return t[order], [values[i] for i in order]
-
-
-def _static(chunks: list[Chunk], component: str) -> list:
-    """The static rows (each a list of instances) of one component."""
-    rows = []
-    for c in chunks:
-        batch = c.to_record_batch()
-        if c.is_static and component in batch.schema.names:
-            rows += batch.column(component).to_pylist()
-    return rows
+    t, rows = temporal_rows(chunks, component)
+    assert all(len(r) == 1 for r in rows), component
+    return t, [r[0] for r in rows]
 
 
 def _ns(t_s: float) -> int:
