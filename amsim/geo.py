@@ -7,7 +7,10 @@ accurate to centimetres (WGS-84 radii at home's latitude).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+
+import numpy as np
 
 _A = 6378137.0  # WGS-84 semi-major axis, m
 _E2 = 6.69437999014e-3  # WGS-84 first eccentricity squared
@@ -67,3 +70,44 @@ class Home:
         return (self.lat_deg + math.degrees(n_m / r_n),
                 self.lon_deg + math.degrees(e_m / r_e),
                 self.alt_m - d_m)
+
+
+class EvenOddRegion:
+    """The points inside closed rings in the local frame by the even-odd rule (a ring
+    inside another is a hole); shared by the world's water bodies and the geofence.
+
+    Parameters
+    ----------
+    rings_ne_m : sequence of (k, 2) arrays
+        Closed rings (first row = last row), columns north, east (m).
+    """
+
+    def __init__(self, rings_ne_m: Sequence[np.ndarray]) -> None:
+        edges = []
+        for ring in rings_ne_m:
+            n1, e1, n2, e2 = ring[:-1, 0], ring[:-1, 1], ring[1:, 0], ring[1:, 1]
+            dn = n2 - n1
+            slope = np.divide(e2 - e1, dn, out=np.zeros_like(dn), where=dn != 0.0)
+            edges.append(np.column_stack([n1, n2, e1, slope]))
+        self._edges = np.concatenate(edges)  # (E, 4): n1, n2, e1, de/dn of each edge
+        self._edges_t = tuple(np.ascontiguousarray(c) for c in self._edges.T)
+        allpts = np.concatenate(list(rings_ne_m))
+        self._bbox = (float(allpts[:, 0].min()), float(allpts[:, 0].max()),
+                      float(allpts[:, 1].min()), float(allpts[:, 1].max()))
+
+    def contains(self, n_m: float, e_m: float) -> bool:
+        """Whether (n, e) is inside (bounding box first, then a ray to +east)."""
+        n_lo, n_hi, e_lo, e_hi = self._bbox
+        if not (n_lo <= n_m <= n_hi and e_lo <= e_m <= e_hi):
+            return False
+        n1, n2, e1, slope = self._edges_t
+        crossings = ((n1 > n_m) != (n2 > n_m)) & (e_m < e1 + (n_m - n1) * slope)
+        return bool(np.count_nonzero(crossings) % 2)
+
+    def contains_many(self, n_m: np.ndarray, e_m: np.ndarray) -> np.ndarray:
+        """:meth:`contains` for arrays of points."""
+        n = np.asarray(n_m, dtype=float)[:, None]
+        e = np.asarray(e_m, dtype=float)[:, None]
+        n1, n2, e1, slope = self._edges.T
+        crossings = ((n1 > n) != (n2 > n)) & (e < e1 + (n - n1) * slope)
+        return (np.count_nonzero(crossings, axis=1) % 2) == 1

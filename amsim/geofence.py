@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from amsim.geo import Home
+from amsim.geo import EvenOddRegion, Home
 from amsim.mavlink.mission_items import MissionItem
 
 POLYGON_INCLUSION, POLYGON_EXCLUSION, CIRCLE_INCLUSION, CIRCLE_EXCLUSION = 5001, 5002, 5003, 5004
@@ -29,29 +29,15 @@ class FenceShape:
     """One fence shape in the local frame (metres from the origin)."""
 
     inclusion: bool
-    polygon_ne_m: np.ndarray | None = None  # (k, 2) north, east; None for a circle
+    polygon: EvenOddRegion | None = None  # None for a circle
     center_ne_m: tuple[float, float] = (0.0, 0.0)
     radius_m: float = 0.0
 
     def contains(self, n_m: float, e_m: float) -> bool:
-        if self.polygon_ne_m is None:
+        if self.polygon is None:
             cn, ce = self.center_ne_m
             return (n_m - cn) ** 2 + (e_m - ce) ** 2 <= self.radius_m ** 2
-        return _inside_polygon(self.polygon_ne_m, n_m, e_m)
-
-
-def _inside_polygon(ring: np.ndarray, n_m: float, e_m: float) -> bool:
-    """Even-odd rule (ray to +east)."""
-    inside = False
-    k = len(ring)
-    for i in range(k):
-        n1, e1 = ring[i]
-        n2, e2 = ring[(i + 1) % k]
-        if (n1 > n_m) != (n2 > n_m):
-            e_cross = e1 + (n_m - n1) * (e2 - e1) / (n2 - n1)
-            if e_m < e_cross:
-                inside = not inside
-    return inside
+        return self.polygon.contains(n_m, e_m)
 
 
 @dataclass(frozen=True)
@@ -71,7 +57,8 @@ class Geofence:
                 count = max(int(it.param1), 1)
                 ring = [origin.ned_from_lla(v.x / 1e7, v.y / 1e7, origin.alt_m)[:2]
                         for v in items[i:i + count]]
-                shapes.append(FenceShape(it.command == POLYGON_INCLUSION, np.array(ring, float)))
+                closed = np.array([*ring, ring[0]], float)  # MAVLink lists each vertex once
+                shapes.append(FenceShape(it.command == POLYGON_INCLUSION, EvenOddRegion([closed])))
                 i += count
             elif it.command in (CIRCLE_INCLUSION, CIRCLE_EXCLUSION):
                 n, e, _ = origin.ned_from_lla(it.x / 1e7, it.y / 1e7, origin.alt_m)

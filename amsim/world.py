@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from amsim.geo import Home
+from amsim.geo import EvenOddRegion, Home
 
 MAX_DISTANCE_M = 50_000.0  # a world feature farther than this from home is a mistake
 CONNECTED_STEP_M = 0.5  # World.connected samples the segment at least this densely
@@ -125,40 +125,18 @@ class WaterBody:
     level_alt_m: float  # water surface altitude AMSL
     rings_ne_m: tuple[np.ndarray, ...]
     current: CurrentConfig | None = None  # None: the world-wide current
-    _edges: np.ndarray = field(init=False, repr=False)  # (E, 4): n1, n2, e1, de/dn of each edge
-    _edges_t: tuple[np.ndarray, ...] = field(init=False, repr=False)  # its columns
-    _bbox: tuple[float, float, float, float] = field(init=False, repr=False)
+    _region: EvenOddRegion = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        edges = []
-        for ring in self.rings_ne_m:
-            n1, e1, n2, e2 = ring[:-1, 0], ring[:-1, 1], ring[1:, 0], ring[1:, 1]
-            dn = n2 - n1
-            slope = np.divide(e2 - e1, dn, out=np.zeros_like(dn), where=dn != 0.0)
-            edges.append(np.column_stack([n1, n2, e1, slope]))
-        object.__setattr__(self, "_edges", np.concatenate(edges))
-        object.__setattr__(self, "_edges_t", tuple(np.ascontiguousarray(c) for c in self._edges.T))
-        outer = self.rings_ne_m[0]
-        object.__setattr__(self, "_bbox", (float(outer[:, 0].min()), float(outer[:, 0].max()),
-                                           float(outer[:, 1].min()), float(outer[:, 1].max())))
+        object.__setattr__(self, "_region", EvenOddRegion(self.rings_ne_m))
 
     def contains(self, n_m: float, e_m: float) -> bool:
         """Whether (n, e) is on this water (inside the outer ring, not in a hole)."""
-        n_lo, n_hi, e_lo, e_hi = self._bbox
-        if not (n_lo <= n_m <= n_hi and e_lo <= e_m <= e_hi):
-            return False
-        n1, n2, e1, slope = self._edges_t
-        crossings = ((n1 > n_m) != (n2 > n_m)) & (e_m < e1 + (n_m - n1) * slope)
-        return bool(np.count_nonzero(crossings) % 2)
+        return self._region.contains(n_m, e_m)
 
     def contains_many(self, n_m: np.ndarray, e_m: np.ndarray) -> np.ndarray:
         """:meth:`contains` for arrays of points (even-odd rule over every ring)."""
-        n = np.asarray(n_m, dtype=float)[:, None]
-        e = np.asarray(e_m, dtype=float)[:, None]
-        n1, n2, e1, slope = self._edges.T
-        straddles = (n1 > n) != (n2 > n)
-        crossings = straddles & (e < e1 + (n - n1) * slope)
-        return (np.count_nonzero(crossings, axis=1) % 2) == 1
+        return self._region.contains_many(n_m, e_m)
 
 
 # ---------------------------------------------------------------------------------- the world
