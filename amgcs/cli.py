@@ -403,7 +403,9 @@ def _wpl_lines(path: Path) -> list[int]:
     return lines
 
 
-def _to_vehicle_items(items: tuple[mf.PlanItem, ...], mission_type: int) -> list[MissionItem]:
+def vehicle_items(items: tuple[mf.PlanItem, ...], mission_type: int = 0) -> list[MissionItem]:
+    """``items`` as the vehicle stores them (``amsim.mavlink.mission_items.MissionItem``),
+    seq from 0; used by the offline check and by in-process tests."""
     from amgcs.mission_transfer import item_int_xy
 
     out = []
@@ -426,7 +428,7 @@ def check_plan(plan: mf.MissionPlan, name: str) -> list[str]:
     problems: list[str] = []
     for mission_type, label, items in ((0, "", plan.items), (1, "fence ", plan.fence_mission_items()),
                                        (2, "rally ", plan.rally_mission_items())):
-        vitems = _to_vehicle_items(tuple(items), mission_type)
+        vitems = vehicle_items(tuple(items), mission_type)
         for _ in range(len(vitems) + 1):
             result, bad, reason = validate_items(vitems, mission_type)
             if result == 0:

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from amgcs import mission_files
+from amgcs.cli import vehicle_items
 from amsim.actuators import ACTIVE, Environment
 from amsim.geo import Home
 from amsim.mavlink.mission_items import MissionItem
@@ -168,11 +169,7 @@ def test_modes_that_do_not_fit_the_environment_are_refused(where, mode, reason):
 
 
 def _mission(path) -> tuple[MissionItem, ...]:
-    plan = mission_files.load(path)
-    return tuple(MissionItem(seq=i, frame=p.frame, command=p.command, param1=p.params[0],
-                             param2=p.params[1], param3=p.params[2], param4=p.params[3],
-                             x=round(p.params[4] * 1e7), y=round(p.params[5] * 1e7), z=p.params[6])
-                 for i, p in enumerate(plan.items))
+    return tuple(vehicle_items(mission_files.load(path).items))
 
 
 @pytest.mark.parametrize("name", ["fly_sail_drive.plan", "fly_sail_drive.waypoints"])

@@ -19,12 +19,12 @@ import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 import pytest
 from pymavlink import mavutil
 
 from amgcs import mission_files
+from amgcs.cli import vehicle_items
 from amsim.geo import Home
 from amsim.mavlink.dialect import Codec
 from amsim.mavlink.mission_items import MissionItem
@@ -36,12 +36,8 @@ M = mavutil.mavlink
 PLAN = ROOT / "missions" / "ground_hop.plan"
 
 
-def _mission(path: Path) -> tuple[MissionItem, ...]:
-    plan = mission_files.load(path)
-    return tuple(MissionItem(seq=i, frame=p.frame, command=p.command, param1=p.params[0],
-                             param2=p.params[1], param3=p.params[2], param4=p.params[3],
-                             x=round(p.params[4] * 1e7), y=round(p.params[5] * 1e7), z=p.params[6])
-                 for i, p in enumerate(plan.items))
+def _mission(path) -> tuple[MissionItem, ...]:
+    return tuple(vehicle_items(mission_files.load(path).items))
 
 
 class _Receiver:
