@@ -159,10 +159,9 @@ class MavlinkVehicle:
         if kind.startswith("MISSION_"):
             out = self.missions.handle(msg, now)
             if self.missions.last_rejection is not None:
-                _, _, idx, reason = self.missions.last_rejection
+                reason = self.missions.last_rejection[3]  # names the item ("item 3: ...")
                 self.missions.last_rejection = None
-                where = f"item {idx}: " if idx is not None and not reason.startswith("item") else ""
-                self.vehicle.say(f"Upload rejected: {where}{reason}", Severity.WARNING)
+                self.vehicle.say(f"Upload rejected: {reason}", Severity.WARNING)
             if kind == "MISSION_SET_CURRENT" and self._for_me(msg):
                 out += self._set_current(int(msg.seq))
             return out
