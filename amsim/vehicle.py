@@ -654,9 +654,10 @@ class Vehicle:
             np.array([err[0], err[1], err[5]]))
         wheels = last[0, 3:5]
         u, r = self._run(ground.body_velocity, float(wheels[0]), float(wheels[1]), k["ground"])
-        if self._at_shoreline(x3[0], x3[1], Environment.GROUND):
+        kind, surf_d = self.world.surface_at(float(x3[0]), float(x3[1]))
+        if self._at_shoreline(kind, Environment.GROUND):
             return
-        self._settle_on_surface(x3[0], x3[1], x3[2])
+        self._settle_on_surface(x3[0], x3[1], x3[2], surf_d)
         self.x[6], self.x[11] = u, r
         # at a crossing the wheels stop and the pumps take over from the next update
         self.actuators = (normalised(Environment.GROUND, wheels, self.params)
@@ -677,9 +678,10 @@ class Vehicle:
             float(self.params.air.Izz_kg_m2), float(dt), int(ticks), False,
             np.array([err[0], err[1], err[5], err[6], err[7], err[11]]))
         pumps = last[0, 6:8]
-        if self._at_shoreline(x6[0], x6[1], Environment.WATER):
+        kind, surf_d = self.world.surface_at(float(x6[0]), float(x6[1]))
+        if self._at_shoreline(kind, Environment.WATER):
             return
-        self._settle_on_surface(x6[0], x6[1], x6[2])
+        self._settle_on_surface(x6[0], x6[1], x6[2], surf_d)
         self.x[6], self.x[7], self.x[11] = x6[3], x6[4], x6[5]
         self._heave(ticks * dt)
         self.actuators = (normalised(Environment.WATER, pumps, self.params)
@@ -720,12 +722,11 @@ class Vehicle:
         self.x[2] += z
         self.x[8] = zd
 
-    def _at_shoreline(self, n_m: float, e_m: float, env: Environment) -> bool:
-        """Handle the surface changing kind under a driving or sailing robot; True when it
-        stopped there (the step is undone). NAV_SHORE = 1 crosses and switches locomotion
-        (the mode follows: DRIVE <-> SAIL, AUTO stays AUTO); 0 stops at the shoreline in
-        HOLD and says so."""
-        kind, _ = self.world.surface_at(float(n_m), float(e_m))
+    def _at_shoreline(self, kind: SurfaceKind, env: Environment) -> bool:
+        """Handle the surface under a driving or sailing robot's new position being of
+        another ``kind``; True when it stopped there (the step is undone). NAV_SHORE = 1
+        crosses and switches locomotion (the mode follows: DRIVE <-> SAIL, AUTO stays AUTO);
+        0 stops at the shoreline in HOLD and says so."""
         new_env = _environment_on(kind)
         if new_env is env:
             self._at_shore = False
@@ -753,11 +754,12 @@ class Vehicle:
             self._hold_here()
         return True
 
-    def _settle_on_surface(self, n_m: float, e_m: float, psi_rad: float) -> None:
-        """Put the state at (n, e, psi) on the surface, level, still, rotors stopped;
-        the caller then sets the planar velocities its model moves."""
+    def _settle_on_surface(self, n_m: float, e_m: float, psi_rad: float, surface_d_m: float) -> None:
+        """Put the state at (n, e, psi) on the surface there (its height ``surface_d_m``,
+        NED down), level, still, rotors stopped; the caller then sets the planar velocities
+        its model moves."""
         self.x[0], self.x[1], self.x[5] = n_m, e_m, psi_rad
-        self.x[2] = self.surface[1]
+        self.x[2] = surface_d_m
         self.x[3:5] = 0.0
         self.x[6:16] = 0.0
 
