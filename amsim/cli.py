@@ -38,12 +38,18 @@ def main() -> None:
               help="only this run (repeatable); default: all three")
 def paper(csv_dir: Path | None, rrd_path: Path | None, params_path: Path | None,
           run_names: tuple[str, ...]) -> None:
-    """Run the paper's Table 5 tests and print our figures beside the paper's."""
+    """Run the paper's Table 5 tests and print our figures beside the paper's.
+
+    The sail test is also shown under the hydrodynamic Coriolis models (WTR_CA_MODEL)
+    the parameters do not select; --csv and --rrd hold the selected one.
+    """
     from amsim import paper as paper_mod
 
     params = _load_params(params_path)
-    runs = paper_mod.run_all(params, run_names or paper_mod.RUN_NAMES)
-    click.echo(paper_mod.compare(runs))
+    names = run_names or paper_mod.RUN_NAMES
+    runs = paper_mod.run_all(params, names)
+    others = paper_mod.run_sail_ca_models(params) if "sail" in names else []
+    click.echo(paper_mod.compare([*runs, *others]))
     if csv_dir is not None:
         for run in runs:
             click.echo(f"wrote {paper_mod.write_csv(run, csv_dir)}")

@@ -37,11 +37,12 @@ class ParamsError(ValueError):
 
 
 def _p(default: float, name: str, unit: str, doc: str, lo: float = -math.inf,
-       hi: float = math.inf) -> Any:
-    """A dataclass field with its MAVLink name, unit, description and valid range."""
+       hi: float = math.inf, integer: bool = False) -> Any:
+    """A dataclass field with its MAVLink name, unit, description and valid range;
+    ``integer``: only whole numbers are valid (a choice among numbered models)."""
     assert len(name) <= 16, name
     return field(default=default, metadata={"param": name, "unit": unit, "doc": doc,
-                                            "min": lo, "max": hi})
+                                            "min": lo, "max": hi, "integer": integer})
 
 
 @dataclass(frozen=True)
@@ -144,6 +145,14 @@ class WaterParams:
                                    0.001, 10.0)
     heave_damping_ratio: float = _p(0.6, "WTR_HEAVE_Z", "-", "heave damping ratio (splash-down)",
                                     0.05, 5.0)
+    # The hydrodynamic Coriolis matrix C_A of eq. 36 (docs/paper-notes.md, "eq. 31").
+    # 0: Fossen's (Handbook eq. 6.43), whose C_A(0,2) = Y_v̇ v + Y_ṙ r gives the hull the
+    # Munk yaw moment (Y_v̇ - X_u̇) u v: the physically right model, the default. 1: eq. 31
+    # as the paper prints it, C_A(0,2) = Y_v|v| + Y_r|r| (no Y_r|r| here: 0), which with
+    # Table 2 (no quadratic terms) is 0 and leaves the yaw moment -X_u̇ u v. 2: no C_A at
+    # all (the added mass stays in M_A), the model that gives Table 5's sail rows.
+    ca_model: float = _p(0.0, "WTR_CA_MODEL", "-", "hydrodynamic Coriolis C_A: 0 Fossen "
+                         "(Munk moment), 1 eq. 31 as printed, 2 none", 0.0, 2.0, integer=True)
 
 
 @dataclass(frozen=True)
@@ -313,6 +322,7 @@ class ParamInfo:
     default: float
     min: float
     max: float
+    integer: bool = False  #: only whole numbers are valid
 
 
 def param_table(params: Params | None = None) -> list[ParamInfo]:
@@ -324,7 +334,7 @@ def param_table(params: Params | None = None) -> list[ParamInfo]:
         for f in dataclasses.fields(group):
             md = f.metadata
             rows.append(ParamInfo(md["param"], section, f.name, md["unit"], md["doc"],
-                                  float(f.default), md["min"], md["max"]))
+                                  float(f.default), md["min"], md["max"], md["integer"]))
     return rows
 
 
@@ -339,8 +349,9 @@ def parameters_markdown() -> str:
              "| name | section.field | default | unit | range | meaning |",
              "|---|---|---|---|---|---|"]
     for i in param_table():
+        whole = ", whole numbers" if i.integer else ""
         lines.append(f"| `{i.name}` | {i.section}.{i.attr} | {i.default:g} | {i.unit} | "
-                     f"{i.min:g} .. {i.max:g} | {i.doc} |")
+                     f"{i.min:g} .. {i.max:g}{whole} | {i.doc} |")
     return "\n".join(lines) + "\n"
 
 
@@ -372,6 +383,8 @@ def check_value(name: str, value: float) -> float:
         raise ParamsError(f"{name}: {v} is not finite")
     if not meta.min <= v <= meta.max:
         raise ParamsError(f"{name}: {v:g} is outside {meta.min:g} .. {meta.max:g} {meta.unit}")
+    if meta.integer and v != round(v):
+        raise ParamsError(f"{name}: {v:g} is not a whole number")
     return v
 
 

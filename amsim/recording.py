@@ -28,9 +28,11 @@ APPLICATION_ID = "amsim_paper"
 #: Rate of the growing trail (each row holds the whole path so far, so it is kept low).
 TRAIL_RATE_HZ = 10.0
 
-_METRICS: tuple[tuple[str, str, int], ...] = (
+#: (metric, label, index of the paper's value in the Table 5 row or None if it has none)
+_METRICS: tuple[tuple[str, str, int | None], ...] = (
     ("final", "final", 2), ("rise_time_s", "rise s", 3), ("delay_time_s", "delay s", 4),
-    ("settling_time_s", "settle s", 5), ("overshoot_pct", "OS %", 6),
+    ("steady_state_time_s", "steady s", 5), ("settling_time_s", "settle s (2%)", None),
+    ("overshoot_pct", "OS %", 6),
 )
 
 
@@ -95,18 +97,19 @@ def _fmt(v: float) -> str:
 def table5_log(run: paper.PaperRun) -> list[tuple[str, str]]:
     """The Table 5 rows of ``run``, ours beside the paper's, as ``(text, level)`` lines.
 
-    One line per row; a row with a metric in :data:`amsim.paper.DEVIATIONS` is a
-    ``WARN`` and is followed by one ``DEBUG`` line per reason. The heading row (drive,
-    sail) gives the initial and final heading.
+    One line per row; a row with a metric in the run's deviations
+    (:attr:`amsim.paper.PaperRun.deviations`) is a ``WARN`` and is followed by one
+    ``DEBUG`` line per reason. The heading row (drive, sail) gives the initial and final
+    heading.
     """
     lines: list[tuple[str, str]] = []
     for row in run.rows:
         o, p = row.ours, row.paper
         cells = [f"initial {_fmt(o.initial)} / {_fmt(p[0])}"]
-        cells += [f"{label} {_fmt(getattr(o, attr))} / {_fmt(p[i])}"
+        cells += [f"{label} {_fmt(getattr(o, attr))} / {_fmt(math.nan if i is None else p[i])}"
                   for attr, label, i in _METRICS]
-        reasons = [(attr, paper.DEVIATIONS[(row.run, row.axis, attr)])
-                   for attr, _, _ in _METRICS if (row.run, row.axis, attr) in paper.DEVIATIONS]
+        reasons = [(attr, run.deviations[(row.run, row.axis, attr)])
+                   for attr, _, _ in _METRICS if (row.run, row.axis, attr) in run.deviations]
         level = "WARN" if reasons else "INFO"
         lines.append((f"Table 5 {row.run} {row.axis} (ours / paper): " + ", ".join(cells),
                       level))

@@ -89,6 +89,8 @@ def test_flatten_with_values_round_trip_default():
 
 
 def _in_range(info):
+    if info.integer:
+        return st.integers(int(info.min), int(info.max)).map(float)
     return st.floats(max(info.min, -1e6), min(info.max, 1e6), allow_nan=False)
 
 
@@ -123,6 +125,8 @@ def test_params_are_frozen():
     ({"AIR_MASS": math.inf}, r"AIR_MASS: inf is not finite"),
     ({"AIR_MASS": 0.0}, r"AIR_MASS: 0 is outside 0\.1 \.\. 100 kg"),
     ({"AIR_MASS": 3.0, "FLY_KP_Z": -1.0}, r"FLY_KP_Z: -1 is outside"),
+    ({"WTR_CA_MODEL": 0.5}, r"WTR_CA_MODEL: 0\.5 is not a whole number"),
+    ({"WTR_CA_MODEL": 3.0}, r"WTR_CA_MODEL: 3 is outside 0 \.\. 2"),
 ])
 def test_with_values_rejects(values, match):
     with pytest.raises(ParamsError, match=match):

@@ -119,7 +119,8 @@ def test_pose_trail_target_log(runs, rrd, name):
     assert _temporal(entities[v.log], "TextLog:level")[1] == [level for _, level in expected]
     assert ("WARN" in [level for _, level in expected]) == any(
         (name, axis, m) in paper.DEVIATIONS for axis in ("X", "Y", "Z")
-        for m in ("final", "rise_time_s", "delay_time_s", "settling_time_s", "overshoot_pct"))
+        for m in ("final", "rise_time_s", "delay_time_s", "steady_state_time_s",
+                  "overshoot_pct"))
     assert np.all(t == 0)
     axes = {row.axis for row in run.rows}
     assert axes and all(any(f"Table 5 {name} {a} " in x for x in texts) for a in axes)

@@ -9,11 +9,15 @@ damping acts on the velocity relative to the water, V_r of eq. 29) and any other
 force/moment (wind and waves of eq. 33, N and N m).
 
 The model, eq. 36:  ``(M_RB + M_A) nu' + (C_RB(nu) + C_A(nu_r)) nu + D(nu_r) nu_r = tau``.
-``C_A`` is Fossen's (Handbook of Marine Craft Hydrodynamics, eq. 6.43): the paper's
-eq. 31 prints ``Y_v|v|, Y_r|r|`` where the added-mass terms ``Y_v̇ v + Y_ṙ r`` belong.
+``C_A`` is Fossen's (Handbook of Marine Craft Hydrodynamics, eq. 6.43) by default: the
+paper's eq. 31 prints ``Y_v|v|, Y_r|r|`` where the added-mass terms ``Y_v̇ v + Y_ṙ r``
+belong. ``WTR_CA_MODEL`` (``p.ca_model``, :class:`CaModel`) selects eq. 31 as printed or
+no ``C_A`` at all instead; ``amsim paper`` runs the sail test under all three
+(docs/paper-notes.md).
 """
 
 import math
+from enum import IntEnum
 
 import numpy as np
 from numba import njit
@@ -22,6 +26,19 @@ from amsim.physics.rk4 import combine
 
 N_STATE = 6
 N_INPUT = 7
+
+
+class CaModel(IntEnum):
+    """The hydrodynamic Coriolis matrix ``C_A`` of eq. 36 (parameter ``WTR_CA_MODEL``)."""
+
+    FOSSEN = 0  #: Fossen eq. 6.43: ``C_A(0,2) = Y_v̇ v + Y_ṙ r``, with the Munk moment
+    AS_PRINTED = 1  #: eq. 31 as printed: ``C_A(0,2) = Y_v|v| + Y_r|r|``
+    NONE = 2  #: no ``C_A``: the added mass is in ``M_A`` only
+
+
+# the kernel's parameters are floats; numba freezes these globals at compile time
+_CA_AS_PRINTED = float(CaModel.AS_PRINTED)
+_CA_NONE = float(CaModel.NONE)
 
 
 @njit(cache=True)
@@ -43,7 +60,8 @@ def mass_matrix(p, m, Iz):
 
 @njit(cache=True)
 def coriolis(nu, nu_r, p, m):
-    """``C_RB(nu) nu + C_A(nu_r) nu_r`` (eq. 23, eq. 31 as Fossen writes it)."""
+    """``C_RB(nu) nu + C_A(nu_r) nu_r`` (eq. 23, eq. 31); ``C_A`` is the one
+    ``p.ca_model`` names (:class:`CaModel`)."""
     u, v, r = nu[0], nu[1], nu[2]
     ur, vr = nu_r[0], nu_r[1]
     c = np.empty(3)
@@ -52,8 +70,13 @@ def coriolis(nu, nu_r, p, m):
     c[0] = a * r
     c[1] = m * u * r
     c[2] = -a * u - m * u * v
-    # C_A (relative velocity), Fossen eq. 6.43
-    ya = p.Y_vdot_kg * vr + p.Y_rdot_kg_m * r
+    # C_A (relative velocity), chosen by WTR_CA_MODEL
+    if p.ca_model == _CA_NONE:
+        return c
+    # C_A(0,2) = -C_A(2,0): Fossen eq. 6.43 Y_v̇ v + Y_ṙ r; eq. 31 as printed
+    # Y_v|v| + Y_r|r| (this model has no Y_r|r|: 0), which with Table 2 (no quadratic
+    # terms) is 0: no Munk moment, the yaw moment left is -X_u̇ u v
+    ya = p.Y_vv_kg_m if p.ca_model == _CA_AS_PRINTED else p.Y_vdot_kg * vr + p.Y_rdot_kg_m * r
     c[0] += ya * r
     c[1] += -p.X_udot_kg * ur * r
     c[2] += -ya * ur + p.X_udot_kg * ur * vr
