@@ -18,8 +18,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, replace
-from enum import Enum, IntEnum
+from dataclasses import replace
 
 import numpy as np
 
@@ -37,6 +36,16 @@ from amsim.params import Params, kernel
 from amsim.physics import air, ground
 from amsim.physics.frames import R_BE
 from amsim.sensors import Navigation, SensorConfig, Truth
+from amsim.vehicle_types import (
+    ACCEPTED,
+    ItemPhase,
+    LandedState,
+    MissionEvent,
+    Outcome,
+    Result,
+    Severity,
+    StatusText,
+)
 from amsim.world import SurfaceKind, World
 
 PHYSICS_RATE_HZ = 400.0
@@ -59,76 +68,6 @@ def _compiled(dispatcher, args: tuple):
 def _environment_on(kind: SurfaceKind) -> Environment:
     """The environment of a robot resting on a surface of ``kind``."""
     return Environment.WATER if kind is SurfaceKind.WATER else Environment.GROUND
-
-
-class LandedState(IntEnum):
-    """MAV_LANDED_STATE values, as EXTENDED_SYS_STATE reports them."""
-
-    UNDEFINED = 0
-    ON_GROUND = 1
-    IN_AIR = 2
-    TAKEOFF = 3
-    LANDING = 4
-
-
-class Result(Enum):
-    """What a command did, mapped to MAV_RESULT by the MAVLink layer."""
-
-    ACCEPTED = 0
-    TEMPORARILY_REJECTED = 1
-    DENIED = 2
-    UNSUPPORTED = 3
-    FAILED = 4
-
-
-class Severity(IntEnum):
-    """MAV_SEVERITY values used in STATUSTEXT."""
-
-    CRITICAL = 2
-    ERROR = 3
-    WARNING = 4
-    NOTICE = 5
-    INFO = 6
-
-
-@dataclass(frozen=True)
-class Outcome:
-    """The answer to a command: a result and, when refused, why."""
-
-    result: Result
-    reason: str = ""
-
-    @property
-    def ok(self) -> bool:
-        return self.result is Result.ACCEPTED
-
-
-ACCEPTED = Outcome(Result.ACCEPTED)
-
-
-@dataclass(frozen=True)
-class StatusText:
-    """An event a pilot must know (STATUSTEXT)."""
-
-    time_s: float
-    severity: Severity
-    text: str
-
-
-@dataclass(frozen=True)
-class MissionEvent:
-    """A mission item reached (MISSION_ITEM_REACHED) at sim time ``time_s``."""
-
-    time_s: float
-    seq: int
-
-
-class ItemPhase(Enum):
-    """Where the executor is within the current mission item."""
-
-    START = 0
-    RUNNING = 1
-    HOLDING = 2
 
 
 class Vehicle:
