@@ -24,6 +24,15 @@ with ``e = z − p̂``: ``p̂ += k1 T e``, ``v̂ += k2 T e``, ``â += k3 T e`` w
 interval, ``τ`` 2.5 s horizontally (ArduPilot's INAV_TC_XY) and 2 s vertically (faster than
 INAV_TC_Z = 5 s, so the ADXL345's few-mg bias costs centimetres, not a metre, in a climb).
 The horizontal velocity is also pulled to the GPS (Doppler) velocity with ``τ_v = 1 s``.
+
+While the robot rests on a surface (its land detector says so: on the ground or afloat) the
+vertical channel obeys the ground-contact constraint, as real estimators use one (PX4
+EKF2's zero-velocity update at rest, ArduPilot re-zeroing the barometer while it sits
+disarmed, ``AP_Baro::update_calibration``): the
+altitude is the surface's height under the estimated position, the vertical velocity is
+zero, and the barometer's reference follows the surface (``τ_z``) instead of moving the
+altitude, so its drift does not wind up the acceleration correction and the climb after a
+takeoff starts from the surface.
 """
 
 from __future__ import annotations
@@ -100,11 +109,31 @@ def _ssa(a):
 
 
 @njit(cache=True)
+def _vertical(S, K, has_baro, baro_alt, baro_T, has_contact, contact_d):
+    """The down axis' corrections: the barometer in the air; on a surface the ground-contact
+    constraint, the barometer re-zeroed against the surface instead."""
+    if has_baro and has_contact:
+        # its reference follows the surface with tau_z instead of moving the altitude
+        S[_H0] -= K[13] * baro_T * ((S[_D0] - (baro_alt - S[_H0])) - contact_d)
+    elif has_baro:
+        e = (S[_D0] - (baro_alt - S[_H0])) - S[_P + 2]
+        S[_P + 2] += K[7] * baro_T * e
+        S[_V + 2] += K[8] * baro_T * e
+        S[_AC + 2] += K[9] * baro_T * e
+    if has_contact:
+        # on the surface the height is the surface's and nothing moves vertically (a
+        # zero-velocity update on the down axis)
+        S[_P + 2] = contact_d
+        S[_V + 2] = 0.0
+
+
+@njit(cache=True)
 def _step(S, R, K, dt, imu, has_imu, mag, has_mag, gps_ned, gps_vel, has_gps, baro_alt,
-          has_baro, gps_T, baro_T, rotors, out):
+          has_baro, gps_T, baro_T, has_contact, contact_d, rotors, out):
     """One estimator step (see the module docstring); writes the 16-vector into ``out``.
 
-    ``K``: kp_tilt, kp_yaw, ki_tilt, ki_yaw, k1..k3 xy, k1..k3 z, 1/tau_v, g, field heading.
+    ``K``: kp_tilt, kp_yaw, ki_tilt, ki_yaw, k1..k3 xy, k1..k3 z, 1/tau_v, g, field heading,
+    1/tau_z.
     """
     g = K[11]
     if has_imu:
@@ -150,11 +179,7 @@ def _step(S, R, K, dt, imu, has_imu, mag, has_mag, gps_ned, gps_vel, has_gps, ba
         e2 = _ssa(math.atan2(m[1], m[0]) - K[12])
         c2 = -K[1] * dt * e2
         b2 = K[3] * dt * e2
-    if has_baro:
-        e = (S[_D0] - (baro_alt - S[_H0])) - S[_P + 2]
-        S[_P + 2] += K[7] * baro_T * e
-        S[_V + 2] += K[8] * baro_T * e
-        S[_AC + 2] += K[9] * baro_T * e
+    _vertical(S, K, has_baro, baro_alt, baro_T, has_contact, contact_d)
     if c0 != 0.0 or c1 != 0.0 or c2 != 0.0:
         _rotate(R, c0, c1, c2, True)
     if b0 != 0.0 or b1 != 0.0 or b2 != 0.0:
@@ -197,7 +222,7 @@ class ComplementaryEstimator:
             1.0 / (g.yaw_tau_s * g.gyro_bias_tau_s),
             3.0 / g.xy_tau_s, 3.0 / g.xy_tau_s ** 2, 1.0 / g.xy_tau_s ** 3,
             3.0 / g.z_tau_s, 3.0 / g.z_tau_s ** 2, 1.0 / g.z_tau_s ** 3,
-            1.0 / g.gps_velocity_tau_s, g_m_s2, self.field_heading_rad])
+            1.0 / g.gps_velocity_tau_s, g_m_s2, self.field_heading_rad, 1.0 / g.z_tau_s])
         self._zero3 = np.zeros(3)
         self._zero6 = np.zeros(6)
 
@@ -241,20 +266,32 @@ class ComplementaryEstimator:
         S[_FNED:_FNED + 3] = self.R @ accel_b
         self._x0 = truth.x
 
+    def set_gravity(self, g_m_s2: float) -> None:
+        """Use ``g_m_s2`` from the next step on (a PARAM_SET of ``AIR_G``)."""
+        self.g_m_s2 = g_m_s2
+        self._K[11] = g_m_s2
+
     def step(self, dt_s: float, imu_mean: np.ndarray | None, mag_b: np.ndarray | None,
              gps_ned: np.ndarray | None, gps_vel: np.ndarray | None, baro_alt_m: float | None,
              gps_interval_s: float, baro_interval_s: float,
-             rotor_speeds_rad_s: np.ndarray) -> np.ndarray:
+             rotor_speeds_rad_s: np.ndarray, contact_d_m: float | None = None) -> np.ndarray:
         """Advance by ``dt_s`` with the mean IMU sample ``[p, q, r, fx, fy, fz]`` of the
         update and whichever compass / GPS / baro samples arrived (None if none); returns
-        the estimate as the truth's 16-vector (rotor speeds copied in)."""
+        the estimate as the truth's 16-vector (rotor speeds copied in).
+
+        ``contact_d_m``: the robot rests on a surface at this height (NED down, m, under
+        the estimated position), as its land detector says; the altitude is held to it, the
+        vertical velocity to zero, and the barometer is re-zeroed against it (None: not in
+        contact)."""
         z3, out = self._zero3, np.empty(air.N_STATE)
         _step(self._S, self.R, self._K, dt_s,
               self._zero6 if imu_mean is None else imu_mean, imu_mean is not None,
               z3 if mag_b is None else mag_b, mag_b is not None,
               z3 if gps_ned is None else gps_ned, z3 if gps_vel is None else gps_vel,
               gps_ned is not None, 0.0 if baro_alt_m is None else baro_alt_m,
-              baro_alt_m is not None, gps_interval_s, baro_interval_s, rotor_speeds_rad_s, out)
+              baro_alt_m is not None, gps_interval_s, baro_interval_s,
+              contact_d_m is not None, 0.0 if contact_d_m is None else float(contact_d_m),
+              rotor_speeds_rad_s, out)
         return out
 
     def state(self, rotor_speeds_rad_s: np.ndarray) -> np.ndarray:

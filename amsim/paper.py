@@ -45,14 +45,24 @@ PAPER_TABLE5: dict[tuple[str, str], tuple[float, float, float, float, float, flo
 #: Table 5's heading rows list only the initial heading (no step is commanded).
 PAPER_HEADING_ROWS = {"drive": math.pi, "sail": 0.0}
 
+
+def _thrust_limited_climb(p: Params, paper_delay_s: float = 0.7, half_step_m: float = 1.0) -> str:
+    """Why the Z delay is longer than the paper's, with the numbers of the parameters."""
+    f_max, m, g = p.limits.thrust_max_N, p.air.mass_kg, p.air.g_m_s2
+    acc = (f_max - m * g) / m
+    need = 2.0 * half_step_m / paper_delay_s ** 2
+    return (f"thrust-limited climb: Table 4 caps F_T at {f_max:g} N, so the climb acceleration "
+            f"is at most ({f_max:g} - {m:g}*{g:g})/{m:g} = {acc:.2f} m/s^2; even at full thrust "
+            f"from t = 0 the robot needs sqrt(2*{half_step_m:.1f}/{acc:.2f}) = "
+            f"{math.sqrt(2.0 * half_step_m / acc):.2f} s to climb the first {half_step_m:g} m "
+            f"(50 %), more than the paper's {paper_delay_s:g} s + 30 %; {paper_delay_s:g} s would "
+            f"need {need:.2f} m/s^2, i.e. F_T >= {m * (g + need):.1f} N")
+
+
 #: Rows where our figure differs from the paper's for a reason we can show:
 #: (run, axis, metric) -> reason. Everything else is held to the paper's value.
 DEVIATIONS: dict[tuple[str, str, str], str] = {
-    ("fly", "Z", "delay_time_s"): (
-        "thrust-limited climb: Table 4 caps F_T at 47.04 N, so the climb acceleration is at "
-        "most (47.04 - 3.9*9.8)/3.9 = 2.26 m/s^2; even at full thrust from t = 0 the robot "
-        "needs sqrt(2*1.0/2.26) = 0.94 s to climb the first 1 m (50 %), more than the "
-        "paper's 0.7 s + 30 %; 0.7 s would need 4.08 m/s^2, i.e. F_T >= 54.1 N"),
+    ("fly", "Z", "delay_time_s"): _thrust_limited_climb(Params()),
     ("fly", "Z", "settling_time_s"): (
         "the paper's Z settles (1.0 s) before it has risen (0.7 + 1.5 s): not "
         "self-consistent; ours settles after it rises"),

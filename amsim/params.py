@@ -144,6 +144,10 @@ class WaterParams:
                                    0.001, 10.0)
     heave_damping_ratio: float = _p(0.6, "WTR_HEAVE_Z", "-", "heave damping ratio (splash-down)",
                                     0.05, 5.0)
+    # Not in the paper: the wind's drag on the part above the waterline (tau_wind of eq. 33,
+    # docs/world.md), a bluff body (C_D = 1.0) of about 0.5 m x 0.2 m facing the wind.
+    wind_drag_area_m2: float = _p(0.1, "WTR_WIND_CDA", "m^2", "Cd*A of the hull above the "
+                                  "waterline (wind force)", 0.0, 10.0)
 
 
 @dataclass(frozen=True)
@@ -245,6 +249,10 @@ class NavParams:
                              "DRIVE/SAIL", 0.0, 1.0)
     hard_landing_m_s: float = _p(1.5, "NAV_LAND_HARD", "m/s", "touchdown faster than this is "
                                  "reported as a hard landing", 0.1, 20.0)
+    # The land detector (docs/environments.md): ArduPilot Copter's LAND_DETECTOR_TRIGGER_SEC
+    # and PX4's LNDMC_TRIG_TIME are both 1 s.
+    land_detect_s: float = _p(1.0, "NAV_LAND_DET", "s", "resting on the surface, not climbing, "
+                              "this long is a touchdown (a fall, no lift)", 0.1, 30.0)
 
 
 @dataclass(frozen=True)

@@ -419,7 +419,6 @@ class Navigation:
     def __init__(self, config: SensorConfig, params: Params) -> None:
         self.config = config
         self.specs = config.specs
-        self.params = params
         self.perfect = config.perfect
         self._rng = np.random.default_rng([int(config.seed), 0x5E45])
         s, rng = self.specs, self._rng
@@ -467,14 +466,19 @@ class Navigation:
         self._n = [0] * len(_SENSORS)  # samples produced, per sensor (index in _SENSORS)
         self._last_s = [-math.inf] * len(_SENSORS)  # time of the last sample
 
+    def set_params(self, params: Params) -> None:
+        """Use ``params`` from the next update on: the estimator's gravity is ``AIR_G``."""
+        self.estimator.set_gravity(params.air.g_m_s2)
+
     # ------------------------------------------------------------------ update
-    def update(self, truth: Truth) -> None:
+    def update(self, truth: Truth, contact_d_m: float | None = None) -> None:
         """Emit every sensor sample due in ``(last update, truth.time_s]`` and step the
         estimator. The first call samples every sensor once at ``truth.time_s``.
 
         The gyro samples of one update are interpolated linearly between the last truth and
         this one (the specific force is already the update's mean); the slower sensors
-        sample this update's truth (a zero-order hold of at most one 20 ms update)."""
+        sample this update's truth (a zero-order hold of at most one 20 ms update).
+        ``contact_d_m``: the surface the vehicle rests on (NED down, m), see ``estimator.step``."""
         t0, t1 = self.time_s, truth.time_s
         first = self.truth is None
         s, rng, perfect = self.specs, self._rng, self.perfect
@@ -567,7 +571,7 @@ class Navigation:
                 self.estimate = est.state(x[12:16])
             else:
                 self.estimate = est.step(t1 - t0, imu_mean, mag_b, gps_ned, gps_vel, baro_alt_m,
-                                         gps_interval_s, baro_interval_s, x[12:16])
+                                         gps_interval_s, baro_interval_s, x[12:16], contact_d_m)
         self.truth = truth
         self.time_s = t1
 
@@ -584,10 +588,6 @@ class Navigation:
         press = (isa_pressure_hpa(alt) + self._baro_offset + self._baro_drift
                  + s.baro.noise_hpa / math.sqrt(n_baro) * float(rng.standard_normal()))
         return accel, mag_b, gps_ned, isa_altitude_m(press)
-
-    @property
-    def _gyro_bias(self) -> np.ndarray:
-        return self._bias_row[0:3]
 
     def _gm_coefficients(self, n: int) -> tuple[float, float]:
         """Gauss–Markov step of the gyro bias over ``n`` IMU samples (cached per ``n``)."""

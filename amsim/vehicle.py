@@ -24,12 +24,13 @@ import numpy as np
 
 from amsim import closed_loop
 from amsim.actuators import Environment, normalised
-from amsim.battery import Battery
+from amsim.battery import Battery, air_effort, ground_effort, water_effort
 from amsim.control import drive as drive_ctl
 from amsim.control import fly as fly_ctl
 from amsim.control import sail as sail_ctl
 from amsim.geo import Home
 from amsim.geofence import Geofence
+from amsim.land_detector import LandDetector, Touchdown, lift_shortfall, touchdown_text
 from amsim.mavlink.mission_items import MissionItem
 from amsim.mavlink.modes import Mode
 from amsim.params import Params, kernel
@@ -111,6 +112,8 @@ class Vehicle:
         self.actuators = np.zeros(8)
         self.last_touchdown_speed_m_s = 0.0
         self.max_touchdown_speed_m_s = 0.0  # largest touchdown speed of the run (m/s)
+        self._land_detector = LandDetector()
+        self._touching = True  # the truth rests on the surface (the estimator's contact)
         self._heave_m = 0.0  # depth below the floating rest (m, down), after a splash-down
         self._heave_rate_m_s = 0.0
         self._at_shore = False  # stopped at a shoreline (NAV_SHORE = 0), reported once
@@ -133,6 +136,8 @@ class Vehicle:
     def set_params(self, params: Params) -> None:
         """Use ``params`` from the next tick on (a gain change changes the response)."""
         self.params = params
+        if hasattr(self, "nav"):
+            self.nav.set_params(params)
         self._entry: dict = {}  # compiled entry points per numba function (see _compiled)
         self._k = {
             "air": kernel(params.air), "ground": kernel(params.ground),
@@ -270,8 +275,12 @@ class Vehicle:
             return Outcome(Result.DENIED, "disarmed: arm first")
         alt = self.params.nav.takeoff_alt_m if alt_m is None or not math.isfinite(alt_m) else alt_m
         ceiling = self.params.limits.altitude_max_m
-        if alt <= 0.0 or alt > ceiling:
+        reason = lift_shortfall(self.params)
+        if reason:
+            reason = f"no lift: {reason}"
+        elif alt <= 0.0 or alt > ceiling:
             reason = f"takeoff altitude {alt:g} m outside 0..{ceiling:g} m (LIM_ALT_MAX)"
+        if reason:
             self.say(f"Takeoff refused: {reason}", Severity.WARNING)
             return Outcome(Result.DENIED, reason)
         self._begin_takeoff(alt)
@@ -287,6 +296,7 @@ class Vehicle:
             self._heave_m = self._heave_rate_m_s = 0.0
             self._at_shore = False
             self.actuators = np.zeros(8)  # wheels or pumps stop; the rotors spin up next
+            self._land_detector.reset()
             self.say(f"Takeoff to {alt_m:.1f} m")
         xe = self.xe
         self._target = np.array([xe[0], xe[1], self._surface_d_est() - alt_m, xe[5]])
@@ -550,7 +560,11 @@ class Vehicle:
         else:
             self._advance_water(ticks, dt)
         self.time_s += ticks * dt
-        self.nav.update(Truth.of_vehicle(self, ticks * dt))
+        # touching the surface, the estimator holds its altitude to the map's under its
+        # position (the ground-contact constraint, docs/sensors.md)
+        xe, touching = self.xe, self._touching or not self.airborne
+        self.nav.update(Truth.of_vehicle(self, ticks * dt), self.world.surface_at(
+            float(xe[0]), float(xe[1]))[1] if touching else None)
         if self.nav.water_detected is not self._wet:  # the paper's water sensor (SparkFun H2O)
             self._wet = self.nav.water_detected
             self.say("Water sensor: wet" if self._wet else "Water sensor: dry")
@@ -575,10 +589,8 @@ class Vehicle:
             self._x_err())
         cmd = last[0, 16:20]  # rotor commands of the last step (0 when disarmed)
         self.actuators = normalised(Environment.AIR, cmd, self.params)
-        if impact > 0.0:
-            self.last_touchdown_speed_m_s = impact
-        self.battery.drain(Environment.AIR, float(np.sum(cmd ** 2)) * self.params.air.b_N_s2,
-                           ticks * dt)
+        self.last_touchdown_speed_m_s = max(self.last_touchdown_speed_m_s, impact)
+        self.battery.drain(Environment.AIR, air_effort(cmd, self.params), ticks * dt)
         self._air_update(kind, surf_d, impact)
 
     def _advance_ground(self, ticks: int, dt: float) -> None:
@@ -601,7 +613,7 @@ class Vehicle:
         # at a crossing the wheels stop and the pumps take over from the next update
         self.actuators = (normalised(Environment.GROUND, wheels, self.params)
                           if self.env is Environment.GROUND else np.zeros(8))
-        self.battery.drain(Environment.GROUND, abs(u), ticks * dt)
+        self.battery.drain(Environment.GROUND, ground_effort(u, self.params), ticks * dt)
         self._surface_update()
 
     def _advance_water(self, ticks: int, dt: float) -> None:
@@ -612,7 +624,7 @@ class Vehicle:
         tgt = sail_ctl.make_target(tn, te, self.speed_cap_m_s if self.armed else 0.0)
         x6, self._ctrl_sail, last = self._run(
             closed_loop.run_sail_estimated, x6, tgt, self._ctrl_sail,
-            self.world.water_disturbance(self.time_s, float(x6[2]), float(x6[0]), float(x6[1])),
+            self.hull_disturbance(),
             k["sail"], k["limits"], k["water"], float(self.params.air.mass_kg),
             float(self.params.air.Izz_kg_m2), float(dt), int(ticks), False,
             np.array([err[0], err[1], err[5], err[6], err[7], err[11]]))
@@ -625,8 +637,14 @@ class Vehicle:
         self._heave(ticks * dt)
         self.actuators = (normalised(Environment.WATER, pumps, self.params)
                           if self.env is Environment.WATER else np.zeros(8))
-        self.battery.drain(Environment.WATER, float(pumps.sum()), ticks * dt)
+        self.battery.drain(Environment.WATER, water_effort(float(pumps.sum())), ticks * dt)
         self._surface_update()
+
+    def hull_disturbance(self) -> np.ndarray:
+        """Current, wind and wave forces on the hull now (``World.water_disturbance``) for
+        the live parameters: the mass a PARAM_SET gave, the added masses, the air density."""
+        return self.world.water_disturbance(self.time_s, float(self.x[5]), float(self.x[0]),
+                                            float(self.x[1]), params=self.params)
 
     def _surface_goal(self) -> tuple[float, float]:
         """Where the rover or boat steers to. Once at its goal (within NAV_WP_RADIUS of the
@@ -704,7 +722,7 @@ class Vehicle:
 
     def _air_update(self, kind: SurfaceKind, surf_d: float, impact: float) -> None:
         nav = self.params.nav
-        on_surface = self.x[2] >= surf_d - 1e-6
+        on_surface = self._touching = bool(self.x[2] >= surf_d - 1e-6)
         if self.landed_state is LandedState.TAKEOFF and surf_d - self.x[2] > 0.5 * nav.takeoff_alt_m:
             self.landed_state = LandedState.IN_AIR
         if self.mode is Mode.TAKEOFF and abs(self.xe[2] - self._target[2]) < nav.arrive_alt_m:
@@ -715,10 +733,18 @@ class Vehicle:
                 and self._home_dist_m() < nav.wp_radius_m):
             hn, he, _ = self.home_ned
             self._begin_land(hn, he)
-        if (self.landed_state is LandedState.LANDING or not self.armed) and on_surface:
-            self._touchdown(kind)
+        if not on_surface:
+            self.last_touchdown_speed_m_s = 0.0  # a brush with the surface is no touchdown
+        cause = (Touchdown.FALL if not self.armed else Touchdown.LANDING
+                 if self.landed_state is LandedState.LANDING else Touchdown.DETECTED)
+        rested = self._land_detector.update(self.time_s, on_surface,
+                                            -float(self.velocity_ned_m_s[2]), nav.land_detect_s)
+        if on_surface and (cause is not Touchdown.DETECTED or rested):
+            self._touchdown(kind, cause)
 
-    def _touchdown(self, kind: SurfaceKind) -> None:
+    def _touchdown(self, kind: SurfaceKind, cause: Touchdown) -> None:
+        """On the surface: the environment below takes over (its mode, or AUTO goes on after
+        a landing); ``cause`` words the report (``amsim.land_detector``)."""
         speed = self.last_touchdown_speed_m_s
         self.max_touchdown_speed_m_s = max(self.max_touchdown_speed_m_s, speed)
         self.env = _environment_on(kind)
@@ -736,11 +762,15 @@ class Vehicle:
             self._heave_m, self._heave_rate_m_s = 0.0, speed
         self.last_touchdown_speed_m_s = 0.0
         self._return_home = False
-        if self.mode is not Mode.AUTO:
+        self._land_detector.reset()
+        planned, shortfall = cause is Touchdown.LANDING, lift_shortfall(self.params)
+        if cause is Touchdown.DETECTED and shortfall:
+            self.say(f"No lift: {shortfall}", Severity.WARNING)
+        if self.mode is not Mode.AUTO or not planned:  # an unplanned touchdown ends AUTO
             self._set_mode(self._surface_mode())
-        self.say(f"{'Hard touchdown' if hard else 'Touchdown'} on {where} at {speed:.2f} m/s "
-                 f"(impact {energy_J:.2f} J), now {'SAIL' if kind is SurfaceKind.WATER else 'DRIVE'}",
-                 Severity.WARNING if hard else Severity.INFO)
+        self.say(touchdown_text(cause, where, speed, energy_J, hard, self._surface_mode().name),
+                 Severity.CRITICAL if hard and not planned else
+                 Severity.WARNING if hard or not planned else Severity.INFO)
         self._hold_here()
 
     def _surface_update(self) -> None:

@@ -452,7 +452,7 @@ def log_vehicle_geometry(rec: rr.RecordingStream, prefix: str, params: Params,
                             show_labels=True),
             static=True)
     rec.log(f"{v.body}/pumps",
-            rr.Arrows3D(origins=pumps, vectors=[[0.12, 0.0, 0.0]] * 2,
+            rr.Arrows3D(origins=pumps, vectors=[[0.5 * arm, 0.0, 0.0]] * 2,
                         colors=[(30, 120, 220)], radii=0.01, labels=["G", "H"],
                         show_labels=True),
             static=True)

@@ -26,19 +26,13 @@ from typing import Any
 import numpy as np
 
 from amsim.geo import EvenOddRegion, Home
+from amsim.params import Params
 
 MAX_DISTANCE_M = 50_000.0  # a world feature farther than this from home is a mistake
 CONNECTED_STEP_M = 0.5  # World.connected samples the segment at least this densely
 
-# The robot as the disturbance models see it (Table 2 and the airframe; docs/world.md)
-HULL_MASS_KG = 3.9  # m, Table 2
-HULL_ADDED_MASS_SURGE_KG = 2.45  # -X_udot, Table 2
-HULL_ADDED_MASS_SWAY_KG = 6.06  # -Y_vdot, Table 2
-HULL_WIND_AREA_M2 = 0.1  # area above the waterline facing the wind: ~0.5 m x 0.2 m
-HULL_WIND_DRAG_COEFF = 1.0  # bluff body
-AIR_DENSITY_KG_M3 = 1.225  # ISA sea level
-GRAVITY_M_S2 = 9.81
-
+# The robot as the disturbance models see it (mass, added masses, air density, the hull's
+# wind area) is not declared here: water_disturbance takes the vehicle's live Params.
 N_GUST_SINUSOIDS = 24  # per axis
 N_WAVE_SINUSOIDS = 32
 GUST_MIN_ADVECTION_M_S = 1.0  # Taylor's frozen turbulence needs a carrying speed
@@ -340,23 +334,27 @@ class World:
         return self.current.ne_m_s
 
     def water_disturbance(self, time_s: float, psi_rad: float = 0.0, n_m: float | None = None,
-                          e_m: float | None = None) -> np.ndarray:
+                          e_m: float | None = None, *, params: Params) -> np.ndarray:
         """``[current_n, current_e, tau_x, tau_y, tau_n]`` on the hull (eq. 33).
 
         The current (m/s, NED) at (n, e); the wind and first-order wave force (N) in the
         body frame of a hull heading ``psi_rad`` (at ``psi_rad = 0`` body = NED); the yaw
-        moment (N m) is zero (a symmetric hull, forces through the centre).
+        moment (N m) is zero (a symmetric hull, forces through the centre). The hull is the
+        one ``params`` describes (the vehicle's live parameters: ``AIR_MASS``,
+        ``WTR_X_UDOT``, ``WTR_Y_VDOT``, ``AIR_RHO``, ``WTR_WIND_CDA``); the world itself
+        stays a function of time and seed.
         """
         cur = self.current_ne_m_s(n_m, e_m)
         w = self.wind_ned(time_s)[:2]
-        f_wind = 0.5 * AIR_DENSITY_KG_M3 * HULL_WIND_DRAG_COEFF * HULL_WIND_AREA_M2 \
+        f_wind = 0.5 * params.air.rho_air_kg_m3 * params.water.wind_drag_area_m2 \
             * math.hypot(w[0], w[1]) * w
         a = self.wave_acceleration_ne_m_s2(time_s)
         c, s = math.cos(psi_rad), math.sin(psi_rad)
         fx = c * f_wind[0] + s * f_wind[1]
         fy = -s * f_wind[0] + c * f_wind[1]
-        fx += (HULL_MASS_KG + HULL_ADDED_MASS_SURGE_KG) * (c * a[0] + s * a[1])
-        fy += (HULL_MASS_KG + HULL_ADDED_MASS_SWAY_KG) * (-s * a[0] + c * a[1])
+        m = params.air.mass_kg
+        fx += (m - params.water.X_udot_kg) * (c * a[0] + s * a[1])
+        fy += (m - params.water.Y_vdot_kg) * (-s * a[0] + c * a[1])
         return np.array([cur[0], cur[1], fx, fy, 0.0])
 
     # ------------------------------------------------------------------ banner

@@ -87,11 +87,11 @@ def test_arm_takeoff_fly_land_drive(sitl):
     wait_for(conn, "HEARTBEAT", lambda m: m.custom_mode == custom_mode(16, 0)
              and m.type == M.MAV_TYPE_GROUND_ROVER)
     wait_for(conn, "EXTENDED_SYS_STATE", lambda m: m.landed_state == M.MAV_LANDED_STATE_ON_GROUND)
-    # GLOBAL_POSITION_INT carries the estimate: the barometer's altitude, within its bound
-    # (docs/sensors.md: 0.8 m at rest); the truth never goes below the surface
-    # (tests/test_environments.py checks it every update)
+    # GLOBAL_POSITION_INT carries the estimate: resting on the ground it is held to the
+    # ground (the ground-contact constraint, docs/sensors.md); the truth never goes below
+    # the surface (tests/test_environments.py checks it every update)
     pos = wait_for(conn, "GLOBAL_POSITION_INT")
-    assert abs(pos.relative_alt) < 800
+    assert abs(pos.relative_alt) < 100
 
 
 def test_unknown_command_unsupported_and_repeat_not_executed_twice(sitl):

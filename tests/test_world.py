@@ -14,10 +14,9 @@ import numpy as np
 import pytest
 
 from amsim.geo import Home
+from amsim.params import Params
 from amsim.sitl import Sitl, SitlConfig
 from amsim.world import (
-    HULL_MASS_KG,
-    HULL_WIND_AREA_M2,
     SurfaceKind,
     World,
     WorldError,
@@ -29,6 +28,7 @@ from amsim.world import (
 from tests.conftest import ROOT, free_port
 
 HOME = Home()
+P = Params()
 WORLDS = ROOT / "missions" / "worlds"
 BREEZY = WORLDS / "breezy_lake.toml"
 HILLS = WORLDS / "hills_ponds.toml"
@@ -89,7 +89,7 @@ def test_default_world_is_the_documented_lake() -> None:
     assert world.surface_at(29.5, 60.0)[0] is SurfaceKind.WATER
     assert world.surface_at(30.5, 60.0)[0] is SurfaceKind.GROUND
     assert world.surface_at(0.0, 100.5)[0] is SurfaceKind.GROUND
-    assert np.all(world.wind_ned(12.3) == 0.0) and np.all(world.water_disturbance(12.3) == 0.0)
+    assert np.all(world.wind_ned(12.3) == 0.0) and np.all(world.water_disturbance(12.3, params=P) == 0.0)
 
 
 def test_default_world_far_from_its_lake_is_flat() -> None:
@@ -280,7 +280,7 @@ def test_toml_and_json_give_the_same_world(tmp_path: Path) -> None:
             assert np.array_equal(ra, rb)
     for t in (0.0, 1.5, 77.7):
         assert np.array_equal(a.wind_ned(t), b.wind_ned(t))
-        assert np.array_equal(a.water_disturbance(t), b.water_disturbance(t))
+        assert np.array_equal(a.water_disturbance(t, params=P), b.water_disturbance(t, params=P))
 
 
 def test_multipolygon_and_geojson_features(tmp_path: Path) -> None:
@@ -316,10 +316,10 @@ def test_disturbances_are_pure_functions_of_time_and_seed() -> None:
         assert np.array_equal(x, y) and np.array_equal(x, z)
     assert np.array_equal(forward[1], forward[4]) and np.array_equal(forward[0], forward[5])
     for t in times:
-        assert np.array_equal(a.water_disturbance(t, 0.4), b.water_disturbance(t, 0.4))
+        assert np.array_equal(a.water_disturbance(t, 0.4, params=P), b.water_disturbance(t, 0.4, params=P))
     c = load_world(BREEZY, HOME, seed=2)
     assert not np.allclose(a.wind_ned(10.02), c.wind_ned(10.02))
-    assert not np.allclose(a.water_disturbance(10.02), c.water_disturbance(10.02))
+    assert not np.allclose(a.water_disturbance(10.02, params=P), c.water_disturbance(10.02, params=P))
     assert a.seed == 1 and "seed 1" in a.describe()
 
 
@@ -361,18 +361,20 @@ def test_current_flows_toward_its_direction_and_per_water_body(tmp_path: Path) -
     data["water"].append({"name": "river", "current": {"speed_m_s": 0.5, "toward_deg": 180.0},
                           "geometry": {"type": "Polygon", "coordinates": [square(-20, 0, -10, 50)]}})
     world = load_world(write_json(tmp_path, data), HOME)
-    assert world.water_disturbance(3.0) == pytest.approx([0.0, 0.2, 0.0, 0.0, 0.0], abs=1e-12)
-    assert world.water_disturbance(3.0, 1.0, 15.0, 15.0)[:2] == pytest.approx([0.0, 0.2], abs=1e-12)
-    assert world.water_disturbance(3.0, 1.0, -15.0, 25.0)[:2] == pytest.approx([-0.5, 0.0], abs=1e-12)
+    assert world.water_disturbance(3.0, params=P) == pytest.approx([0.0, 0.2, 0.0, 0.0, 0.0], abs=1e-12)
+    assert world.water_disturbance(3.0, 1.0, 15.0, 15.0, params=P)[:2] == pytest.approx([0.0, 0.2], abs=1e-12)
+    assert (world.water_disturbance(3.0, 1.0, -15.0, 25.0, params=P)[:2]
+            == pytest.approx([-0.5, 0.0], abs=1e-12))
     assert "current 0.2 m/s toward 90° (per water body)" in world.describe()
 
 
 def test_wind_pushes_the_hull_in_its_body_frame(tmp_path: Path) -> None:
     world = _windy(tmp_path, {"speed_m_s": 4.0, "from_deg": 270.0})
-    force = 0.5 * 1.225 * 1.0 * HULL_WIND_AREA_M2 * 16.0
-    assert world.water_disturbance(0.0) == pytest.approx([0, 0, 0, force, 0], abs=1e-12)
+    force = 0.5 * P.air.rho_air_kg_m3 * P.water.wind_drag_area_m2 * 16.0
+    assert world.water_disturbance(0.0, params=P) == pytest.approx([0, 0, 0, force, 0], abs=1e-12)
     # heading east: the wind from behind pushes it forward
-    assert world.water_disturbance(0.0, math.pi / 2) == pytest.approx([0, 0, force, 0, 0], abs=1e-12)
+    assert (world.water_disturbance(0.0, math.pi / 2, params=P)
+            == pytest.approx([0, 0, force, 0, 0], abs=1e-12))
 
 
 def test_waves_have_the_significant_height_and_push_along_their_travel(tmp_path: Path) -> None:
@@ -381,18 +383,18 @@ def test_waves_have_the_significant_height_and_push_along_their_travel(tmp_path:
     t = np.arange(0.0, 3000.0, 0.05)
     eta = np.array([world.wave_elevation_m(x) for x in t[::5]])
     assert 4.0 * eta.std() == pytest.approx(0.2, rel=0.1)
-    tau = np.array([world.water_disturbance(x) for x in t[:4000]])
+    tau = np.array([world.water_disturbance(x, params=P) for x in t[:4000]])
     assert np.all(tau[:, :2] == 0.0) and np.all(tau[:, 4] == 0.0)
     assert np.all(tau[:, 3] == pytest.approx(0.0, abs=1e-9))  # from the south: only along n
     accel = np.array([world.wave_acceleration_ne_m_s2(x)[0] for x in t[:4000]])
-    assert tau[:, 2] == pytest.approx((HULL_MASS_KG + 2.45) * accel)
+    assert tau[:, 2] == pytest.approx((P.air.mass_kg - P.water.X_udot_kg) * accel)
     assert 0.3 < tau[:, 2].std() < 30.0 and abs(tau[:, 2].mean()) < 0.2 * tau[:, 2].std()
 
 
 def test_calm_world_is_calm() -> None:
     world = World.flat(HOME)
     assert world.describe() == "world flat: no water, flat ground, calm"
-    assert np.all(world.wind_ned(5.0) == 0.0) and np.all(world.water_disturbance(5.0, 1.0) == 0.0)
+    assert np.all(world.wind_ned(5.0) == 0.0) and np.all(world.water_disturbance(5.0, 1.0, params=P) == 0.0)
 
 
 # ---------------------------------------------------------------------------- the SITL
