@@ -81,6 +81,12 @@ class Battery:
         return max(0.0, 100.0 * (1.0 - self.used_ah / self.capacity_ah))
 
     @property
+    def current_cA(self) -> int:
+        """The current in cA as SYS_STATUS and BATTERY_STATUS carry it (an int16: a robot
+        given absurd parameters reads 327.67 A, the most the field holds)."""
+        return min(round(self.current_a * 100.0), 32767)
+
+    @property
     def voltage_v(self) -> float:
         f = self.remaining_pct / 100.0 * 10.0
         i = min(int(f), 9)

@@ -486,7 +486,7 @@ class MavlinkVehicle:
         if not v.fence_breach:
             health |= M.MAV_SYS_STATUS_GEOFENCE
         return M.MAVLink_sys_status_message(
-            present, present, health, 150, int(b.voltage_v * 1000), int(b.current_a * 100),
+            present, present, health, 150, int(b.voltage_v * 1000), b.current_cA,
             int(b.remaining_pct), 0, 0, 0, 0, 0, 0)
 
     # attitude, position and velocity are what the estimator believes (nav.estimate)
@@ -553,7 +553,7 @@ class MavlinkVehicle:
         cells = [cell_mv] * 3 + [65535] * 7
         return M.MAVLink_battery_status_message(
             0, M.MAV_BATTERY_FUNCTION_ALL, M.MAV_BATTERY_TYPE_LIPO, 2500, cells,
-            int(b.current_a * 100), int(b.used_ah * 1000), -1, int(b.remaining_pct))
+            b.current_cA, int(b.used_ah * 1000), -1, int(b.remaining_pct))
 
     def _home_position(self) -> MAVLinkMessage:
         v = self.vehicle

@@ -126,6 +126,15 @@ def test_a_heavier_rover_drains_the_battery_faster_at_the_same_speed():
     assert (currents[1] - 0.3) / (currents[0] - 0.3) == pytest.approx(2.0, rel=0.01)
 
 
+def test_an_absurd_load_saturates_the_reported_current():
+    """Loads follow the parameters without a cap (AIR_D at its 1.0 maximum is 22 700 times
+    the paper's rotor drag); the int16 cA of SYS_STATUS / BATTERY_STATUS saturates."""
+    v = Vehicle(_no_failsafes(with_values(P, {"AIR_D": 1.0})), HOME)
+    assert v.arm().ok and v.takeoff(2.0).ok
+    _run(v, 1.0)
+    assert v.battery.current_a > 327.67 and v.battery.current_cA == 32767
+
+
 def test_param_set_of_the_mass_raises_the_current_over_mavlink():
     from tests.conftest import start_sitl, stop_sitl
     from tests.test_sitl import M, command, connect, wait_for
