@@ -47,12 +47,16 @@ def hover_power_W(air: AirframeParams) -> float:
 
 def rotor_power_W(rotor_speeds_rad_s: np.ndarray, air: AirframeParams) -> float:
     """Shaft power of rotors spinning at ``rotor_speeds_rad_s`` (W): ``sum d |Omega|^3``."""
-    return air.d_N_m_s2 * float(np.sum(np.abs(rotor_speeds_rad_s) ** 3))
+    w = np.abs(rotor_speeds_rad_s)
+    return air.d_N_m_s2 * float(w @ (w * w))
+
+
+_PAPER_HOVER_W = hover_power_W(PAPER_ROBOT.air)
 
 
 def air_effort(rotor_speeds_rad_s: np.ndarray, params: Params) -> float:
     """Flying load as a fraction of the paper's robot hovering (1.0 draws 62.4 A)."""
-    return rotor_power_W(rotor_speeds_rad_s, params.air) / hover_power_W(PAPER_ROBOT.air)
+    return rotor_power_W(rotor_speeds_rad_s, params.air) / _PAPER_HOVER_W
 
 
 def ground_effort(speed_m_s: float, params: Params) -> float:

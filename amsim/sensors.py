@@ -241,7 +241,7 @@ class Truth:
         (the body accelerations are differenced against the last truth its navigation saw)."""
         x = vehicle.x.copy()
         prev = vehicle.nav.truth
-        kind, surf_d = vehicle.world.surface_at(float(x[0]), float(x[1]))
+        kind, surf_d = vehicle.surface_under(float(x[0]), float(x[1]))
         R = R_BE(x[3], x[4], x[5])
         v_ned = R @ x[6:9]
         if prev is None:

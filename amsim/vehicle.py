@@ -154,7 +154,17 @@ class Vehicle:
     @property
     def surface(self) -> tuple[SurfaceKind, float]:
         """What is below the vehicle now, and its height (NED down, m)."""
-        return self.world.surface_at(float(self.x[0]), float(self.x[1]))
+        return self.surface_under(float(self.x[0]), float(self.x[1]))
+
+    def surface_under(self, n_m: float, e_m: float) -> tuple[SurfaceKind, float]:
+        """``World.surface_at(n, e)``, remembering the last point asked (an update asks for
+        its new position twice: the shoreline check and the truth the sensors sample)."""
+        memo = self.__dict__.get("_surface_memo")
+        if memo is not None and memo[0] == n_m and memo[1] == e_m and memo[2] is self.world:
+            return memo[3]
+        out = self.world.surface_at(n_m, e_m)
+        self._surface_memo = (n_m, e_m, self.world, out)
+        return out
 
     @property
     def airborne(self) -> bool:
@@ -605,7 +615,7 @@ class Vehicle:
             np.array([err[0], err[1], err[5]]))
         wheels = last[0, 3:5]
         u, r = self._run(ground.body_velocity, float(wheels[0]), float(wheels[1]), k["ground"])
-        kind, surf_d = self.world.surface_at(float(x3[0]), float(x3[1]))
+        kind, surf_d = self.surface_under(float(x3[0]), float(x3[1]))
         if self._at_shoreline(kind, Environment.GROUND):
             return
         self._settle_on_surface(x3[0], x3[1], x3[2], surf_d)
@@ -629,7 +639,7 @@ class Vehicle:
             float(self.params.air.Izz_kg_m2), float(dt), int(ticks), False,
             np.array([err[0], err[1], err[5], err[6], err[7], err[11]]))
         pumps = last[0, 6:8]
-        kind, surf_d = self.world.surface_at(float(x6[0]), float(x6[1]))
+        kind, surf_d = self.surface_under(float(x6[0]), float(x6[1]))
         if self._at_shoreline(kind, Environment.WATER):
             return
         self._settle_on_surface(x6[0], x6[1], x6[2], surf_d)
@@ -737,8 +747,8 @@ class Vehicle:
             self.last_touchdown_speed_m_s = 0.0  # a brush with the surface is no touchdown
         cause = (Touchdown.FALL if not self.armed else Touchdown.LANDING
                  if self.landed_state is LandedState.LANDING else Touchdown.DETECTED)
-        rested = self._land_detector.update(self.time_s, on_surface,
-                                            -float(self.velocity_ned_m_s[2]), nav.land_detect_s)
+        climb_m_s = -float(self.velocity_ned_m_s[2]) if on_surface else 0.0
+        rested = self._land_detector.update(self.time_s, on_surface, climb_m_s, nav.land_detect_s)
         if on_surface and (cause is not Touchdown.DETECTED or rested):
             self._touchdown(kind, cause)
 
