@@ -18,25 +18,35 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, replace
-from enum import Enum, IntEnum
+from dataclasses import replace
 
 import numpy as np
 
 from amsim import closed_loop
 from amsim.actuators import Environment, normalised
-from amsim.battery import Battery
+from amsim.battery import Battery, air_effort, ground_effort, water_effort
 from amsim.control import drive as drive_ctl
 from amsim.control import fly as fly_ctl
 from amsim.control import sail as sail_ctl
 from amsim.geo import Home
 from amsim.geofence import Geofence
+from amsim.land_detector import LandDetector, Touchdown, lift_shortfall, touchdown_text
 from amsim.mavlink.mission_items import MissionItem
 from amsim.mavlink.modes import Mode
 from amsim.params import Params, kernel
 from amsim.physics import air, ground
 from amsim.physics.frames import R_BE
 from amsim.sensors import Navigation, SensorConfig, Truth
+from amsim.vehicle_types import (
+    ACCEPTED,
+    ItemPhase,
+    LandedState,
+    MissionEvent,
+    Outcome,
+    Result,
+    Severity,
+    StatusText,
+)
 from amsim.world import SurfaceKind, World
 
 PHYSICS_RATE_HZ = 400.0
@@ -59,76 +69,6 @@ def _compiled(dispatcher, args: tuple):
 def _environment_on(kind: SurfaceKind) -> Environment:
     """The environment of a robot resting on a surface of ``kind``."""
     return Environment.WATER if kind is SurfaceKind.WATER else Environment.GROUND
-
-
-class LandedState(IntEnum):
-    """MAV_LANDED_STATE values, as EXTENDED_SYS_STATE reports them."""
-
-    UNDEFINED = 0
-    ON_GROUND = 1
-    IN_AIR = 2
-    TAKEOFF = 3
-    LANDING = 4
-
-
-class Result(Enum):
-    """What a command did, mapped to MAV_RESULT by the MAVLink layer."""
-
-    ACCEPTED = 0
-    TEMPORARILY_REJECTED = 1
-    DENIED = 2
-    UNSUPPORTED = 3
-    FAILED = 4
-
-
-class Severity(IntEnum):
-    """MAV_SEVERITY values used in STATUSTEXT."""
-
-    CRITICAL = 2
-    ERROR = 3
-    WARNING = 4
-    NOTICE = 5
-    INFO = 6
-
-
-@dataclass(frozen=True)
-class Outcome:
-    """The answer to a command: a result and, when refused, why."""
-
-    result: Result
-    reason: str = ""
-
-    @property
-    def ok(self) -> bool:
-        return self.result is Result.ACCEPTED
-
-
-ACCEPTED = Outcome(Result.ACCEPTED)
-
-
-@dataclass(frozen=True)
-class StatusText:
-    """An event a pilot must know (STATUSTEXT)."""
-
-    time_s: float
-    severity: Severity
-    text: str
-
-
-@dataclass(frozen=True)
-class MissionEvent:
-    """A mission item reached (MISSION_ITEM_REACHED) at sim time ``time_s``."""
-
-    time_s: float
-    seq: int
-
-
-class ItemPhase(Enum):
-    """Where the executor is within the current mission item."""
-
-    START = 0
-    RUNNING = 1
-    HOLDING = 2
 
 
 class Vehicle:
@@ -172,6 +112,8 @@ class Vehicle:
         self.actuators = np.zeros(8)
         self.last_touchdown_speed_m_s = 0.0
         self.max_touchdown_speed_m_s = 0.0  # largest touchdown speed of the run (m/s)
+        self._land_detector = LandDetector()
+        self._touching = True  # the truth rests on the surface (the estimator's contact)
         self._heave_m = 0.0  # depth below the floating rest (m, down), after a splash-down
         self._heave_rate_m_s = 0.0
         self._at_shore = False  # stopped at a shoreline (NAV_SHORE = 0), reported once
@@ -194,6 +136,8 @@ class Vehicle:
     def set_params(self, params: Params) -> None:
         """Use ``params`` from the next tick on (a gain change changes the response)."""
         self.params = params
+        if hasattr(self, "nav"):
+            self.nav.set_params(params)
         self._entry: dict = {}  # compiled entry points per numba function (see _compiled)
         self._k = {
             "air": kernel(params.air), "ground": kernel(params.ground),
@@ -210,7 +154,17 @@ class Vehicle:
     @property
     def surface(self) -> tuple[SurfaceKind, float]:
         """What is below the vehicle now, and its height (NED down, m)."""
-        return self.world.surface_at(float(self.x[0]), float(self.x[1]))
+        return self.surface_under(float(self.x[0]), float(self.x[1]))
+
+    def surface_under(self, n_m: float, e_m: float) -> tuple[SurfaceKind, float]:
+        """``World.surface_at(n, e)``, remembering the last point asked (an update asks for
+        its new position twice: the shoreline check and the truth the sensors sample)."""
+        memo = self.__dict__.get("_surface_memo")
+        if memo is not None and memo[0] == n_m and memo[1] == e_m and memo[2] is self.world:
+            return memo[3]
+        out = self.world.surface_at(n_m, e_m)
+        self._surface_memo = (n_m, e_m, self.world, out)
+        return out
 
     @property
     def airborne(self) -> bool:
@@ -331,8 +285,12 @@ class Vehicle:
             return Outcome(Result.DENIED, "disarmed: arm first")
         alt = self.params.nav.takeoff_alt_m if alt_m is None or not math.isfinite(alt_m) else alt_m
         ceiling = self.params.limits.altitude_max_m
-        if alt <= 0.0 or alt > ceiling:
+        reason = lift_shortfall(self.params)
+        if reason:
+            reason = f"no lift: {reason}"
+        elif alt <= 0.0 or alt > ceiling:
             reason = f"takeoff altitude {alt:g} m outside 0..{ceiling:g} m (LIM_ALT_MAX)"
+        if reason:
             self.say(f"Takeoff refused: {reason}", Severity.WARNING)
             return Outcome(Result.DENIED, reason)
         self._begin_takeoff(alt)
@@ -348,6 +306,7 @@ class Vehicle:
             self._heave_m = self._heave_rate_m_s = 0.0
             self._at_shore = False
             self.actuators = np.zeros(8)  # wheels or pumps stop; the rotors spin up next
+            self._land_detector.reset()
             self.say(f"Takeoff to {alt_m:.1f} m")
         xe = self.xe
         self._target = np.array([xe[0], xe[1], self._surface_d_est() - alt_m, xe[5]])
@@ -611,7 +570,11 @@ class Vehicle:
         else:
             self._advance_water(ticks, dt)
         self.time_s += ticks * dt
-        self.nav.update(Truth.of_vehicle(self, ticks * dt))
+        # touching the surface, the estimator holds its altitude to the map's under its
+        # position (the ground-contact constraint, docs/sensors.md)
+        xe, touching = self.xe, self._touching or not self.airborne
+        self.nav.update(Truth.of_vehicle(self, ticks * dt), self.world.surface_at(
+            float(xe[0]), float(xe[1]))[1] if touching else None)
         if self.nav.water_detected is not self._wet:  # the paper's water sensor (SparkFun H2O)
             self._wet = self.nav.water_detected
             self.say("Water sensor: wet" if self._wet else "Water sensor: dry")
@@ -636,10 +599,8 @@ class Vehicle:
             self._x_err())
         cmd = last[0, 16:20]  # rotor commands of the last step (0 when disarmed)
         self.actuators = normalised(Environment.AIR, cmd, self.params)
-        if impact > 0.0:
-            self.last_touchdown_speed_m_s = impact
-        self.battery.drain(Environment.AIR, float(np.sum(cmd ** 2)) * self.params.air.b_N_s2,
-                           ticks * dt)
+        self.last_touchdown_speed_m_s = max(self.last_touchdown_speed_m_s, impact)
+        self.battery.drain(Environment.AIR, air_effort(cmd, self.params), ticks * dt)
         self._air_update(kind, surf_d, impact)
 
     def _advance_ground(self, ticks: int, dt: float) -> None:
@@ -654,7 +615,7 @@ class Vehicle:
             np.array([err[0], err[1], err[5]]))
         wheels = last[0, 3:5]
         u, r = self._run(ground.body_velocity, float(wheels[0]), float(wheels[1]), k["ground"])
-        kind, surf_d = self.world.surface_at(float(x3[0]), float(x3[1]))
+        kind, surf_d = self.surface_under(float(x3[0]), float(x3[1]))
         if self._at_shoreline(kind, Environment.GROUND):
             return
         self._settle_on_surface(x3[0], x3[1], x3[2], surf_d)
@@ -662,7 +623,7 @@ class Vehicle:
         # at a crossing the wheels stop and the pumps take over from the next update
         self.actuators = (normalised(Environment.GROUND, wheels, self.params)
                           if self.env is Environment.GROUND else np.zeros(8))
-        self.battery.drain(Environment.GROUND, abs(u), ticks * dt)
+        self.battery.drain(Environment.GROUND, ground_effort(u, self.params), ticks * dt)
         self._surface_update()
 
     def _advance_water(self, ticks: int, dt: float) -> None:
@@ -673,12 +634,12 @@ class Vehicle:
         tgt = sail_ctl.make_target(tn, te, self.speed_cap_m_s if self.armed else 0.0)
         x6, self._ctrl_sail, last = self._run(
             closed_loop.run_sail_estimated, x6, tgt, self._ctrl_sail,
-            self.world.water_disturbance(self.time_s, float(x6[2]), float(x6[0]), float(x6[1])),
+            self.hull_disturbance(),
             k["sail"], k["limits"], k["water"], float(self.params.air.mass_kg),
             float(self.params.air.Izz_kg_m2), float(dt), int(ticks), False,
             np.array([err[0], err[1], err[5], err[6], err[7], err[11]]))
         pumps = last[0, 6:8]
-        kind, surf_d = self.world.surface_at(float(x6[0]), float(x6[1]))
+        kind, surf_d = self.surface_under(float(x6[0]), float(x6[1]))
         if self._at_shoreline(kind, Environment.WATER):
             return
         self._settle_on_surface(x6[0], x6[1], x6[2], surf_d)
@@ -686,8 +647,14 @@ class Vehicle:
         self._heave(ticks * dt)
         self.actuators = (normalised(Environment.WATER, pumps, self.params)
                           if self.env is Environment.WATER else np.zeros(8))
-        self.battery.drain(Environment.WATER, float(pumps.sum()), ticks * dt)
+        self.battery.drain(Environment.WATER, water_effort(float(pumps.sum())), ticks * dt)
         self._surface_update()
+
+    def hull_disturbance(self) -> np.ndarray:
+        """Current, wind and wave forces on the hull now (``World.water_disturbance``) for
+        the live parameters: the mass a PARAM_SET gave, the added masses, the air density."""
+        return self.world.water_disturbance(self.time_s, float(self.x[5]), float(self.x[0]),
+                                            float(self.x[1]), params=self.params)
 
     def _surface_goal(self) -> tuple[float, float]:
         """Where the rover or boat steers to. Once at its goal (within NAV_WP_RADIUS of the
@@ -765,7 +732,7 @@ class Vehicle:
 
     def _air_update(self, kind: SurfaceKind, surf_d: float, impact: float) -> None:
         nav = self.params.nav
-        on_surface = self.x[2] >= surf_d - 1e-6
+        on_surface = self._touching = bool(self.x[2] >= surf_d - 1e-6)
         if self.landed_state is LandedState.TAKEOFF and surf_d - self.x[2] > 0.5 * nav.takeoff_alt_m:
             self.landed_state = LandedState.IN_AIR
         if self.mode is Mode.TAKEOFF and abs(self.xe[2] - self._target[2]) < nav.arrive_alt_m:
@@ -776,10 +743,18 @@ class Vehicle:
                 and self._home_dist_m() < nav.wp_radius_m):
             hn, he, _ = self.home_ned
             self._begin_land(hn, he)
-        if (self.landed_state is LandedState.LANDING or not self.armed) and on_surface:
-            self._touchdown(kind)
+        if not on_surface:
+            self.last_touchdown_speed_m_s = 0.0  # a brush with the surface is no touchdown
+        cause = (Touchdown.FALL if not self.armed else Touchdown.LANDING
+                 if self.landed_state is LandedState.LANDING else Touchdown.DETECTED)
+        climb_m_s = -float(self.velocity_ned_m_s[2]) if on_surface else 0.0
+        rested = self._land_detector.update(self.time_s, on_surface, climb_m_s, nav.land_detect_s)
+        if on_surface and (cause is not Touchdown.DETECTED or rested):
+            self._touchdown(kind, cause)
 
-    def _touchdown(self, kind: SurfaceKind) -> None:
+    def _touchdown(self, kind: SurfaceKind, cause: Touchdown) -> None:
+        """On the surface: the environment below takes over (its mode, or AUTO goes on after
+        a landing); ``cause`` words the report (``amsim.land_detector``)."""
         speed = self.last_touchdown_speed_m_s
         self.max_touchdown_speed_m_s = max(self.max_touchdown_speed_m_s, speed)
         self.env = _environment_on(kind)
@@ -797,11 +772,15 @@ class Vehicle:
             self._heave_m, self._heave_rate_m_s = 0.0, speed
         self.last_touchdown_speed_m_s = 0.0
         self._return_home = False
-        if self.mode is not Mode.AUTO:
+        self._land_detector.reset()
+        planned, shortfall = cause is Touchdown.LANDING, lift_shortfall(self.params)
+        if cause is Touchdown.DETECTED and shortfall:
+            self.say(f"No lift: {shortfall}", Severity.WARNING)
+        if self.mode is not Mode.AUTO or not planned:  # an unplanned touchdown ends AUTO
             self._set_mode(self._surface_mode())
-        self.say(f"{'Hard touchdown' if hard else 'Touchdown'} on {where} at {speed:.2f} m/s "
-                 f"(impact {energy_J:.2f} J), now {'SAIL' if kind is SurfaceKind.WATER else 'DRIVE'}",
-                 Severity.WARNING if hard else Severity.INFO)
+        self.say(touchdown_text(cause, where, speed, energy_J, hard, self._surface_mode().name),
+                 Severity.CRITICAL if hard and not planned else
+                 Severity.WARNING if hard or not planned else Severity.INFO)
         self._hold_here()
 
     def _surface_update(self) -> None:
