@@ -476,7 +476,10 @@ class Download(_Transfer):
                 return []  # a duplicate or out of order: the timer re-requests
             self.items.append(item_from_message(msg))
             return self._next(now)
-        if kind == "MISSION_ACK" and int(msg.type) != MAV_MISSION_ACCEPTED:
+        # OPERATION_CANCELLED ends uploads, never a download: a late repeat of an earlier
+        # upload's cancel (the vehicle repeats it over a lossy link) is no answer to us
+        if kind == "MISSION_ACK" and int(msg.type) not in (MAV_MISSION_ACCEPTED,
+                                                           MAV_MISSION_OPERATION_CANCELLED):
             self._fail("rejected", "download refused by the vehicle", int(msg.type),
                        len(self.items) if self.count else None)
         return []

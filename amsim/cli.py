@@ -83,13 +83,17 @@ def paper(csv_dir: Path | None, rrd_path: Path | None, params_path: Path | None,
 @click.option("--signing-key", "signing_key_path", metavar="FILE", default=None,
               help="MAVLink 2 signing key (32 bytes, 64 hex digits or a passphrase): sign what is sent, "
                    "ignore unsigned commands and writes (docs/signing.md)")
+@click.option("--max-tcp-clients", type=click.IntRange(1, 10000), default=64, show_default=True,
+              help="TCP clients served at once (per vehicle); one more is refused (its connection "
+                   "closed), with a log line and a STATUSTEXT")
 def run(outs: tuple[str, ...], tcp: str, sysid: int, count: int, home_text: str, speedup: float,
         params_path: Path | None, duration: float | None, world_path: Path | None,
-        seed: int, perfect_sensors: bool, signing_key_path: str | None) -> None:
+        seed: int, perfect_sensors: bool, signing_key_path: str | None, max_tcp_clients: int) -> None:
     """Run the vehicle as a MAVLink SITL (starts on the ground, disarmed, in DRIVE)."""
     from amsim.geo import Home
     from amsim.mavlink.links import LinkError
     from amsim.mavlink.signing import SigningKeyError, read_key
+    from amsim.mavlink.sockets import raise_open_file_limit
     from amsim.sitl import Sitl, SitlConfig, install_signal_handlers
     from amsim.world import WorldError
 
@@ -109,12 +113,14 @@ def run(outs: tuple[str, ...], tcp: str, sysid: int, count: int, home_text: str,
         urls.append(f"tcpin:{tcp}")
     config = SitlConfig(urls=urls, system_id=sysid, home=home, speedup=speedup, params=params,
                         params_path=params_path, duration_s=duration, world_path=world_path,
-                        seed=seed, perfect_sensors=perfect_sensors, signing_key=signing_key)
+                        seed=seed, perfect_sensors=perfect_sensors, signing_key=signing_key,
+                        max_tcp_clients=max_tcp_clients)
+    raise_open_file_limit()  # a fleet and its TCP clients may need more than 1024 descriptors
     if count > 1:
         _run_fleet(config, count)
         return
     try:
-        sitl = Sitl(config)
+        sitl = Sitl(config, log=_log)
     except (LinkError, WorldError) as exc:
         raise click.ClickException(str(exc)) from None
     for line in sitl.describe():
@@ -130,6 +136,11 @@ def run(outs: tuple[str, ...], tcp: str, sysid: int, count: int, home_text: str,
     click.echo(f"amsim: stopped: {sitl.summary(time.monotonic() - started)}")
 
 
+def _log(line: str) -> None:
+    """A console line of a running SITL (on stderr: stdout carries the banner and summary)."""
+    click.echo(f"amsim: {line}", err=True)
+
+
 def _run_fleet(config, count: int) -> None:
     """``amsim run --count N`` with N > 1: every vehicle in one loop (amsim.sitl.Fleet)."""
     from amsim.mavlink.links import LinkError
@@ -137,7 +148,7 @@ def _run_fleet(config, count: int) -> None:
     from amsim.world import WorldError
 
     try:
-        fleet = Fleet(config, count)
+        fleet = Fleet(config, count, log=_log)
     except (LinkError, WorldError, ValueError) as exc:
         raise click.ClickException(str(exc)) from None
     for line in fleet.describe():

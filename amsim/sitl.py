@@ -5,11 +5,14 @@ Each pass of the loop advances the vehicle by one control period (8 physics step
 ``speedup = F`` sim time runs F times the wall clock (the loop sleeps when it is ahead);
 with ``speedup = 0`` it never sleeps. Ctrl-C or SIGTERM sets a flag the loop checks every
 pass, so the process stops within one pass and writes nothing half-way.
+
+Each pass reads at most :func:`reads_per_pass` messages from all links together (in
+turns across links and peers); what is left waits in the socket buffers for the next
+pass, so no input, however fast, holds back the physics or the heartbeat.
 """
 
 from __future__ import annotations
 
-import select
 import signal
 import struct
 import time
@@ -19,8 +22,9 @@ from pathlib import Path
 
 from amsim.geo import Home
 from amsim.mavlink.dialect import Codec, MAVLinkMessage
-from amsim.mavlink.links import LinkSet, PeerId, is_trusted_peer
+from amsim.mavlink.links import MAX_TCP_CLIENTS, LinkSet, PeerId, is_trusted_peer
 from amsim.mavlink.signing import SigningState
+from amsim.mavlink.sockets import SocketWatcher
 from amsim.mavlink_vehicle import MavlinkVehicle
 from amsim.params import Params
 from amsim.sensors import SensorConfig
@@ -28,6 +32,40 @@ from amsim.vehicle import CONTROL_TICKS, PHYSICS_RATE_HZ, Severity, Vehicle
 from amsim.world import default_world, load_world
 
 CONTROL_PERIOD_S = CONTROL_TICKS / PHYSICS_RATE_HZ
+READS_PER_PASS = 128
+"""Messages read per control period at speedup 1 or less: 6 400 per wall second, far more
+than any ground station sends; a command costs some 70 µs to read, run and answer, so a
+flood takes at most about half of each 20 ms pass."""
+MIN_READS_PER_PASS = 16
+REFUSAL_NOTICE_INTERVAL_S = 10.0  # wall seconds between two notices of refused TCP clients
+
+
+def reads_per_pass(speedup: float) -> int:
+    """The read budget of one control period: :data:`READS_PER_PASS` at real time or
+    slower (and at ``--speedup 0``, which paces nothing); at speedup F > 1 a pass is 1/F as
+    long in wall time and gets 1/F of it, at least :data:`MIN_READS_PER_PASS`."""
+    if speedup <= 1.0:
+        return READS_PER_PASS
+    return max(MIN_READS_PER_PASS, round(READS_PER_PASS / speedup))
+
+
+@dataclass
+class RefusalNotice:
+    """Rate limit of the notices of refused TCP clients: the first refusal is told at once,
+    later ones in one summary per ``interval_s`` (a flood of connections must not become a
+    flood of log lines and STATUSTEXTs)."""
+
+    interval_s: float = REFUSAL_NOTICE_INTERVAL_S
+    told: int = 0
+    last_s: float | None = None
+
+    def due(self, refused_total: int, now_s: float) -> int:
+        """Refusals to tell now (since the last notice); 0: nothing to tell yet."""
+        new = refused_total - self.told
+        if new <= 0 or (self.last_s is not None and now_s - self.last_s < self.interval_s):
+            return 0
+        self.told, self.last_s = refused_total, now_s
+        return new
 
 
 @dataclass
@@ -45,17 +83,22 @@ class SitlConfig:
     seed: int = 0  # seeds the world's gusts and waves, and the sensor noise
     perfect_sensors: bool = False  # noise-free sensors, estimate = truth (the paper's assumption)
     signing_key: bytes | None = None  # MAVLink 2 signing (docs/signing.md); None: off
+    max_tcp_clients: int = MAX_TCP_CLIENTS  # per TCP server; more are refused
 
 
 class Sitl:
-    """One simulated vehicle and its links."""
+    """One simulated vehicle and its links.
 
-    def __init__(self, config: SitlConfig) -> None:
+    ``log(line)`` gets the console lines of a run (a refused TCP client); default: none.
+    """
+
+    def __init__(self, config: SitlConfig, log: Callable[[str], None] | None = None) -> None:
         self.config = config
+        self._log = log
         # the world first: a bad world file (WorldError) stops us before any socket opens
         world = (default_world(config.home, config.seed) if config.world_path is None
                  else load_world(config.world_path, config.home, config.seed))
-        self.links = LinkSet.from_urls(config.urls)
+        self.links = LinkSet.from_urls(config.urls, config.max_tcp_clients)
         self.vehicle = Vehicle(config.params, config.home, world,
                                sensors=SensorConfig(seed=config.seed, perfect=config.perfect_sensors))
         self.mav = MavlinkVehicle(self.vehicle, config.system_id, config.params_path)
@@ -70,6 +113,9 @@ class Sitl:
         self.messages_out = 0
         self.messages_in = 0
         self.rejected_messages = 0
+        self.read_budget = reads_per_pass(config.speedup)
+        self._reads_left = self.read_budget
+        self._refusals = RefusalNotice()
 
     def describe(self) -> list[str]:
         return self.links.describe()
@@ -89,17 +135,46 @@ class Sitl:
         self.stop_requested = True
 
     def step(self) -> None:
-        """One control period: physics, telemetry, links."""
+        """One control period: physics, telemetry, links (a new read budget)."""
         self.vehicle.advance(CONTROL_TICKS)
         self._send(self.mav.tick())
-        self.serve_links()
-        warning = self.signing.warning(time.monotonic())
+        self._reads_left = self.read_budget
+        self.serve_pending()
+        now = time.monotonic()
+        warning = self.signing.warning(now)
         if warning is not None:
             self.vehicle.say(warning, Severity.WARNING)
+        refused = self._refusals.due(self.links.refused_clients(), now)
+        if refused:
+            cap = self.config.max_tcp_clients
+            self.vehicle.say(f"TCP full ({cap} clients): refused {refused}", Severity.WARNING)
+            if self._log is not None:
+                self._log(f"refused {refused} TCP client(s): {cap} connected, the most "
+                          f"--max-tcp-clients allows (next notice in {self._refusals.interval_s:g} s "
+                          "at the earliest)")
 
-    def serve_links(self) -> None:
-        """Read every link and answer what came in."""
-        for peer, msg in self.links.poll_all():
+    @property
+    def reads_left(self) -> int:
+        """What is left of this control period's read budget."""
+        return self._reads_left
+
+    def serve_pending(self) -> bool:
+        """Serve the links with what is left of this control period's read budget.
+
+        Returns
+        -------
+        bool
+            False once the budget is spent (the rest waits for the next period).
+        """
+        if self._reads_left > 0:
+            self._reads_left -= self.serve_links(self._reads_left)
+        return self._reads_left > 0
+
+    def serve_links(self, budget: int | None = None) -> int:
+        """Read up to ``budget`` messages (default: one period's budget) from the links,
+        in turns, and answer them; returns how many were read."""
+        msgs = self.links.poll_all(self.read_budget if budget is None else budget)
+        for peer, msg in msgs:
             self.messages_in += 1
             if msg.get_type() == "SETUP_SIGNING":
                 self._setup_signing(peer, msg)
@@ -112,6 +187,7 @@ class Sitl:
                 self.rejected_messages += 1
                 self.vehicle.say(f"Ignored bad {msg.get_type()}: {type(exc).__name__}"[:50],
                                  Severity.WARNING)
+        return len(msgs)
 
     def _setup_signing(self, peer: PeerId, msg: MAVLinkMessage) -> None:
         """SETUP_SIGNING: only from a trusted link (a loopback TCP client) and, while
@@ -160,8 +236,10 @@ class Sitl:
                     ahead = (self.vehicle.time_s - t0_sim) / speedup - (clock() - t0_wall)
                     if ahead <= 0:
                         break
-                    if self.links.wait(min(ahead, 0.05)):
-                        self.serve_links()
+                    if self._reads_left <= 0:
+                        time.sleep(min(ahead, 0.05))  # budget spent: input waits for the next pass
+                    elif self.links.wait(min(ahead, 0.05)):
+                        self.serve_pending()
                 if ahead < -1.0:
                     # far behind (machine too slow): re-anchor instead of bursting
                     t0_wall, t0_sim = clock(), self.vehicle.time_s
@@ -220,7 +298,8 @@ class Fleet:
     all links; the wait for the wall clock watches every vehicle's sockets.
     """
 
-    def __init__(self, config: SitlConfig, count: int) -> None:
+    def __init__(self, config: SitlConfig, count: int,
+                 log: Callable[[str], None] | None = None) -> None:
         if count < 1:
             raise ValueError("a fleet has at least one vehicle")
         last = config.system_id + count - 1
@@ -230,19 +309,18 @@ class Fleet:
         self.units: list[Sitl] = []
         try:
             for i in range(count):
-                self.units.append(Sitl(instance_config(config, i)))
+                unit_log = None if log is None else (lambda line, n=i + 1: log(f"vehicle {n}: {line}"))
+                self.units.append(Sitl(instance_config(config, i), unit_log))
         except Exception:
             for unit in self.units:
                 unit.links.close()
             raise
         self.stop_requested = False
-        # every vehicle's sockets in one poll set (not select: a large fleet has over 1024),
+        # every vehicle's sockets in one selector (not select(): a fleet has over 1024),
         # kept up to date after each vehicle's links were served (TCP clients come and go)
-        self._poller = select.poll()
-        self._owner: dict[int, Sitl] = {}
-        self._fds: dict[int, set[int]] = {}
-        for unit in self.units:
-            self._sync(unit)
+        self._watcher = SocketWatcher()
+        for i, unit in enumerate(self.units):
+            self._watcher.sync(i, unit.links.sockets())
 
     @property
     def time_s(self) -> float:
@@ -269,39 +347,30 @@ class Fleet:
 
     def step(self) -> None:
         """One control period of every vehicle (physics, telemetry, links), in sysid order."""
-        for unit in self.units:
+        for i, unit in enumerate(self.units):
             unit.step()
-            self._sync(unit)
-
-    def _sync(self, unit: Sitl) -> None:
-        """Bring the poll set up to date with ``unit``'s sockets."""
-        now = {sock.fileno() for link in unit.links for sock in link.sockets()}
-        now.discard(-1)
-        before = self._fds.get(id(unit), set())
-        if now == before:
-            return
-        for fd in before - now:
-            self._poller.unregister(fd)
-            self._owner.pop(fd, None)
-        for fd in now - before:
-            self._poller.register(fd, select.POLLIN)
-            self._owner[fd] = unit
-        self._fds[id(unit)] = now
+            self._watcher.sync(i, unit.links.sockets())
 
     def _wait(self, timeout_s: float) -> None:
         """Block until a socket of any vehicle has input (or ``timeout_s``); serve those
-        vehicles' links."""
-        if not self._owner:
-            time.sleep(max(timeout_s, 0.0))
+        vehicles' links within what is left of their read budgets."""
+        backlog = False
+        for i, unit in enumerate(self.units):
+            if unit.reads_left > 0 and unit.links.pending():
+                backlog = True  # messages read earlier wait: serve them, without blocking
+                unit.serve_pending()
+                self._watcher.sync(i, unit.links.sockets())
+        if backlog:
             return
-        ready = self._poller.poll(max(timeout_s, 0.0) * 1000.0)
-        served: set[int] = set()
-        for fd, _event in ready:
-            unit = self._owner.get(fd)
-            if unit is not None and id(unit) not in served:
-                served.add(id(unit))
-                unit.serve_links()
-                self._sync(unit)
+        ready = self._watcher.wait(timeout_s)
+        served = False
+        for i in sorted(ready):
+            unit = self.units[i]
+            if unit.serve_pending():
+                served = True
+            self._watcher.sync(i, unit.links.sockets())
+        if ready and not served:
+            time.sleep(max(timeout_s, 0.0))  # their budgets are spent: input waits a pass
 
     def run(self, clock: Callable[[], float] = time.monotonic) -> None:
         """Loop until stopped (or ``duration_s`` of sim time has passed), paced as
@@ -333,3 +402,4 @@ class Fleet:
         finally:
             for unit in self.units:
                 unit.links.close()
+            self._watcher.close()

@@ -21,6 +21,9 @@ order datagrams arrive in still depends on the machine's timing).  Per datagram,
 - ``reorder``: held until the next datagram of that direction has gone out (or at most
   ``reorder_hold_s``), so the two swap places.
 
+The proxy never retries on anyone's behalf: a duplicate is only ever made of a datagram
+that was not dropped, so no copy stands in for a lost one.
+
 Example
 -------
 >>> proxy = LossyProxy(Impairment(drop=0.2), Impairment(drop=0.2), seed=7)
@@ -38,6 +41,7 @@ import select
 import socket
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 __all__ = ["DirectionStats", "Impairment", "LossyProxy"]
@@ -114,6 +118,12 @@ class LossyProxy:
         Seeds the two directions' random generators.
     host : str
         Loopback address to bind both sockets on.
+    vehicle_port : int
+        Port the vehicle sends to (0: any free port; a fleet's vehicle i sends to
+        ``base + 10 i``).
+    tap : callable, optional
+        ``tap(direction, data, delivered)`` for every datagram: once as it arrives
+        (``delivered`` False) and once per copy sent on (True). Runs in the proxy's thread.
 
     Attributes
     ----------
@@ -126,12 +136,18 @@ class LossyProxy:
     """
 
     def __init__(self, to_gcs: Impairment | None = None, to_vehicle: Impairment | None = None,
-                 seed: int = 0, host: str = "127.0.0.1") -> None:
+                 seed: int = 0, host: str = "127.0.0.1", vehicle_port: int = 0,
+                 tap: Callable[[str, bytes, bool], None] | None = None) -> None:
         self.impairment = {TO_GCS: to_gcs or Impairment(), TO_VEHICLE: to_vehicle or Impairment()}
         self._rng = {TO_GCS: random.Random(seed * 2 + 1), TO_VEHICLE: random.Random(seed * 2 + 2)}
         self.stats = {TO_GCS: DirectionStats(), TO_VEHICLE: DirectionStats()}
-        self._vehicle_sock = self._bind(host)
-        self._gcs_sock = self._bind(host)
+        self._tap = tap
+        self._vehicle_sock = self._bind(host, vehicle_port)
+        try:
+            self._gcs_sock = self._bind(host)
+        except OSError:
+            self._vehicle_sock.close()
+            raise
         self.vehicle_addr: tuple[str, int] | None = None
         self.gcs_addrs: list[tuple[str, int]] = []
         self._pending: list[_Pending] = []
@@ -142,10 +158,14 @@ class LossyProxy:
         self._thread: threading.Thread | None = None
 
     @staticmethod
-    def _bind(host: str) -> socket.socket:
+    def _bind(host: str, port: int = 0) -> socket.socket:
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 21)
-        sock.bind((host, 0))
+        try:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 21)
+            sock.bind((host, port))
+        except OSError:
+            sock.close()
+            raise
         sock.setblocking(False)
         return sock
 
@@ -239,6 +259,8 @@ class LossyProxy:
             imp, rng = self.impairment[direction], self._rng[direction]
         st = self.stats[direction]
         st.received += 1
+        if self._tap is not None:
+            self._tap(direction, data, False)
         if rng.random() < imp.drop:
             st.dropped += 1
             return
@@ -291,3 +313,5 @@ class LossyProxy:
         except OSError:
             return
         self.stats[p.direction].sent += 1
+        if self._tap is not None:
+            self._tap(p.direction, p.data, True)

@@ -254,6 +254,18 @@ def test_download_error_ack_fails_and_silence_times_out():
     assert quiet.failure.kind == "timeout" and "MISSION_REQUEST_LIST" in quiet.failure.reason
 
 
+def test_download_ignores_a_late_cancel_of_an_earlier_upload():
+    """The vehicle repeats an upload's OPERATION_CANCELLED over a lossy link; a copy in
+    flight when the download starts is no refusal of it."""
+    down = mt.Download()
+    down.start(0.0)
+    assert down.handle(ack(M.MAV_MISSION_OPERATION_CANCELLED), 0.05) == []
+    down.handle(count(1), 0.1)
+    assert down.handle(ack(M.MAV_MISSION_OPERATION_CANCELLED), 0.15) == []
+    assert down.handle(item_msg(0, ITEMS[0]), 0.2) == [mt.SendAck(0, 0)]
+    assert down.ok
+
+
 def test_download_reads_legacy_mission_item_too():
     down = mt.Download()
     down.start(0.0)

@@ -47,7 +47,8 @@ class FakeLink:
     """A link as :class:`amsim.mavlink.links.LinkSet` sees one, fed with datagrams.
 
     ``poll`` parses every queued datagram with one :class:`Codec` exactly as
-    ``_UdpBase.poll`` does (``datagram=True``); ``send`` keeps what the vehicle sent.
+    ``_UdpBase.poll`` does (``datagram=True``) and returns at most ``budget`` messages;
+    ``send`` keeps what the vehicle sent.
     """
 
     url = LinkUrl("udpin", "127.0.0.1", 0)
@@ -56,13 +57,17 @@ class FakeLink:
         self.codec = Codec()
         self.inbox: list[bytes] = []
         self.outbox: list[bytes] = []
+        self._backlog: list = []
 
-    def poll(self):
-        out = []
+    def poll(self, budget: int = 256):
         for data in self.inbox:
-            out.extend(("fake@gcs", m) for m in self.codec.parse(data, datagram=True))
+            self._backlog.extend(("fake@gcs", m) for m in self.codec.parse(data, datagram=True))
         self.inbox.clear()
+        out, self._backlog = self._backlog[:budget], self._backlog[budget:]
         return out
+
+    def pending(self) -> int:
+        return len(self._backlog)
 
     def send(self, data: bytes) -> None:
         self.outbox.append(data)

@@ -491,7 +491,7 @@ def test_timed_out_upload_leaves_the_old_mission(rig):
         gcs.drain()  # late answers of that upload (a MISSION_ACK does not say which upload)
         rig.monitor.messages()
         assert gcs.upload(make_mission(6, 40), stop_after=10) is None  # then silence
-        # the vehicle re-requests 5 times (0.5 s each), then gives up
+        # the vehicle re-requests every 0.5 s, then cancels 8 s after the last new item
         deadline = time.monotonic() + 30
         cancelled = []
         seen: list = []
@@ -577,13 +577,14 @@ def test_repeated_item_after_the_end_gets_the_final_ack_again():
     _send_as(b, a, M.MAVLink_mission_count_message(1, 1, 4, 0))
     _send_as(b, a, items[0].to_mission_item_int(1, 1))
     cancelled = []
-    for _ in range(8):
+    for _ in range(14):  # 8.4 s without a new item: cancelled after 8 s
         wall[0] += 0.6
         cancelled += [m for m in b.steps(1) if m.get_type() == "MISSION_ACK"]
     assert [m.type for m in cancelled] == [M.MAV_MISSION_OPERATION_CANCELLED]
-    assert _send_as(b, a, items[1].to_mission_item_int(1, 1)) == []
-    (ack,) = _send_as(b, a, items[1].to_mission_item_int(1, 1))  # retried: it learns
-    assert ack.type == M.MAV_MISSION_OPERATION_CANCELLED
+    # the item it waited for (and the one before) fetch the cancel at once, each copy
+    for seq in (1, 0, 1):
+        (ack,) = _send_as(b, a, items[seq].to_mission_item_int(1, 1))
+        assert ack.type == M.MAV_MISSION_OPERATION_CANCELLED
     assert list(b.vehicle.mission) == items
 
 

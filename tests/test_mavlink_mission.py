@@ -130,25 +130,128 @@ def test_legacy_mission_item_upload_and_legacy_download():
     assert all(abs(d.x - i.x) <= 40 for d, i in zip(down, items, strict=True))
 
 
-def test_re_request_after_timeout_then_cancel():
-    server = MissionServer(retry_interval_s=0.5, max_retries=3)
+def test_re_requests_every_interval_until_timeout_without_progress_then_cancels():
+    """Re-requests at the 0.5 s interval go on while items come; only 8 s without a new
+    item cancel the upload (ArduPilot's upload_timeout_ms), whatever the number of
+    re-requests."""
+    server = MissionServer(retry_interval_s=0.5, timeout_s=8.0)
     gcs = Gcs(server)
     (req,) = gcs.count(2, now_s=10.0)
     assert req.seq == 0
     assert server.tick(10.3) == []
     (again,) = server.tick(10.5)
     assert again.get_type() == "MISSION_REQUEST_INT" and again.seq == 0
-    (req1,) = gcs.item(sample_items(MISSION)[0], now_s=10.6)
+    (req1,) = gcs.item(sample_items(MISSION)[0], now_s=17.9)  # progress just in time
     assert req1.seq == 1
-    assert server.tick(11.0) == []
-    assert [m.seq for m in server.tick(11.1)] == [1]
-    assert [m.seq for m in server.tick(11.6)] == [1]
-    assert [m.seq for m in server.tick(12.1)] == [1]
-    (cancel,) = server.tick(12.6)
+    assert server.tick(18.0) == []
+    re_requests = []
+    for i in range(1, 15):  # up to 8 s after the last new item
+        re_requests += server.tick(18.4 + 0.5 * i)
+    assert len(re_requests) == 14 and {(m.get_type(), m.seq) for m in re_requests} == {
+        ("MISSION_REQUEST_INT", 1)}
+    assert server.state() is TransferState.RECEIVING
+    (cancel,) = server.tick(25.9)
     assert cancel.get_type() == "MISSION_ACK"
     assert cancel.type == M.MAV_MISSION_OPERATION_CANCELLED
+    assert (cancel.target_system, cancel.target_component) == (255, 190)
     assert server.state() is TransferState.IDLE
     assert server.items() == ()
+
+
+def test_cancel_is_repeated_until_the_gcs_moves_on():
+    """A ground station that never re-sends must still learn of the cancel: the vehicle
+    sends it ack_repeats more times, one per re-request interval, then stops."""
+    server = MissionServer(timeout_s=8.0, ack_repeats=5)
+    gcs = Gcs(server)
+    gcs.count(4, now_s=0.0)
+    out = []
+    for i in range(1, 60):
+        out += [m for m in server.tick(i * 0.5) if m.get_type() == "MISSION_ACK"]
+    assert [m.type for m in out] == [M.MAV_MISSION_OPERATION_CANCELLED] * 6
+    # one that moves on (here: a download) stops the repeats at once
+    gcs.count(4, now_s=100.0)
+    for i in range(1, 17):
+        server.tick(100.0 + i * 0.5)
+    assert server.state() is TransferState.IDLE
+    gcs.send(M.MAVLink_mission_request_list_message(1, 1, MISSION), now_s=108.1)
+    assert [m for m in server.tick(108.6) + server.tick(109.1)
+            if m.get_type() == "MISSION_ACK"] == []
+    # and a late copy of an item of that upload, arriving after, is not answered either
+    assert gcs.item(sample_items(MISSION)[0], now_s=109.2) == []
+
+
+def test_items_of_a_cancelled_upload_get_the_cancel_at_once():
+    """The GCS that missed the cancel re-sends the item it sent last (the one before the
+    item waited for, or that one): each copy fetches OPERATION_CANCELLED; an earlier item
+    only from its second copy (one late duplicate is not answered)."""
+    server = MissionServer(timeout_s=8.0, ack_repeats=0)
+    gcs = Gcs(server)
+    items = sample_items(MISSION)
+    gcs.count(6)
+    for it in items[:3]:
+        gcs.item(it)
+    (cancel,) = server.tick(9.0)
+    assert cancel.type == M.MAV_MISSION_OPERATION_CANCELLED
+    for seq in (2, 3, 3, 2):
+        (ack,) = gcs.item(items[seq], now_s=9.1)
+        assert ack.type == M.MAV_MISSION_OPERATION_CANCELLED
+    assert gcs.item(items[0], now_s=9.2) == []
+    (ack,) = gcs.item(items[0], now_s=9.3)
+    assert ack.type == M.MAV_MISSION_OPERATION_CANCELLED
+    assert gcs.item(items[4], now_s=9.4) == []  # never requested: not that upload
+    assert Gcs(server, 254).item(items[2], now_s=9.5) == []  # another GCS
+
+
+def test_final_ack_repeated_only_after_a_lossy_upload():
+    """On a clean link the final ACK goes once, as ArduPilot sends it; after an upload that
+    needed a re-request (or got an item out of order) it is repeated until the GCS moves
+    on, so a GCS that never re-sends its last item learns the result."""
+    items = sample_items(RALLY)
+    clean = MissionServer(ack_repeats=5)
+    Gcs(clean).upload(items, RALLY)
+    assert [m for i in range(1, 20) for m in clean.tick(i * 0.5)] == []
+
+    lossy = MissionServer(ack_repeats=5)
+    gcs = Gcs(lossy)
+    gcs.count(3, RALLY, now_s=0.0)
+    (again,) = lossy.tick(0.6)  # the first request went missing
+    assert again.seq == 0
+    for it in items[:2]:
+        gcs.item(it, now_s=0.7)
+    (ack,) = gcs.item(items[2], now_s=0.8)
+    assert ack.type == M.MAV_MISSION_ACCEPTED
+    repeats = [m for i in range(2, 20) for m in lossy.tick(i * 0.5)]
+    assert [(m.get_type(), m.type, m.mission_type) for m in repeats] == [
+        ("MISSION_ACK", M.MAV_MISSION_ACCEPTED, RALLY)] * 5
+    # a GCS that got it and goes on (its next message) stops the repeats
+    gcs.count(3, RALLY, now_s=20.0)
+    (again,) = lossy.tick(20.6)
+    for it in items:
+        gcs.item(it, now_s=20.7)
+    gcs.send(M.MAVLink_mission_request_list_message(1, 1, MISSION), now_s=20.8)
+    assert [m for i in range(42, 60) for m in lossy.tick(i * 0.5)] == []
+    # another GCS's messages do not
+    gcs.count(3, RALLY, now_s=40.0)
+    lossy.tick(40.6)
+    for it in items:
+        gcs.item(it, now_s=40.7)
+    Gcs(lossy, 254).send(M.MAVLink_mission_request_list_message(1, 1, RALLY), now_s=40.8)
+    assert len([m for i in range(82, 100) for m in lossy.tick(i * 0.5)]) == 5
+
+
+def test_accepted_ack_from_the_gcs_does_not_end_an_upload():
+    """MISSION_ACK ACCEPTED from a ground station ends its download; a late copy arriving
+    during its next upload must not cancel that upload (only an error ACK does)."""
+    server = MissionServer()
+    gcs = Gcs(server)
+    items = sample_items(MISSION)
+    gcs.upload(items)
+    assert gcs.download() == items  # ends with MISSION_ACK ACCEPTED
+    (req,) = gcs.count(len(items))
+    assert gcs.send(M.MAVLink_mission_ack_message(1, 1, M.MAV_MISSION_ACCEPTED, MISSION)) == []
+    assert server.state() is TransferState.RECEIVING
+    (again,) = server.tick(1.0)
+    assert again.seq == req.seq == 0
 
 
 def test_out_of_sequence_item_is_re_requested():
@@ -381,7 +484,7 @@ def _message_strategy():
 )
 def test_random_messages_never_raise_nor_store_partial_lists(steps):
     stored_lists = []
-    server = MissionServer(on_changed=lambda t, items: stored_lists.append((t, items)), max_retries=2)
+    server = MissionServer(on_changed=lambda t, items: stored_lists.append((t, items)), timeout_s=1.5)
     now_s = 0.0
     for msg, (sysid, compid), dt in steps:
         now_s += dt

@@ -5,29 +5,47 @@ URLs are spelled as pymavlink spells them:
 - ``udpout:HOST:PORT`` — send to a GCS listening there (QGC, MAVProxy, amgcs on
   14550) and read its replies on the same socket;
 - ``udpin:HOST:PORT`` — listen there and reply to every peer that sent to it;
-- ``tcpin:HOST:PORT`` — TCP server, many clients, each with its own parser.
+- ``tcpin:HOST:PORT`` — TCP server, many clients, each with its own parser
+  (:mod:`amsim.mavlink.tcp_server`).
 
-Every link has ``poll() -> list[(peer_id, msg)]`` (never blocks) and
+Every link has ``poll(budget) -> list[(peer_id, msg)]`` (never blocks, returns at most
+``budget`` messages, keeps the rest for the next call, fair across peers) and
 ``send(data)`` to all its peers.  Sockets bind to loopback unless a non-loopback
-host is given explicitly.
+host is given explicitly.  UDP sockets ask for a large receive buffer
+(:data:`UDP_RECEIVE_BUFFER_BYTES`) so that a burst waits in the kernel instead of being
+lost there; the TCP server takes at most ``max_clients`` clients and refuses the others.
 """
 
 from __future__ import annotations
 
-import errno
-import ipaddress
-import os
-import select
+import contextlib
 import socket
-import time
+from collections import deque
 from collections.abc import Iterator
-from dataclasses import dataclass
-from typing import Protocol
 
 from amsim.mavlink.dialect import Codec, MAVLinkMessage
+from amsim.mavlink.link_base import (
+    MAX_DATAGRAM,
+    READ_BUDGET,
+    SCHEMES,
+    Link,
+    LinkError,
+    LinkUrl,
+    PeerId,
+    is_loopback,
+    os_error_reason,
+    resolve,
+    take_in_turns,
+)
 from amsim.mavlink.signing import SigningState
+from amsim.mavlink.sockets import SocketWatcher
+from amsim.mavlink.tcp_server import MAX_TCP_CLIENTS, TcpServer
 
 __all__ = [
+    "MAX_TCP_CLIENTS",
+    "READ_BUDGET",
+    "SCHEMES",
+    "UDP_RECEIVE_BUFFER_BYTES",
     "Link",
     "LinkError",
     "LinkSet",
@@ -40,120 +58,9 @@ __all__ = [
     "open_link",
 ]
 
-PeerId = str
-"""Identity of one peer on one link, e.g. ``tcpin:127.0.0.1:5760@127.0.0.1:40122``."""
-
-SCHEMES = ("udpout", "udpin", "tcpin")
-_MAX_DATAGRAM = 65535
-_MAX_READS_PER_POLL = 512
+UDP_RECEIVE_BUFFER_BYTES = 4 << 20
+"""Receive buffer asked for each UDP socket (the kernel may grant less: ``rcvbuf_bytes``)."""
 _MAX_UDP_PEERS = 32
-
-
-class LinkError(Exception):
-    """A link cannot be opened; the message is one line for the user."""
-
-
-def _reason(exc: OSError) -> str:
-    if isinstance(exc, socket.gaierror):
-        return "cannot resolve host"
-    if exc.errno == errno.EADDRINUSE:
-        return "address already in use"
-    if exc.errno == errno.EADDRNOTAVAIL:
-        return "address not available on this machine"
-    if exc.errno == errno.EACCES:
-        return "permission denied"
-    if exc.errno is not None:
-        return os.strerror(exc.errno).lower()
-    return str(exc)
-
-
-def _resolve(host: str, port: int) -> tuple[str, int]:
-    infos = socket.getaddrinfo(host, port, socket.AF_INET, socket.SOCK_DGRAM)
-    return infos[0][4][0], port
-
-
-def _is_loopback(host: str) -> bool:
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
-
-
-@dataclass(frozen=True)
-class LinkUrl:
-    """A parsed link URL.
-
-    Attributes
-    ----------
-    scheme : str
-        ``udpout``, ``udpin`` or ``tcpin``.
-    host : str
-        Host name or address.
-    port : int
-        Port (0 lets the OS choose, for listening links).
-    """
-
-    scheme: str
-    host: str
-    port: int
-
-    @classmethod
-    def parse(cls, url: str) -> LinkUrl:
-        """Parse ``SCHEME:HOST:PORT``.
-
-        Raises
-        ------
-        LinkError
-            For anything else.
-        """
-        expected = "expected udpout:HOST:PORT, udpin:HOST:PORT or tcpin:HOST:PORT"
-        parts = url.strip().split(":")
-        if len(parts) != 3 or parts[0] not in SCHEMES or not parts[1]:
-            raise LinkError(f"invalid link URL {url!r}: {expected}")
-        try:
-            port = int(parts[2])
-        except ValueError:
-            raise LinkError(f"invalid link URL {url!r}: port must be a number") from None
-        if not 0 <= port <= 65535:
-            raise LinkError(f"invalid link URL {url!r}: port out of range")
-        return cls(parts[0], parts[1], port)
-
-    def __str__(self) -> str:
-        return f"{self.scheme}:{self.host}:{self.port}"
-
-
-class Link(Protocol):
-    """What the loop needs from a link."""
-
-    url: LinkUrl
-
-    def poll(self) -> list[tuple[PeerId, MAVLinkMessage]]:
-        """Read everything available without blocking."""
-        ...
-
-    def send(self, data: bytes) -> None:
-        """Send ``data`` to every peer."""
-        ...
-
-    def send_to(self, peer_id: PeerId, data: bytes) -> bool:
-        """Send ``data`` to one peer; False if it is not on this link."""
-        ...
-
-    def peers(self) -> list[PeerId]:
-        """Known peers."""
-        ...
-
-    def describe(self) -> str:
-        """One line for the start-up banner."""
-        ...
-
-    def sockets(self) -> list[socket.socket]:
-        """Sockets to watch for input (for :meth:`LinkSet.wait`)."""
-        ...
-
-    def close(self) -> None:
-        """Release the sockets."""
-        ...
 
 
 class _UdpBase:
@@ -165,12 +72,25 @@ class _UdpBase:
         self.url = url
         self._sock: socket.socket | None = None
         self._codecs: dict[tuple[str, int], Codec] = {}
+        self._backlog: deque[tuple[PeerId, MAVLinkMessage]] = deque()
         self.bytes_out = 0
         self.bytes_in = 0
         self.dropped_datagrams = 0  # the socket buffer was full: lost on our side
+        self.rcvbuf_bytes = 0  # receive buffer the kernel granted
 
     def _peer_id(self, addr: tuple[str, int]) -> PeerId:
         return f"{self.url}@{addr[0]}:{addr[1]}"
+
+    def _use(self, sock: socket.socket) -> None:
+        """Adopt the bound socket: non-blocking, with a large receive buffer."""
+        sock.setblocking(False)
+        with contextlib.suppress(OSError):  # else the kernel's default
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RECEIVE_BUFFER_BYTES)
+        self.rcvbuf_bytes = sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF)
+        self._sock = sock
+
+    def _buffer_note(self) -> str:
+        return f"receive buffer {self.rcvbuf_bytes // 1024} KiB"
 
     @property
     def address(self) -> tuple[str, int]:
@@ -180,14 +100,24 @@ class _UdpBase:
         host, port = self._sock.getsockname()[:2]
         return host, port
 
-    def poll(self) -> list[tuple[PeerId, MAVLinkMessage]]:
-        """Read all pending datagrams; one parser per source address."""
+    def pending(self) -> int:
+        """Messages read and not yet returned."""
+        return len(self._backlog)
+
+    def poll(self, budget: int = READ_BUDGET) -> list[tuple[PeerId, MAVLinkMessage]]:
+        """Up to ``budget`` messages from at most ``budget`` datagrams; one parser per
+        source address. What is not read waits in the socket's (large) buffer."""
         out: list[tuple[PeerId, MAVLinkMessage]] = []
-        if self._sock is None:
-            return out
-        for _ in range(_MAX_READS_PER_POLL):
+        reads = 0
+        while len(out) < budget:
+            if self._backlog:
+                out.append(self._backlog.popleft())
+                continue
+            if self._sock is None or reads >= budget:
+                break
+            reads += 1
             try:
-                data, addr = self._sock.recvfrom(_MAX_DATAGRAM)
+                data, addr = self._sock.recvfrom(MAX_DATAGRAM)
             except (BlockingIOError, InterruptedError):
                 break
             except ConnectionRefusedError:
@@ -196,9 +126,8 @@ class _UdpBase:
                 break
             addr = (addr[0], addr[1])
             self.bytes_in += len(data)
-            codec = self._codec_for(addr)
             peer = self._peer_id(addr)
-            out.extend((peer, m) for m in codec.parse(data, datagram=True))
+            self._backlog.extend((peer, m) for m in self._codec_for(addr).parse(data, datagram=True))
         return out
 
     def _codec_for(self, addr: tuple[str, int]) -> Codec:
@@ -260,13 +189,12 @@ class UdpOut(_UdpBase):
     def __init__(self, host: str, port: int) -> None:
         super().__init__(LinkUrl("udpout", host, port))
         try:
-            self._dest = _resolve(host, port)
+            self._dest = resolve(host, port)
             sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            sock.setblocking(False)
-            sock.bind(("127.0.0.1" if _is_loopback(self._dest[0]) else "0.0.0.0", 0))
+            sock.bind(("127.0.0.1" if is_loopback(self._dest[0]) else "0.0.0.0", 0))
         except OSError as exc:
-            raise LinkError(f"cannot send to {self.url}: {_reason(exc)}") from None
-        self._sock = sock
+            raise LinkError(f"cannot send to {self.url}: {os_error_reason(exc)}") from None
+        self._use(sock)
 
     def send(self, data: bytes) -> None:
         """Send to the destination (also the peer that replies)."""
@@ -285,7 +213,7 @@ class UdpOut(_UdpBase):
 
     def describe(self) -> str:
         """Start-up line."""
-        return f"{self.url} (sending telemetry to {self._dest[0]}:{self._dest[1]})"
+        return f"{self.url} (sending telemetry to {self._dest[0]}:{self._dest[1]}, {self._buffer_note()})"
 
 
 class UdpIn(_UdpBase):
@@ -306,12 +234,11 @@ class UdpIn(_UdpBase):
         super().__init__(LinkUrl("udpin", host, port))
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
-            sock.setblocking(False)
-            sock.bind(_resolve(host, port))
+            sock.bind(resolve(host, port))
         except OSError as exc:
             sock.close()
-            raise LinkError(f"cannot listen on {self.url}: {_reason(exc)}") from None
-        self._sock = sock
+            raise LinkError(f"cannot listen on {self.url}: {os_error_reason(exc)}") from None
+        self._use(sock)
 
     def send(self, data: bytes) -> None:
         """Send to every peer heard so far."""
@@ -325,157 +252,7 @@ class UdpIn(_UdpBase):
     def describe(self) -> str:
         """Start-up line."""
         host, port = self.address
-        return f"udpin:{host}:{port} (listening for UDP)"
-
-
-@dataclass
-class _TcpClient:
-    """One accepted TCP client: its socket, parser and unsent bytes."""
-
-    sock: socket.socket
-    addr: tuple[str, int]
-    codec: Codec
-    outbuf: bytearray
-
-
-class TcpServer:
-    """TCP server with many clients; closed clients are dropped.
-
-    Parameters
-    ----------
-    host, port : str, int
-        Address to listen on (port 0: any free port).
-    max_buffer_bytes : int
-        Unsent bytes kept per client; frames beyond are dropped whole (a slow
-        client loses telemetry rather than stalling the loop).
-
-    Raises
-    ------
-    LinkError
-        If the address cannot be bound (e.g. already in use).
-    """
-
-    signing: SigningState | None = None  # checks received signatures (LinkSet.use_signing)
-
-    def __init__(self, host: str, port: int, max_buffer_bytes: int = 1 << 20) -> None:
-        self.url = LinkUrl("tcpin", host, port)
-        self.max_buffer_bytes = max_buffer_bytes
-        self._clients: dict[PeerId, _TcpClient] = {}
-        self.dropped_bytes = 0
-        sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-        try:
-            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-            sock.setblocking(False)
-            sock.bind(_resolve(host, port))
-            sock.listen(8)
-        except OSError as exc:
-            sock.close()
-            raise LinkError(f"cannot listen on {self.url}: {_reason(exc)}") from None
-        self._sock: socket.socket | None = sock
-
-    @property
-    def address(self) -> tuple[str, int]:
-        """Local (host, port) of the listening socket."""
-        if self._sock is None:
-            raise LinkError(f"{self.url} is closed")
-        host, port = self._sock.getsockname()[:2]
-        return host, port
-
-    def _peer_id(self, addr: tuple[str, int]) -> PeerId:
-        return f"{self.url}@{addr[0]}:{addr[1]}"
-
-    def peers(self) -> list[PeerId]:
-        """Connected clients."""
-        return list(self._clients)
-
-    def sockets(self) -> list[socket.socket]:
-        """The listening socket and every client's."""
-        listening = [] if self._sock is None else [self._sock]
-        return listening + [c.sock for c in self._clients.values()]
-
-    def poll(self) -> list[tuple[PeerId, MAVLinkMessage]]:
-        """Accept new clients, read from all, flush pending output."""
-        self._accept()
-        out: list[tuple[PeerId, MAVLinkMessage]] = []
-        for peer, client in list(self._clients.items()):
-            for _ in range(_MAX_READS_PER_POLL):
-                try:
-                    data = client.sock.recv(_MAX_DATAGRAM)
-                except (BlockingIOError, InterruptedError):
-                    break
-                except OSError:
-                    self._drop(peer)
-                    break
-                if not data:
-                    self._drop(peer)
-                    break
-                out.extend((peer, m) for m in client.codec.parse(data))
-            if peer in self._clients:
-                self._flush(peer)
-        return out
-
-    def send(self, data: bytes) -> None:
-        """Queue ``data`` for every client and write what the sockets take."""
-        for peer in list(self._clients):
-            self.send_to(peer, data)
-
-    def send_to(self, peer_id: PeerId, data: bytes) -> bool:
-        """Queue ``data`` for one client."""
-        client = self._clients.get(peer_id)
-        if client is None:
-            return False
-        if len(client.outbuf) + len(data) > self.max_buffer_bytes:
-            self.dropped_bytes += len(data)
-        else:
-            client.outbuf += data
-        self._flush(peer_id)
-        return True
-
-    def describe(self) -> str:
-        """Start-up line."""
-        host, port = self.address
-        return f"tcpin:{host}:{port} (TCP server)"
-
-    def close(self) -> None:
-        """Close the clients and the listening socket."""
-        for peer in list(self._clients):
-            self._drop(peer)
-        if self._sock is not None:
-            self._sock.close()
-            self._sock = None
-
-    def _accept(self) -> None:
-        if self._sock is None:
-            return
-        while True:
-            try:
-                conn, addr = self._sock.accept()
-            except (BlockingIOError, InterruptedError):
-                return
-            except OSError:
-                return
-            conn.setblocking(False)
-            conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            addr = (addr[0], addr[1])
-            self._clients[self._peer_id(addr)] = _TcpClient(conn, addr, Codec(signing=self.signing),
-                                                            bytearray())
-
-    def _flush(self, peer: PeerId) -> None:
-        client = self._clients[peer]
-        while client.outbuf:
-            try:
-                sent = client.sock.send(client.outbuf)
-            except (BlockingIOError, InterruptedError):
-                return
-            except OSError:
-                self._drop(peer)
-                return
-            del client.outbuf[:sent]
-
-    def _drop(self, peer: PeerId) -> None:
-        client = self._clients.pop(peer, None)
-        if client is not None:
-            client.sock.close()
+        return f"udpin:{host}:{port} (listening for UDP, {self._buffer_note()})"
 
 
 def is_trusted_peer(peer_id: PeerId) -> bool:
@@ -485,11 +262,12 @@ def is_trusted_peer(peer_id: PeerId) -> bool:
     share a signing key; never UDP, whose source address anyone can forge.
     """
     url, _, addr = peer_id.partition("@")
-    return url.startswith("tcpin:") and _is_loopback(addr.rpartition(":")[0])
+    return url.startswith("tcpin:") and is_loopback(addr.rpartition(":")[0])
 
 
-def open_link(url: str) -> Link:
-    """Open the link named by a pymavlink-style URL.
+def open_link(url: str, max_tcp_clients: int = MAX_TCP_CLIENTS) -> Link:
+    """Open the link named by a pymavlink-style URL (a TCP server takes at most
+    ``max_tcp_clients`` clients).
 
     Raises
     ------
@@ -501,7 +279,7 @@ def open_link(url: str) -> Link:
         return UdpOut(parsed.host, parsed.port)
     if parsed.scheme == "udpin":
         return UdpIn(parsed.host, parsed.port)
-    return TcpServer(parsed.host, parsed.port)
+    return TcpServer(parsed.host, parsed.port, max_clients=max_tcp_clients)
 
 
 class LinkSet:
@@ -515,14 +293,16 @@ class LinkSet:
 
     def __init__(self, links: list[Link] | None = None) -> None:
         self._links: list[Link] = list(links or [])
+        self._watcher = SocketWatcher()
+        self._turn = 0
 
     @classmethod
-    def from_urls(cls, urls: list[str]) -> LinkSet:
+    def from_urls(cls, urls: list[str], max_tcp_clients: int = MAX_TCP_CLIENTS) -> LinkSet:
         """Open every URL; on failure close those already open and re-raise."""
         opened: list[Link] = []
         try:
             for url in urls:
-                opened.append(open_link(url))
+                opened.append(open_link(url, max_tcp_clients))
         except LinkError:
             for link in opened:
                 link.close()
@@ -544,21 +324,32 @@ class LinkSet:
     def __len__(self) -> int:
         return len(self._links)
 
-    def poll_all(self) -> list[tuple[PeerId, MAVLinkMessage]]:
-        """Messages from every link, link by link."""
-        out: list[tuple[PeerId, MAVLinkMessage]] = []
-        for link in self._links:
-            out.extend(link.poll())
+    def poll_all(self, budget: int = READ_BUDGET) -> list[tuple[PeerId, MAVLinkMessage]]:
+        """Up to ``budget`` messages from all links, in turns as :meth:`TcpServer.poll`
+        shares among its clients: a flood on one link leaves the others their share."""
+        out = take_in_turns(self._links, budget, self._turn, lambda link, n: link.poll(n))
+        self._turn += 1
         return out
 
+    def pending(self) -> int:
+        """Messages read from the sockets that a poll has not returned yet."""
+        return sum(link.pending() for link in self._links)
+
+    def sockets(self) -> list[socket.socket]:
+        """Every socket of every link."""
+        return [s for link in self._links for s in link.sockets()]
+
     def wait(self, timeout_s: float) -> bool:
-        """Block until any link has input or ``timeout_s`` passes; True if input came."""
-        socks = [s for link in self._links for s in link.sockets()]
-        if not socks:
-            time.sleep(max(timeout_s, 0.0))
-            return False
-        ready, _, _ = select.select(socks, [], [], max(timeout_s, 0.0))
-        return bool(ready)
+        """Block until any link has input or ``timeout_s`` passes; True if input came
+        (at once when messages already read wait for a poll)."""
+        if self.pending():
+            return True
+        self._watcher.sync(None, self.sockets())
+        return bool(self._watcher.wait(timeout_s))
+
+    def refused_clients(self) -> int:
+        """TCP clients refused so far because a server was full."""
+        return sum(getattr(link, "refused_clients", 0) for link in self._links)
 
     def broadcast(self, data: bytes) -> None:
         """Send ``data`` to every peer of every link."""
@@ -583,6 +374,7 @@ class LinkSet:
         """Close every link."""
         for link in self._links:
             link.close()
+        self._watcher.close()
 
     def __enter__(self) -> LinkSet:
         return self

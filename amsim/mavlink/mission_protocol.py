@@ -9,6 +9,12 @@ with its own stored list.
 No I/O and no clock: :meth:`MissionServer.handle` and :meth:`MissionServer.tick`
 take ``now_s`` (wall time for re-request timers) and return the messages to send.
 A stored list is replaced only when an upload is complete and valid.
+
+Over a lossy link the vehicle does not rely on the ground station re-sending: it
+re-requests the item it waits for every ``retry_interval_s`` (0.5 s) until
+``timeout_s`` (8 s, ArduPilot's ``upload_timeout_ms``) pass without a new item, and
+after an upload that saw loss it repeats its final MISSION_ACK (the result or the
+cancellation) a few times, until the ground station moves on.
 """
 
 from __future__ import annotations
@@ -73,8 +79,9 @@ class _Upload:
     count: int
     items: tuple[MissionItem, ...]
     last_request_s: float
-    retries: int
+    progress_s: float  # when the upload started or last got a new item
     legacy: bool
+    lossy: bool = False  # re-requested, or an item out of order came: the link loses
 
     @property
     def next_seq(self) -> int:
@@ -85,14 +92,23 @@ class _Upload:
 class _LastAck:
     """What the last finished upload answered, to repeat it if the ACK was lost.
 
-    ``last_seq`` is the upload's last item: the same sender repeating it gets this answer
-    again (a cancelled upload: OPERATION_CANCELLED); repeating an earlier item gets it from
-    the second copy on (``stray_seq``), so that one late duplicate is not answered.
+    Items ``retry_from``..``last_seq`` are the ones a ground station that missed the ACK
+    re-sends (the last item of a complete upload; for a cancelled one, the item the
+    vehicle was waiting for and the one before): the same sender sending one of them gets
+    this answer again at once. An earlier item gets it from its second copy on
+    (``stray_seq``), so that one late duplicate is not answered.
+
+    ``repeats_left`` more copies are sent unasked, one per re-request interval after
+    ``sent_s``, to ``target``. Any other mission message from the sender ends all that.
     """
 
     sender: Hashable
+    target: tuple[int, int]
     last_seq: int
     result: int
+    retry_from: int
+    sent_s: float = 0.0
+    repeats_left: int = 0
     stray_seq: int | None = None
 
 
@@ -138,9 +154,15 @@ class MissionServer:
     max_items : int
         Largest accepted MISSION_COUNT (more answers MAV_MISSION_NO_SPACE).
     retry_interval_s : float
-        Time without the requested item before it is requested again.
-    max_retries : int
-        Re-requests of one item before the upload is cancelled.
+        Time without the requested item before it is requested again (0.5 s, MAVSDK's
+        mission timeout; ArduPilot re-requests after 1 s).
+    timeout_s : float
+        Time without a new item before the upload is cancelled (OPERATION_CANCELLED);
+        8 s, as ArduPilot's ``upload_timeout_ms``. Re-requests go on until then.
+    ack_repeats : int
+        Copies of the final MISSION_ACK sent unasked after an upload that saw loss, one
+        per ``retry_interval_s``, until the ground station sends another mission message:
+        a ground station that never re-sends still learns the result (or the cancel).
 
     Attributes
     ----------
@@ -157,7 +179,8 @@ class MissionServer:
         component_id: int = 1,
         max_items: int = 10000,
         retry_interval_s: float = 0.5,
-        max_retries: int = 5,
+        timeout_s: float = 8.0,
+        ack_repeats: int = 5,
     ) -> None:
         self._validate = validate
         self._on_changed = on_changed
@@ -165,7 +188,8 @@ class MissionServer:
         self.component_id = component_id
         self.max_items = max_items
         self.retry_interval_s = retry_interval_s
-        self.max_retries = max_retries
+        self.timeout_s = timeout_s
+        self.ack_repeats = ack_repeats
         self._lists: dict[int, tuple[MissionItem, ...]] = {t: () for t in MISSION_TYPES}
         self._uploads: dict[int, _Upload] = {}
         self._last_acks: dict[int, _LastAck] = {}
@@ -224,10 +248,12 @@ class MissionServer:
             sender = (msg.get_srcSystem(), msg.get_srcComponent())
         mission_type = int(getattr(msg, "mission_type", 0))
         reply_to = (msg.get_srcSystem(), msg.get_srcComponent())
+        self._forget_finished(sender, None if kind not in ("MISSION_ITEM_INT", "MISSION_ITEM")
+                              else mission_type)
         if kind == "MISSION_CLEAR_ALL":
             return self._on_clear_all(mission_type, sender, reply_to)
         if kind == "MISSION_ACK":
-            return self._on_gcs_ack(mission_type, sender)
+            return self._on_gcs_ack(msg, mission_type, sender)
         if mission_type not in MISSION_TYPES:
             return [self._ack(reply_to, mavlink.MAV_MISSION_UNSUPPORTED, mission_type)]
         if kind == "MISSION_COUNT":
@@ -242,7 +268,8 @@ class MissionServer:
         return []
 
     def tick(self, now_s: float) -> list[MAVLinkMessage]:
-        """Re-request overdue items; cancel uploads that ran out of retries.
+        """Re-request overdue items, cancel uploads without progress for ``timeout_s``,
+        repeat final ACKs after lossy uploads.
 
         Parameters
         ----------
@@ -252,21 +279,27 @@ class MissionServer:
         Returns
         -------
         list of MAVLinkMessage
-            Re-requests and cancellation ACKs.
+            Re-requests, cancellation ACKs and repeated final ACKs.
         """
         out: list[MAVLinkMessage] = []
         for mission_type, up in list(self._uploads.items()):
-            if now_s - up.last_request_s < self.retry_interval_s:
-                continue
-            target = (up.target_system, up.target_component)
-            if up.retries >= self.max_retries:
+            if now_s - up.progress_s >= self.timeout_s:
                 del self._uploads[mission_type]
                 cancelled = mavlink.MAV_MISSION_OPERATION_CANCELLED
-                self._last_acks[mission_type] = _LastAck(up.sender, up.count - 1, cancelled)
+                target = (up.target_system, up.target_component)
+                last_seq = min(up.next_seq, up.count - 1)
+                self._last_acks[mission_type] = _LastAck(
+                    up.sender, target, last_seq, cancelled, retry_from=max(up.next_seq - 1, 0),
+                    sent_s=now_s, repeats_left=self.ack_repeats)
                 out.append(self._ack(target, cancelled, mission_type))
-                continue
-            self._uploads[mission_type] = replace(up, last_request_s=now_s, retries=up.retries + 1)
-            out.append(self._request(self._uploads[mission_type]))
+            elif now_s - up.last_request_s >= self.retry_interval_s:
+                self._uploads[mission_type] = replace(up, last_request_s=now_s, lossy=True)
+                out.append(self._request(self._uploads[mission_type]))
+        for mission_type, last in list(self._last_acks.items()):
+            if last.repeats_left > 0 and now_s - last.sent_s >= self.retry_interval_s:
+                self._last_acks[mission_type] = replace(last, sent_s=now_s,
+                                                        repeats_left=last.repeats_left - 1)
+                out.append(self._ack(last.target, last.result, mission_type))
         return out
 
     # ---------------------------------------------------------------- handlers
@@ -286,7 +319,7 @@ class MissionServer:
         if count > self.max_items:
             return [self._ack(reply_to, mavlink.MAV_MISSION_NO_SPACE, mission_type)]
         if count == 0:
-            return [self._finish(mission_type, (), sender, reply_to, last_seq=-1)]
+            return [self._finish(mission_type, (), sender, reply_to, last_seq=-1, now_s=now_s)]
         up = _Upload(
             sender=sender,
             target_system=reply_to[0],
@@ -295,7 +328,7 @@ class MissionServer:
             count=count,
             items=(),
             last_request_s=now_s,
-            retries=0,
+            progress_s=now_s,
             legacy=False,
         )
         self._uploads[mission_type] = up
@@ -319,7 +352,7 @@ class MissionServer:
             last = self._last_acks.get(mission_type)
             if last is None or last.sender != sender or not 0 <= seq <= last.last_seq:
                 return []
-            if seq == last.last_seq or seq == last.stray_seq:
+            if seq >= last.retry_from or seq == last.stray_seq:
                 return [self._ack(reply_to, last.result, mission_type)]
             self._last_acks[mission_type] = replace(last, stray_seq=seq)
             return []
@@ -327,16 +360,18 @@ class MissionServer:
             return []
         legacy = msg.get_type() == "MISSION_ITEM"
         if seq != up.next_seq:
-            up = replace(up, last_request_s=now_s, legacy=legacy)
+            up = replace(up, last_request_s=now_s, legacy=legacy, lossy=True)
             self._uploads[mission_type] = up
             return [self._request(up)]
         item = replace(MissionItem.from_message(msg), seq=seq, mission_type=mission_type)
-        up = replace(up, items=(*up.items, item), last_request_s=now_s, retries=0, legacy=legacy)
+        up = replace(up, items=(*up.items, item), last_request_s=now_s, progress_s=now_s,
+                     legacy=legacy)
         if up.next_seq < up.count:
             self._uploads[mission_type] = up
             return [self._request(up)]
         del self._uploads[mission_type]
-        return [self._finish(mission_type, up.items, sender, reply_to, last_seq=seq)]
+        return [self._finish(mission_type, up.items, sender, reply_to, last_seq=seq,
+                             now_s=now_s, repeats=self.ack_repeats if up.lossy else 0)]
 
     def _finish(
         self,
@@ -345,13 +380,17 @@ class MissionServer:
         sender: Hashable,
         reply_to: tuple[int, int],
         last_seq: int,
+        now_s: float,
+        repeats: int = 0,
     ) -> MAVLinkMessage:
         result, bad_index, reason = self._validate(items, mission_type)
         if result == mavlink.MAV_MISSION_ACCEPTED:
             self._store(mission_type, items)
         else:
             self.last_rejection = (mission_type, result, bad_index, reason)
-        self._last_acks[mission_type] = _LastAck(sender, last_seq, result)
+        self._last_acks[mission_type] = _LastAck(sender, reply_to, last_seq, result,
+                                                 retry_from=last_seq, sent_s=now_s,
+                                                 repeats_left=repeats)
         return self._ack(reply_to, result, mission_type)
 
     def _on_request(
@@ -366,11 +405,22 @@ class MissionServer:
             return [item.to_mission_item(*reply_to)]
         return [item.to_mission_item_int(*reply_to)]
 
-    def _on_gcs_ack(self, mission_type: int, sender: Hashable) -> list[MAVLinkMessage]:
+    def _on_gcs_ack(self, msg: MAVLinkMessage, mission_type: int,
+                    sender: Hashable) -> list[MAVLinkMessage]:
+        """A ground station's MISSION_ACK: with an error it cancels its upload; ACCEPTED ends
+        a download, which holds no state here (a late copy must not end an upload)."""
         up = self._uploads.get(mission_type)
-        if up is not None and up.sender == sender:
+        if up is not None and up.sender == sender and msg.type != mavlink.MAV_MISSION_ACCEPTED:
             del self._uploads[mission_type]  # the GCS cancelled its upload
         return []
+
+    def _forget_finished(self, sender: Hashable, item_type: int | None) -> None:
+        """``sender`` sent a mission message: unless it is an item of a finished upload of
+        ``item_type``, it has moved on (it got the final ACK, or gave up), so its finished
+        uploads get no more copies of their ACK, asked (a late duplicate item) or not."""
+        for mission_type, last in list(self._last_acks.items()):
+            if last.sender == sender and mission_type != item_type:
+                del self._last_acks[mission_type]
 
     def _on_clear_all(
         self, mission_type: int, sender: Hashable, reply_to: tuple[int, int]
