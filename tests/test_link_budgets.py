@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import socket
 import time
+from pathlib import Path
 
 import pytest
 
@@ -145,9 +146,9 @@ def test_udp_socket_asks_for_a_large_buffer_and_reads_a_burst_within_the_budget(
     try:
         assert link.rcvbuf_bytes > 0
         assert f"receive buffer {link.rcvbuf_bytes // 1024} KiB" in link.describe()
-        with open("/proc/sys/net/core/rmem_max") as f:  # what this kernel allows at most
-            rmem_max = int(f.read())
-        assert link.rcvbuf_bytes >= min(UDP_RECEIVE_BUFFER_BYTES, rmem_max)
+        rmem_max = Path("/proc/sys/net/core/rmem_max")  # what Linux allows at most
+        if rmem_max.exists():
+            assert link.rcvbuf_bytes >= min(UDP_RECEIVE_BUFFER_BYTES, int(rmem_max.read_text()))
         for i in range(300):
             sender.sendto(beat(40 + i % 3, 1), link.address)
         polls = drain(link, 100, 300)
