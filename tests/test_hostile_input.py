@@ -46,9 +46,8 @@ NASTY = (math.nan, math.inf, -math.inf, 0.0, -0.0, 1.0, -1.0, 0.5, 2.0, 200.0, -
 class FakeLink:
     """A link as :class:`amsim.mavlink.links.LinkSet` sees one, fed with datagrams.
 
-    ``poll`` parses every queued datagram with one :class:`Codec` exactly as
-    ``_UdpBase.poll`` does (``datagram=True``) and returns at most ``budget`` messages;
-    ``send`` keeps what the vehicle sent.
+    ``poll`` parses up to ``budget`` queued datagrams with one :class:`Codec` exactly as
+    ``_UdpBase.poll`` does (``datagram=True``); ``send`` keeps what the vehicle sent.
     """
 
     url = LinkUrl("udpin", "127.0.0.1", 0)
@@ -57,17 +56,13 @@ class FakeLink:
         self.codec = Codec()
         self.inbox: list[bytes] = []
         self.outbox: list[bytes] = []
-        self._backlog: list = []
 
     def poll(self, budget: int = 256):
-        for data in self.inbox:
-            self._backlog.extend(("fake@gcs", m) for m in self.codec.parse(data, datagram=True))
-        self.inbox.clear()
-        out, self._backlog = self._backlog[:budget], self._backlog[budget:]
-        return out
+        batch, self.inbox = self.inbox[:budget], self.inbox[budget:]
+        return [("fake@gcs", m) for data in batch for m in self.codec.parse(data, datagram=True)]
 
     def pending(self) -> int:
-        return len(self._backlog)
+        return 0  # nothing is parsed before poll returns it
 
     def send(self, data: bytes) -> None:
         self.outbox.append(data)

@@ -224,7 +224,8 @@ def test_a_pass_reads_at_most_its_budget_and_the_rest_waits_for_the_next():
     cmd = M.MAVLink_command_long_message(1, 1, M.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
                                          M.MAVLINK_MSG_ID_VFR_HUD, 250000, 0, 0, 0, 0, 0)
     n = budget * 3 + 7
-    bench.feed(b"".join(bench.gcs.encode(cmd) for _ in range(n)))
+    for _ in range(n):
+        bench.feed(bench.gcs.encode(cmd))  # one a datagram: the fake link's budget counts datagrams
     t0 = bench.vehicle.time_s
     acks = []
     for _ in range(5):

@@ -581,8 +581,7 @@ def test_repeated_item_after_the_end_gets_the_final_ack_again():
         wall[0] += 0.6
         cancelled += [m for m in b.steps(1) if m.get_type() == "MISSION_ACK"]
     assert [m.type for m in cancelled] == [M.MAV_MISSION_OPERATION_CANCELLED]
-    # the item it waited for (and the one before) fetch the cancel at once, each copy
-    for seq in (1, 0, 1):
+    for seq in (1, 0, 1):  # the item it waited for and the one before: the cancel at once
         (ack,) = _send_as(b, a, items[seq].to_mission_item_int(1, 1))
         assert ack.type == M.MAV_MISSION_OPERATION_CANCELLED
     assert list(b.vehicle.mission) == items
