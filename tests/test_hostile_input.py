@@ -46,7 +46,7 @@ NASTY = (math.nan, math.inf, -math.inf, 0.0, -0.0, 1.0, -1.0, 0.5, 2.0, 200.0, -
 class FakeLink:
     """A link as :class:`amsim.mavlink.links.LinkSet` sees one, fed with datagrams.
 
-    ``poll`` parses every queued datagram with one :class:`Codec` exactly as
+    ``poll`` parses up to ``budget`` queued datagrams with one :class:`Codec` exactly as
     ``_UdpBase.poll`` does (``datagram=True``); ``send`` keeps what the vehicle sent.
     """
 
@@ -57,12 +57,12 @@ class FakeLink:
         self.inbox: list[bytes] = []
         self.outbox: list[bytes] = []
 
-    def poll(self):
-        out = []
-        for data in self.inbox:
-            out.extend(("fake@gcs", m) for m in self.codec.parse(data, datagram=True))
-        self.inbox.clear()
-        return out
+    def poll(self, budget: int = 256):
+        batch, self.inbox = self.inbox[:budget], self.inbox[budget:]
+        return [("fake@gcs", m) for data in batch for m in self.codec.parse(data, datagram=True)]
+
+    def pending(self) -> int:
+        return 0  # nothing is parsed before poll returns it
 
     def send(self, data: bytes) -> None:
         self.outbox.append(data)
