@@ -14,6 +14,7 @@ import time
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,7 +22,7 @@ from amsim import __version__
 from amsim.actuators import Environment, pwm_us
 from amsim.geo import Home
 from amsim.mavlink import modes
-from amsim.mavlink.commands import Command, CommandDedup, command_ack
+from amsim.mavlink.commands import Arrival, Command, CommandDedup, Heard, command_ack
 from amsim.mavlink.dialect import (
     MSG_ID_PROTOCOL_VERSION,
     MAVLinkMessage,
@@ -39,6 +40,9 @@ from amsim.params import ParamsError, dump_toml, flatten, load_toml, with_values
 from amsim.physics.frames import quaternion_from_euler
 from amsim.sensors import G0_M_S2, Sensor
 from amsim.vehicle import Outcome, Result, Severity, Vehicle
+
+if TYPE_CHECKING:
+    from amsim.mavlink.links import PeerId
 
 M = mavlink
 _RESULT = {Result.ACCEPTED: M.MAV_RESULT_ACCEPTED, Result.DENIED: M.MAV_RESULT_DENIED,
@@ -145,13 +149,25 @@ class MavlinkVehicle:
         self.signing: SigningState | None = None  # set by the Sitl; while on, see _unsigned_refused
 
     # ------------------------------------------------------------------ inbound
-    def handle(self, msg: MAVLinkMessage) -> list[MAVLinkMessage]:
-        """Answer one message from a ground station."""
+    def handle(self, msg: MAVLinkMessage, peer: PeerId) -> list[MAVLinkMessage]:
+        """Answer one message from a ground station.
+
+        Parameters
+        ----------
+        msg : MAVLinkMessage
+            The decoded message.
+        peer : PeerId
+            The link peer it came from (one TCP connection or UDP address): with the
+            message's source ids, who sent it, so that a repeat is told from a new command
+            (:class:`amsim.mavlink.commands.CommandDedup`).
+        """
         kind = msg.get_type()
         if self.signing is not None and self.signing.key is not None and not msg.get_signed() \
                 and self._unsigned_refused(kind, msg):
             return []
         now = self._wall()
+        heard = self.dedup.hear((peer, msg.get_srcSystem(), msg.get_srcComponent()),
+                                msg.get_seq(), bytes(msg.get_msgbuf()), now)
         if kind == "HEARTBEAT":
             if msg.type == M.MAV_TYPE_GCS:
                 self.gcs_last_heartbeat_s = self.vehicle.time_s
@@ -171,8 +187,8 @@ class MavlinkVehicle:
                 self.vehicle.say(reply.error, Severity.WARNING)
             return list(reply.messages)
         if kind in ("COMMAND_LONG", "COMMAND_INT"):
-            # the MAVLink sequence number tells a repeated datagram from a fresh send
-            return self._on_command(replace(Command.from_message(msg), link_seq=msg.get_seq()))
+            return self._on_command(replace(Command.from_message(msg), link_seq=msg.get_seq()),
+                                    heard)
         if kind == "SET_POSITION_TARGET_GLOBAL_INT" and self._for_me(msg):
             return self._on_position_target_global(msg)
         if kind == "SET_POSITION_TARGET_LOCAL_NED" and self._for_me(msg):
@@ -239,19 +255,25 @@ class MavlinkVehicle:
         return []
 
     # ----------------------------------------------------------------- commands
-    def _on_command(self, cmd: Command) -> list[MAVLinkMessage]:
+    def _dedup_state(self) -> tuple[Mode, bool]:
+        """What a repeated COMMAND_INT must find unchanged to be answered, not re-run."""
+        return self.vehicle.mode, self.vehicle.armed
+
+    def _on_command(self, cmd: Command, heard: Heard) -> list[MAVLinkMessage]:
         if not cmd.is_for(self.system_id, self.component_id):
             return []
-        # the dedup window is a protocol timer: wall clock, as the GCS's retransmissions are
+        # the dedup windows are protocol timers: wall clock, as the GCS's retransmissions are
         now = self._wall()
-        previous = self.dedup.lookup(cmd, now)
+        previous = self.dedup.lookup(cmd, heard, now, self._dedup_state())
         if previous is not None:
             return [command_ack(cmd, previous[0], previous[1])]
+        if heard.arrival is Arrival.REPEAT:
+            return []  # a repeat of a frame that got no answer (it could not be handled)
         self.commands_handled += 1
         extra: list[MAVLinkMessage] = []
         outcome = self._execute(cmd, extra)
         result = _RESULT[outcome.result]
-        self.dedup.remember(cmd, result, now)
+        self.dedup.remember(cmd, heard, result, now, state=self._dedup_state())
         return [command_ack(cmd, result), *extra]
 
     def _execute(self, cmd: Command, extra: list[MAVLinkMessage]) -> Outcome:

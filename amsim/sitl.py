@@ -105,7 +105,7 @@ class Sitl:
                 self._setup_signing(peer, msg)
                 continue
             try:
-                replies = self.mav.handle(msg)
+                replies = self.mav.handle(msg, peer)
                 self._send(replies)  # inside: a reply with a value no field holds raises here
             except (ValueError, TypeError, ArithmeticError, struct.error) as exc:
                 # a well-formed frame with values no handler expected: drop it, keep flying

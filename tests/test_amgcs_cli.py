@@ -137,6 +137,15 @@ def test_refused_mode_carries_the_vehicle_reason(ground):
     assert "DRIVE" in ok(amgcs("mode", "DRIVE", sitl=ground))
 
 
+def test_mode_changes_from_separate_processes_each_take_effect(fresh):
+    """``amgcs mode HOLD; amgcs mode DRIVE; amgcs mode HOLD`` in quick succession: three
+    processes on the same UDP port, the third sending the first one's frames byte for byte.
+    It printed "accepted" three times while the vehicle stayed in DRIVE."""
+    for name in ("HOLD", "DRIVE", "HOLD"):
+        assert f"mode {name}: accepted" in ok(amgcs("mode", name, sitl=fresh))
+    assert state(fresh)["mode"] == "HOLD"
+
+
 def test_arm_takeoff_goto_hold_land_rtl_disarm(fresh):
     assert "armed" in ok(amgcs("arm", sitl=fresh))
     assert state(fresh)["armed"] is True

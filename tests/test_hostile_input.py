@@ -361,23 +361,6 @@ def test_duplicated_and_reordered_command_frames_execute_once():
     assert sum("Going to" in m.text for m in b.steps(1) if m.get_type() == "STATUSTEXT") == 1
 
 
-def test_dedup_orders_by_mavlink_sequence_across_the_wrap():
-    from amsim.mavlink.commands import Command, CommandDedup
-    params = (1.0, 0, 0, 0, 0, 0, 0)
-
-    def cmd(confirmation, seq):
-        return Command(400, params, source_system=255, source_component=190,
-                       confirmation=confirmation, link_seq=seq)
-
-    dedup = CommandDedup()
-    dedup.remember(cmd(1, 250), ACCEPTED, 0.0)  # executed the retransmission
-    assert dedup.lookup(cmd(1, 250), 0.1) == (ACCEPTED, 0)  # the link repeated it
-    assert dedup.lookup(cmd(2, 251), 0.1) == (ACCEPTED, 0)  # a further retransmission
-    assert dedup.lookup(cmd(0, 249), 0.1) == (ACCEPTED, 0)  # its original, overtaken
-    assert dedup.lookup(cmd(0, 3), 0.1) is None  # sent after it (seq wrapped): fresh
-    assert dedup.lookup(cmd(1, 3), 0.1) is None  # same confirmation, new frame: fresh
-
-
 # ---------------------------------------------------------------- generators
 def _frame_v2(msg_id: int, payload: bytes, seq: int, src=GCS, crc_extra: int | None = None) -> bytes:
     """A MAVLink 2 frame with a correct CRC around any payload."""

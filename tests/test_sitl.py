@@ -94,6 +94,27 @@ def test_arm_takeoff_fly_land_drive(sitl):
     assert abs(pos.relative_alt) < 800
 
 
+@pytest.mark.parametrize("transport", ["udp", "tcp"])
+def test_each_fresh_connection_gets_its_command_run(sitl, transport):
+    """Separate ground-station processes, one after the other, each with its MAVLink sequence
+    from 0: each sends its heartbeat (seq 0) and a mode change (seq 1), byte for byte what the
+    previous one sent for the same mode. Over UDP they share one address (udpin on the port the
+    vehicle sends to). Each command runs: the HEARTBEAT shows the new mode every time. (It once
+    answered the third with the first one's cached ACCEPTED, and the vehicle stayed in DRIVE.)"""
+    url = sitl.tcp_url if transport == "tcp" else f"udpin:127.0.0.1:{sitl.udp_port}"
+    hold, drive = (4, 3), (16, 0)
+    for main, sub in (hold, drive, hold, drive, hold):
+        conn = mavutil.mavlink_connection(url, source_system=255, source_component=190)
+        try:
+            assert conn.wait_heartbeat(timeout=TIMEOUT_S) is not None
+            conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+            assert command(conn, M.MAV_CMD_DO_SET_MODE, 1, main, sub) == M.MAV_RESULT_ACCEPTED
+            wait_for(conn, "HEARTBEAT", lambda m, want=custom_mode(main, sub):
+                     m.get_srcSystem() == 1 and m.custom_mode == want)
+        finally:
+            conn.close()
+
+
 def test_unknown_command_unsupported_and_repeat_not_executed_twice(sitl):
     conn = connect(sitl.tcp_url)
     assert command(conn, 31999) == M.MAV_RESULT_UNSUPPORTED

@@ -1,19 +1,22 @@
 """COMMAND_LONG / COMMAND_INT normalisation, retransmission dedup, COMMAND_ACK.
 
 https://mavlink.io/en/services/command.html — a GCS that gets no COMMAND_ACK
-sends the command again with ``confirmation`` incremented.  The vehicle must not
-execute it twice: :class:`CommandDedup` answers such a repeat with the result
-of the first execution.
+sends the command again with ``confirmation`` incremented, and a link may deliver a
+datagram twice.  The vehicle must not execute either twice, and must never answer a new
+command with an old result: :class:`CommandDedup` tells the two apart per sender (link
+peer and source ids) and by the frames' place in the sender's MAVLink sequence.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Hashable
+from dataclasses import dataclass, field, replace
+from enum import Enum
 
 from amsim.mavlink.dialect import MAVLinkMessage, mavlink
 
-__all__ = ["Command", "CommandDedup", "command_ack"]
+__all__ = ["Arrival", "Command", "CommandDedup", "Heard", "Sender", "command_ack"]
 
 
 @dataclass(frozen=True)
@@ -169,69 +172,213 @@ class Command:
         )
 
 
+Sender = tuple[str, int, int]
+"""Who sent a frame: the link peer (one TCP connection or one UDP address, the
+:data:`amsim.mavlink.links.PeerId`) and the frame's source system and component."""
+
+
+class Arrival(Enum):
+    """How a frame stands to what its sender sent before (:meth:`CommandDedup.hear`)."""
+
+    NEW = "new"  # a frame not heard before (a new sender, or a sender that started over)
+    REPEAT = "repeat"  # the same frame again, soon after: the link delivered it twice
+    LATE = "late"  # older than the newest, in a place nothing filled yet: reordered
+
+
+@dataclass(frozen=True)
+class Heard:
+    """One frame as :meth:`CommandDedup.hear` placed it.
+
+    Attributes
+    ----------
+    sender : Sender
+        Its sender.
+    arrival : Arrival
+        New, a repeat or late.
+    seq : int
+        Its MAVLink sequence number (0..255).
+    count : int
+        Its place in the sender's stream (the sequence number unwrapped; restarts at the
+        sequence number when the sender starts over).
+    """
+
+    sender: Sender
+    arrival: Arrival
+    seq: int
+    count: int
+
+
 @dataclass(frozen=True)
 class _Answer:
+    identity: tuple[object, ...]
     result: int
     result_param2: int
     time_s: float
-    confirmation: int = 0
-    link_seq: int | None = None
+    confirmation: int
+    count: int  # the frame's place in its sender's stream
+    execution: int  # CommandDedup's execution counter when it ran
+    state: Hashable  # the vehicle's state after it ran
+
+
+@dataclass
+class _Slot:
+    count: int
+    digest: int
+    time_s: float
+    answer: tuple[int, int] | None = None
+
+
+@dataclass
+class _SenderLog:
+    """What one sender sent lately: the frames of its last 256 sequence numbers, and the
+    latest answer per MAV_CMD."""
+
+    newest: int = 0  # the place of its newest frame in its stream
+    slots: dict[int, _Slot] = field(default_factory=dict)  # seq -> the last frame heard there
+    answers: dict[int, _Answer] = field(default_factory=dict)  # MAV_CMD -> latest executed
 
 
 class CommandDedup:
-    """Remembers recent command results to answer retransmissions.
+    """Tells a command to execute from a repeat of one already answered.
+
+    A repeat is answered with the earlier result and not executed again. Only these are
+    repeats, and only from the same sender (:data:`Sender`: same link peer, same source
+    ids):
+
+    - the same frame again (same sequence number, same bytes) within ``repeat_window_s``:
+      the link delivered the datagram twice;
+    - a COMMAND_LONG equal to the sender's latest execution of that command but with a
+      higher ``confirmation``, within ``retransmit_window_s``: the GCS re-sent it after
+      missing the COMMAND_ACK (https://mavlink.io/en/services/command.html), or, with a
+      lower confirmation and an earlier place in the stream, its original, overtaken;
+    - a COMMAND_INT (it has no ``confirmation``: a GCS re-sends it unchanged) identical
+      to the last command the vehicle executed (from anyone), from this sender, while the
+      vehicle's ``state`` (its mode, say) is what that command left, within
+      ``retransmit_window_s``.
+
+    A sender that starts over is never repeating itself: a frame that takes a place in its
+    stream already filled by another frame (or by the same one, later than the repeat
+    window) means a new connection or a new process (each starts its sequence at 0), and
+    everything learnt from the sender is forgotten. A new TCP connection or UDP address is
+    a new sender anyway. What a new process on the same UDP address cannot be told from is
+    a duplicated datagram: its first frame equal, byte for byte, to the last process's at
+    the same sequence number, within ``repeat_window_s``.
 
     Parameters
     ----------
-    window_s : float
-        How long a result is reused for a repeat.
+    repeat_window_s : float
+        How long after a frame the same frame is a link duplicate (wall seconds).
+    retransmit_window_s : float
+        How long a result is reused for a GCS retransmission (covers amgcs's 7 tries 1 s
+        apart).
+    max_senders : int
+        Senders remembered (the least recently heard are forgotten first).
     """
 
-    def __init__(self, window_s: float = 3.0) -> None:
-        self.window_s = window_s
-        self._answers: dict[tuple[object, ...], _Answer] = {}
+    def __init__(self, repeat_window_s: float = 0.5, retransmit_window_s: float = 10.0,
+                 max_senders: int = 64) -> None:
+        self.repeat_window_s = repeat_window_s
+        self.retransmit_window_s = retransmit_window_s
+        self.max_senders = max_senders
+        self._senders: dict[Sender, _SenderLog] = {}
+        self._executions = 0
 
-    def lookup(self, cmd: Command, now_s: float) -> tuple[int, int] | None:
-        """Previous ``(result, result_param2)`` when ``cmd`` is a retransmission.
+    def hear(self, sender: Sender, seq: int, frame: bytes, now_s: float) -> Heard:
+        """Place one received frame (any message) in its sender's stream.
 
-        A command equal to one executed within the window is a repeat when it carries a
-        higher ``confirmation`` (a retransmission), the same MAVLink sequence number (the
-        link delivered the datagram twice), or a lower confirmation and an earlier sequence
-        number (the original, overtaken by its retransmission on a reordering link).  A
-        fresh send of the same COMMAND_LONG (confirmation not higher, later sequence number)
-        is executed again.  COMMAND_INT has no ``confirmation``: its retransmission is an
-        identical message, so an identical COMMAND_INT within the window is a repeat.
-
-        Returns
-        -------
-        tuple or None
-            The earlier answer, or None: execute the command.
+        Parameters
+        ----------
+        sender : Sender
+            Link peer, source system, source component.
+        seq : int
+            The frame's MAVLink sequence number.
+        frame : bytes
+            The frame as received (a duplicated datagram has the same bytes).
+        now_s : float
+            Wall clock.
         """
-        self._expire(now_s)
-        answer = self._answers.get(cmd.identity())
-        if answer is None:
+        log = self._senders.pop(sender, None)
+        self._senders[sender] = log = log if log is not None else _SenderLog(newest=seq - 1)
+        while len(self._senders) > self.max_senders:
+            del self._senders[next(iter(self._senders))]
+        seq &= 0xFF
+        digest = hash(frame)
+        ahead = (seq - log.newest) % 256
+        if 0 < ahead < 128:
+            count, arrival = log.newest + ahead, Arrival.NEW
+            log.newest = count
+        else:
+            count, arrival = log.newest - (log.newest - seq) % 256, Arrival.LATE
+            slot = log.slots.get(seq)
+            if slot is not None and slot.count == count:  # that place is taken
+                if slot.digest == digest and now_s - slot.time_s <= self.repeat_window_s:
+                    return Heard(sender, Arrival.REPEAT, seq, count)
+                # another frame there, or the same much later: the sender started over
+                log.answers.clear()
+                log.slots.clear()
+                count, arrival = seq, Arrival.NEW
+                log.newest = count
+        log.slots[seq] = _Slot(count, digest, now_s)
+        return Heard(sender, arrival, seq, count)
+
+    def lookup(self, cmd: Command, heard: Heard, now_s: float,
+               state: Hashable = None) -> tuple[int, int] | None:
+        """The earlier ``(result, result_param2)`` when ``cmd`` (the frame ``heard``) is a
+        repeat; None: execute it.
+
+        Parameters
+        ----------
+        cmd : Command
+            The command.
+        heard : Heard
+            What :meth:`hear` said of its frame.
+        now_s : float
+            Wall clock.
+        state : hashable
+            The vehicle's state now (compared with the state a COMMAND_INT left).
+        """
+        log = self._senders.get(heard.sender)
+        if log is None:
             return None
-        earlier = False
-        if cmd.link_seq is not None and answer.link_seq is not None:
-            if cmd.link_seq == answer.link_seq:
-                return answer.result, answer.result_param2  # the link repeated the datagram
-            earlier = (cmd.link_seq - answer.link_seq) % 256 >= 128  # sent before it
+        if heard.arrival is Arrival.REPEAT:
+            slot = log.slots.get(heard.seq)
+            return slot.answer if slot is not None else None
+        prev = log.answers.get(cmd.command)
+        if prev is None or prev.identity != cmd.identity() \
+                or now_s - prev.time_s > self.retransmit_window_s:
+            return None
         if cmd.is_int:
-            return answer.result, answer.result_param2  # no confirmation: identical is a repeat
-        if cmd.confirmation > answer.confirmation or (cmd.confirmation < answer.confirmation
-                                                      and earlier):
-            return answer.result, answer.result_param2
-        return None
+            repeat = prev.execution == self._executions and prev.state == state
+        else:
+            repeat = cmd.confirmation > prev.confirmation or (
+                cmd.confirmation < prev.confirmation and heard.count < prev.count)
+        if not repeat:
+            return None
+        if cmd.confirmation > prev.confirmation:  # the next retransmission counts from it
+            log.answers[cmd.command] = replace(prev, confirmation=cmd.confirmation)
+        answer = (prev.result, prev.result_param2)
+        self._note(log, heard, answer)
+        return answer
 
-    def remember(self, cmd: Command, result: int, now_s: float, result_param2: int = 0) -> None:
-        """Store the answer given to ``cmd``."""
-        self._answers[cmd.identity()] = _Answer(int(result), int(result_param2), now_s,
-                                                cmd.confirmation, cmd.link_seq)
+    def remember(self, cmd: Command, heard: Heard, result: int, now_s: float,
+                 result_param2: int = 0, state: Hashable = None) -> None:
+        """Store the answer given to ``cmd`` (the frame ``heard``), just executed;
+        ``state``: the vehicle's state it left."""
+        log = self._senders.get(heard.sender)
+        if log is None:
+            return
+        self._executions += 1
+        answer = (int(result), int(result_param2))
+        log.answers[cmd.command] = _Answer(cmd.identity(), answer[0], answer[1], now_s,
+                                           cmd.confirmation, heard.count, self._executions,
+                                           state)
+        self._note(log, heard, answer)
 
-    def _expire(self, now_s: float) -> None:
-        stale = [k for k, a in self._answers.items() if now_s - a.time_s > self.window_s]
-        for key in stale:
-            del self._answers[key]
+    @staticmethod
+    def _note(log: _SenderLog, heard: Heard, answer: tuple[int, int]) -> None:
+        slot = log.slots.get(heard.seq)
+        if slot is not None and slot.count == heard.count:
+            slot.answer = answer
 
 
 def command_ack(cmd: Command, result: int, result_param2: int = 0, progress: int = 0) -> MAVLinkMessage:
