@@ -30,15 +30,17 @@ from amgcs.client import (
     iter_tlog,
     message_dict,
     mode_by_name,
+    whole_texts,
 )
 from amgcs.mission_transfer import result_name as mission_result_name
-from amgcs.telemetry import LegTracker, format_legs, format_status
+from amgcs.telemetry import LegTracker, StatusTextJoiner, format_legs, format_status
 from amsim.mavlink.mission_items import MissionItem, validate_items
 from amsim.mavlink.signing import SigningKeyError, read_key
 
 __all__ = ["main"]
 
 MISSION_STATE_COMPLETE = "complete"
+MAV_CMD_DO_JUMP = 177
 FLY_TIMEOUT_S = 3600.0
 LEFT_AUTO_GRACE_S = 3.0
 SILENCE_S = 5.0
@@ -614,12 +616,19 @@ def mission_show(file: str, as_json: bool) -> None:
 
 
 class _Flight:
-    """Follows a mission from MISSION_START to its end (messages in, verdict out)."""
+    """Follows a mission from MISSION_START to its end (messages in, verdict out).
 
-    def __init__(self, client: Client, timeout_s: float, echo: Callable[[str], None]) -> None:
+    The end is what the vehicle reports of its mission, not its wording: MISSION_CURRENT
+    with ``mission_state`` COMPLETE, or MISSION_ITEM_REACHED of the last item (unless that
+    is a DO_JUMP, reached on every lap). The vehicle's STATUSTEXTs are echoed.
+    """
+
+    def __init__(self, client: Client, timeout_s: float, echo: Callable[[str], None],
+                 items: tuple[mf.PlanItem, ...] = ()) -> None:
         self.client = client
         self.timeout_s = timeout_s
         self.echo = echo
+        self.last_seq = len(items) - 1 if items and items[-1].command != MAV_CMD_DO_JUMP else None
         self.legs = LegTracker()
         self.start_s = client.state.time_s or 0.0
         self.completed = False
@@ -644,14 +653,14 @@ class _Flight:
         now_s = state.time_s or self.start_s
         if kind == "STATUSTEXT":
             text = state.texts[-1].text
-            if text.startswith("Mission complete"):
-                self.completed = True
-            elif text.lower().startswith("failsafe"):
+            self.echo(f"  {now_s - self.start_s:.1f} s: {text}")
+            if text.lower().startswith("failsafe"):
                 self.failure = f"failsafe at {now_s - self.start_s:.1f} s: {text}"
         elif kind == "MISSION_CURRENT" and state.mission_state == MISSION_STATE_COMPLETE:
             self.completed = True
         elif kind == "MISSION_ITEM_REACHED" and int(msg.seq) > self.reached:
             self.reached = int(msg.seq)
+            self.completed = self.completed or self.reached == self.last_seq
         elif kind == "HEARTBEAT":
             if state.armed is False:
                 at = now_s - self.start_s
@@ -703,7 +712,7 @@ def fly(ctx: click.Context, file: str, flight_timeout_s: float, tlog: str | None
             echo("armed")
         client.mission_start(0)
         echo("mission started")
-        flight = _Flight(client, flight_timeout_s, echo)
+        flight = _Flight(client, flight_timeout_s, echo, plan.items)
         try:
             while True:
                 if client.pump(1.0, flight.feed) is not None:
@@ -888,8 +897,10 @@ def replay(file: str, save: str | None, spawn: bool, web: bool) -> None:
     opts = _viewer_options(spawn, web, save, None, default=True)
     count = 0
     with _viewer(opts) as viewer:
+        joiner = StatusTextJoiner()  # long STATUSTEXTs shown whole, as in watch
         for msg in iter_tlog(file):
-            viewer.log_message(message_dict(msg))
+            for whole in whole_texts(msg, joiner):
+                viewer.log_message(message_dict(whole))
             count += 1
         click.echo(f"replayed {count} messages from {file}" + (f" into {save}" if save else ""))
         _linger(opts, always=True)

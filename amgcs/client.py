@@ -24,6 +24,7 @@ Errors a user can cause raise a :class:`GcsError` subclass with a one-line messa
 from __future__ import annotations
 
 import contextlib
+import copy
 import math
 import os
 import re
@@ -43,7 +44,7 @@ from pymavlink.dialects.v20 import all as mavlink  # noqa: E402
 
 from amgcs import mission_transfer as mt  # noqa: E402
 from amgcs.mission_files import MissionPlan, PlanItem, fence_from_mission_items  # noqa: E402
-from amgcs.telemetry import VehicleState, update  # noqa: E402
+from amgcs.telemetry import StatusTextJoiner, VehicleState, update  # noqa: E402
 from amsim.mavlink.modes import Mode  # noqa: E402
 from amsim.mavlink.signing import SigningState  # noqa: E402
 
@@ -66,6 +67,7 @@ __all__ = [
     "message_dict",
     "mode_by_name",
     "result_name",
+    "whole_texts",
 ]
 
 DEFAULT_URL = "udpin:127.0.0.1:14550"
@@ -186,6 +188,19 @@ def message_dict(msg: Any) -> dict[str, Any]:
     out = msg.to_dict()
     out["_sysid"] = msg.get_srcSystem()
     out["_compid"] = msg.get_srcComponent()
+    return out
+
+
+def whole_texts(msg: Any, joiner: StatusTextJoiner) -> list[Any]:
+    """``[msg]``; for a STATUSTEXT, a copy of it for each text it completes (none while
+    chunks are missing), carrying the whole text (see :class:`StatusTextJoiner`)."""
+    if msg.get_type() != "STATUSTEXT":
+        return [msg]
+    out = []
+    for severity, text in joiner.feed(msg):
+        whole = copy.copy(msg)
+        whole.severity, whole.text, whole.chunk_seq = severity, text, 0
+        out.append(whole)
     return out
 
 
@@ -352,6 +367,7 @@ class Client:
         self.listeners: list[Callable[[Any], None]] = []
         self.on_note: Callable[[str], None] = lambda _text: None
         self.texts: list[tuple[float, int, str]] = []  # (wall time, severity, text) from the vehicle
+        self._texts_in = StatusTextJoiner()  # chunks of long STATUSTEXTs -> whole texts
         self.last_vehicle_message_s: float | None = None
         self._next_heartbeat_s = 0.0
         self._noted_others: set[int] = set()
@@ -447,9 +463,20 @@ class Client:
         return (msg.get_type() == "HEARTBEAT" and msg.type != MAV_TYPE_GCS
                 and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID)
 
-    def _process(self, msg: Any) -> None:
+    def _process(self, msg: Any) -> list[Any]:
+        """Record ``msg`` and hand it on; a STATUSTEXT chunk only as part of its whole text.
+
+        Returns the messages handed on: ``msg``, or for a STATUSTEXT copies of it, one per
+        text it completes (none while chunks are missing), each carrying the whole text.
+        """
         if self.tlog is not None:
             self.tlog.write(msg)
+        out = whole_texts(msg, self._texts_in)
+        for handed in out:
+            self._dispatch(handed)
+        return out
+
+    def _dispatch(self, msg: Any) -> None:
         src = msg.get_srcSystem()
         if self._is_vehicle_heartbeat(msg):
             first = src not in self.systems
@@ -514,9 +541,9 @@ class Client:
                     break
                 if msg.get_type() in ("BAD_DATA", "UNKNOWN"):
                     continue
-                self._process(msg)
-                if until is not None and until(msg):
-                    return msg
+                for handed in self._process(msg):
+                    if until is not None and until(handed):
+                        return handed
             remaining = deadline - self.now()
             if remaining <= 0:
                 return None

@@ -14,7 +14,6 @@ import time
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -27,8 +26,8 @@ from amsim.mavlink.dialect import (
     MSG_ID_PROTOCOL_VERSION,
     MAVLinkMessage,
     ProtocolVersionMessage,
-    encode_text,
     mavlink,
+    statustext_messages,
 )
 from amsim.mavlink.mission_items import MissionItem
 from amsim.mavlink.mission_protocol import MissionServer, mission_item_reached_message
@@ -40,9 +39,6 @@ from amsim.params import ParamsError, dump_toml, flatten, load_toml, with_values
 from amsim.physics.frames import quaternion_from_euler
 from amsim.sensors import G0_M_S2, Sensor
 from amsim.vehicle import Outcome, Result, Severity, Vehicle
-
-if TYPE_CHECKING:
-    from amsim.mavlink.links import PeerId
 
 M = mavlink
 _RESULT = {Result.ACCEPTED: M.MAV_RESULT_ACCEPTED, Result.DENIED: M.MAV_RESULT_DENIED,
@@ -140,6 +136,7 @@ class MavlinkVehicle:
         self.streams = StreamScheduler(default_intervals(vehicle.params))
         self.dedup = CommandDedup()
         self._modes_seq = 0
+        self._text_id = 0  # of the last chunked STATUSTEXT
         self.gcs_last_heartbeat_s: float | None = None
         # sim seconds per wall second, set by the loop: a GCS beats on its own (wall) clock,
         # so FS_GCS_TIMEOUT is stretched by it and a fast run loses the GCS as a slow one would
@@ -149,18 +146,9 @@ class MavlinkVehicle:
         self.signing: SigningState | None = None  # set by the Sitl; while on, see _unsigned_refused
 
     # ------------------------------------------------------------------ inbound
-    def handle(self, msg: MAVLinkMessage, peer: PeerId) -> list[MAVLinkMessage]:
-        """Answer one message from a ground station.
-
-        Parameters
-        ----------
-        msg : MAVLinkMessage
-            The decoded message.
-        peer : PeerId
-            The link peer it came from (one TCP connection or UDP address): with the
-            message's source ids, who sent it, so that a repeat is told from a new command
-            (:class:`amsim.mavlink.commands.CommandDedup`).
-        """
+    def handle(self, msg: MAVLinkMessage, peer: str) -> list[MAVLinkMessage]:
+        """Answer one message from a ground station, received from link peer ``peer`` (a
+        :data:`amsim.mavlink.links.PeerId`: with the source ids, who sent it; see CommandDedup)."""
         kind = msg.get_type()
         if self.signing is not None and self.signing.key is not None and not msg.get_signed() \
                 and self._unsigned_refused(kind, msg):
@@ -255,25 +243,21 @@ class MavlinkVehicle:
         return []
 
     # ----------------------------------------------------------------- commands
-    def _dedup_state(self) -> tuple[Mode, bool]:
-        """What a repeated COMMAND_INT must find unchanged to be answered, not re-run."""
-        return self.vehicle.mode, self.vehicle.armed
-
     def _on_command(self, cmd: Command, heard: Heard) -> list[MAVLinkMessage]:
         if not cmd.is_for(self.system_id, self.component_id):
             return []
         # the dedup windows are protocol timers: wall clock, as the GCS's retransmissions are
         now = self._wall()
-        previous = self.dedup.lookup(cmd, heard, now, self._dedup_state())
+        previous = self.dedup.lookup(cmd, heard, now, (self.vehicle.mode, self.vehicle.armed))
         if previous is not None:
             return [command_ack(cmd, previous[0], previous[1])]
-        if heard.arrival is Arrival.REPEAT:
-            return []  # a repeat of a frame that got no answer (it could not be handled)
+        if heard.arrival is Arrival.REPEAT:  # of a frame that got no answer (it failed)
+            return []
         self.commands_handled += 1
         extra: list[MAVLinkMessage] = []
         outcome = self._execute(cmd, extra)
         result = _RESULT[outcome.result]
-        self.dedup.remember(cmd, heard, result, now, state=self._dedup_state())
+        self.dedup.remember(cmd, heard, result, now, state=(self.vehicle.mode, self.vehicle.armed))
         return [command_ack(cmd, result), *extra]
 
     def _execute(self, cmd: Command, extra: list[MAVLinkMessage]) -> Outcome:
@@ -397,7 +381,7 @@ class MavlinkVehicle:
             try:
                 self.vehicle.set_params(load_toml(self.params_path, self.vehicle.params))
             except ParamsError as exc:
-                self.vehicle.say(str(exc)[:50], Severity.WARNING)
+                self.vehicle.say(str(exc), Severity.WARNING)
                 return Outcome(Result.FAILED, str(exc))
             return Outcome(Result.ACCEPTED)
         return Outcome(Result.UNSUPPORTED)
@@ -421,8 +405,8 @@ class MavlinkVehicle:
             out.append(mission_item_reached_message(v.reached.popleft().seq))
         while v.events:
             ev = v.events.popleft()
-            out.append(M.MAVLink_statustext_message(_SEVERITY[ev.severity],
-                                                    encode_text(ev.text, 50)))
+            self._text_id = self._text_id % 0xFFFF + 1  # the id of a chunked text: 1..65535
+            out += statustext_messages(_SEVERITY[ev.severity], ev.text, self._text_id)
         return out
 
     def _gcs_failsafe(self) -> None:

@@ -110,7 +110,7 @@ class Sitl:
             except (ValueError, TypeError, ArithmeticError, struct.error) as exc:
                 # a well-formed frame with values no handler expected: drop it, keep flying
                 self.rejected_messages += 1
-                self.vehicle.say(f"Ignored bad {msg.get_type()}: {type(exc).__name__}"[:50],
+                self.vehicle.say(f"Ignored bad {msg.get_type()}: {type(exc).__name__}",
                                  Severity.WARNING)
 
     def _setup_signing(self, peer: PeerId, msg: MAVLinkMessage) -> None:

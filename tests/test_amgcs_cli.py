@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import socket
 import subprocess
 import sys
@@ -169,6 +170,14 @@ def test_arm_takeoff_goto_hold_land_rtl_disarm(fresh):
     assert state(fresh)["armed"] is False
 
 
+def test_a_refusal_reason_longer_than_one_statustext_arrives_whole(fresh):
+    """The vehicle's text is 66 characters: it was cut at 50 ("... outside 0..5")."""
+    ok(amgcs("arm", sitl=fresh))
+    line = fails(amgcs("takeoff", "20", sitl=fresh))
+    assert "Takeoff refused: takeoff altitude 20 m outside 0..5 m (LIM_ALT_MAX)" in line, line
+    ok(amgcs("disarm", sitl=fresh))
+
+
 def test_takeoff_disarmed_and_land_on_the_ground_are_refused(ground):
     line = fails(amgcs("takeoff", "3", sitl=ground))
     assert "takeoff to 3 m refused" in line and "disarmed" in line
@@ -271,6 +280,23 @@ def test_fly_ground_hop_completes_with_a_leg_summary_and_a_tlog(fresh, tmp_path)
                            str(tlog)], capture_output=True, text=True, timeout=60)
     if dump.returncode == 0:
         assert "HEARTBEAT" in dump.stdout
+
+
+def test_fly_headline_mission_shows_the_vehicle_texts_whole():
+    """Every environment (missions/fly_sail_drive.plan): ``fly`` echoes the vehicle's texts,
+    the touchdown text (over 50 characters, sent in two STATUSTEXT chunks) whole; the end
+    comes from the mission state, not from the words "Mission complete"."""
+    sitl = start_sitl(speedup=50.0)
+    try:
+        out = ok(amgcs("fly", str(ROOT / "missions" / "fly_sail_drive.plan"), sitl=sitl))
+    finally:
+        stop_sitl(sitl)
+    assert "mission complete" in out
+    touchdown = [line for line in out.splitlines() if "Touchdown on water" in line]
+    assert len(touchdown) == 1, out
+    assert re.search(r"Touchdown on water at \d+\.\d\d m/s \(impact \d+\.\d\d J\), now SAIL$",
+                     touchdown[0]), touchdown
+    assert any(line.endswith("Shoreline: beached, driving") for line in out.splitlines())
 
 
 def test_fly_json_summary_into_an_rrd(fresh, tmp_path):

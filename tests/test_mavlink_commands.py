@@ -210,6 +210,12 @@ def test_dedup_a_reordered_frame_does_not_end_the_retransmission_window():
     vehicle.receive(gcs, again)
     assert vehicle.receive(gcs, original) == M.MAV_RESULT_ACCEPTED
     assert [p for _, p in vehicle.executed] == [HOLD, DRIVE]
+    # a GCS re-sending every 10 ms through a reordering link: the original runs, then its
+    # third send, then the second (overtaken by the third): all one command
+    sends = [gcs.mode(HOLD, confirmation=c) for c in range(3)]
+    for frame in (sends[0], sends[2], sends[1]):
+        assert vehicle.receive(gcs, frame, dt_s=0.01) == M.MAV_RESULT_ACCEPTED
+    assert [p for _, p in vehicle.executed] == [HOLD, DRIVE, HOLD]
 
 
 def test_dedup_orders_by_mavlink_sequence_across_the_wrap():

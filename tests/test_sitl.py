@@ -109,7 +109,8 @@ def test_each_fresh_connection_gets_its_command_run(sitl, transport):
             assert conn.wait_heartbeat(timeout=TIMEOUT_S) is not None
             conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
             assert command(conn, M.MAV_CMD_DO_SET_MODE, 1, main, sub) == M.MAV_RESULT_ACCEPTED
-            wait_for(conn, "HEARTBEAT", lambda m, want=custom_mode(main, sub):
+            want = custom_mode(main, sub)
+            wait_for(conn, "HEARTBEAT", lambda m, want=want:
                      m.get_srcSystem() == 1 and m.custom_mode == want)
         finally:
             conn.close()

@@ -215,7 +215,7 @@ class _Answer:
     result_param2: int
     time_s: float
     confirmation: int
-    count: int  # the frame's place in its sender's stream
+    count: int  # the place in its sender's stream of the frame with that confirmation
     execution: int  # CommandDedup's execution counter when it ran
     state: Hashable  # the vehicle's state after it ran
 
@@ -354,8 +354,11 @@ class CommandDedup:
                 cmd.confirmation < prev.confirmation and heard.count < prev.count)
         if not repeat:
             return None
-        if cmd.confirmation > prev.confirmation:  # the next retransmission counts from it
-            log.answers[cmd.command] = replace(prev, confirmation=cmd.confirmation)
+        if cmd.confirmation > prev.confirmation:
+            # the latest retransmission: a lower confirmation sent before it is a repeat too,
+            # one sent after it (with a confirmation not above its) a fresh send
+            log.answers[cmd.command] = replace(prev, confirmation=cmd.confirmation,
+                                               count=heard.count)
         answer = (prev.result, prev.result_param2)
         self._note(log, heard, answer)
         return answer

@@ -21,8 +21,8 @@ from pymavlink.dialects.v20 import all as mavlink
 
 from amsim.mavlink.signing import SigningState
 
-__all__ = ["Codec", "MAVLinkMessage", "ProtocolVersionMessage", "encode_text", "mavlink",
-           "roundtrip"]
+__all__ = ["STATUSTEXT_LEN", "Codec", "MAVLinkMessage", "ProtocolVersionMessage", "encode_text",
+           "mavlink", "roundtrip", "statustext_messages"]
 
 MAVLinkMessage = mavlink.MAVLink_message
 """Base class of every decoded or built message."""
@@ -150,6 +150,41 @@ def encode_text(text: str, size: int) -> bytes:
         ASCII bytes, at most ``size`` long (pymavlink pads with NULs).
     """
     return text.encode("ascii", errors="replace")[:size]
+
+
+STATUSTEXT_LEN = 50
+"""Characters of STATUSTEXT's ``text`` field (one chunk)."""
+_MAX_CHUNKS = 256  # chunk_seq is a uint8
+
+
+def statustext_messages(severity: int, text: str, text_id: int) -> list[MAVLinkMessage]:
+    """``text`` as STATUSTEXT: whole in one message when it fits, else in chunks.
+
+    As https://mavlink.io/en/messages/common.html#STATUSTEXT says: a text of at most 50
+    characters is one message with ``id`` 0; a longer one is split into 50-character chunks
+    that share ``id`` = ``text_id`` (non-zero) and count ``chunk_seq`` from 0; the last
+    chunk is shorter than 50, so a NUL ends it (an empty chunk follows a text that fills its
+    last chunk exactly). Non-ASCII characters become ``?``; beyond 256 chunks the text is
+    cut.
+
+    Parameters
+    ----------
+    severity : int
+        MAV_SEVERITY.
+    text : str
+        The text.
+    text_id : int
+        Identifier of a chunked text, 1..65535 (a new one for each text).
+    """
+    data = text.encode("ascii", errors="replace")
+    if len(data) <= STATUSTEXT_LEN:
+        return [mavlink.MAVLink_statustext_message(severity, data, 0, 0)]
+    if not 1 <= text_id <= 0xFFFF:
+        raise ValueError(f"STATUSTEXT id {text_id} is not in 1..65535")
+    data = data[:_MAX_CHUNKS * STATUSTEXT_LEN - 1]
+    chunks = [data[i:i + STATUSTEXT_LEN] for i in range(0, len(data) + 1, STATUSTEXT_LEN)]
+    return [mavlink.MAVLink_statustext_message(severity, chunk, text_id, seq)
+            for seq, chunk in enumerate(chunks)]
 
 
 class Codec:
