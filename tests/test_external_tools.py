@@ -140,6 +140,7 @@ def test_mavproxy_udp_heartbeat_and_mode_name(sitl10, tmp_path):
 mavsdk = pytest.importorskip("mavsdk")
 from mavsdk import ComponentType, Configuration, Mavsdk  # noqa: E402
 from mavsdk.plugins.action import Action  # noqa: E402
+from mavsdk.plugins.mission import Mission, MissionItem, MissionPlan  # noqa: E402
 from mavsdk.plugins.mission_raw import MissionRaw  # noqa: E402
 from mavsdk.plugins.telemetry import FlightMode, Telemetry  # noqa: E402
 
@@ -207,6 +208,36 @@ def test_mavsdk_mission_raw_roundtrip_and_run(sdk):
     poll(sdk.telemetry.flight_mode, lambda m: m == FlightMode.MISSION, 5.0, "flight_mode")
     poll(sdk.mission.mission_progress, lambda p: p.total == 5 and p.current == p.total,
          MISSION_TIMEOUT_S, "mission_progress")
+
+
+def test_mavsdk_mission_plugin_with_a_speed_uploads_and_runs_to_the_end(sdk):
+    """MAVSDK's Mission plugin (not mission_raw) puts a DO_CHANGE_SPEED (x = y = 0, z = NaN,
+    frame 2) after each item with ``speed_m_s``: the upload was refused ("altitude not
+    finite"). Three waypoints on the ground at 0 m, driven at 1.5 m/s."""
+    lat0, lon0 = 47.397742, 8.545594
+    m_per_deg_lat = 111319.49
+    m_per_deg_lon = m_per_deg_lat * math.cos(math.radians(lat0))
+    legs = ((4.0, 0.0), (4.0, 4.0), (0.0, 4.0))  # north, east (m)
+    items = [MissionItem(latitude_deg=lat0 + n / m_per_deg_lat, longitude_deg=lon0 + e / m_per_deg_lon,
+                         relative_altitude_m=0.0, speed_m_s=1.5, is_fly_through=True,
+                         acceptance_radius_m=0.5, camera_action=MissionItem.CameraAction.NONE,
+                         vehicle_action=MissionItem.VehicleAction.NONE)
+             for n, e in legs]
+    mission = Mission(sdk.system)
+    mission.upload_mission(MissionPlan(items))
+    raw = sdk.mission.download_mission()
+    speeds = [i for i in raw if i.command == 178]  # MAV_CMD_DO_CHANGE_SPEED
+    assert speeds and all(i.param2 == pytest.approx(1.5) and math.isnan(i.z) for i in speeds)
+    poll(sdk.telemetry.health_all_ok, bool, 10.0, "health_all_ok")
+    sdk.action.arm()
+    mission.start_mission()
+    poll(mission.mission_progress, lambda p: p.total == len(legs) and p.current == p.total,
+         MISSION_TIMEOUT_S, "mission_progress")
+    assert poll(mission.is_mission_finished, bool, MISSION_TIMEOUT_S, "is_mission_finished")
+    pos = sdk.telemetry.position()
+    n, e = legs[-1]
+    assert abs((pos.latitude_deg - lat0) * m_per_deg_lat - n) < 1.5
+    assert abs((pos.longitude_deg - lon0) * m_per_deg_lon - e) < 1.5
 
 
 def test_mavsdk_actions_takeoff_hold_rtl_land(sdk):

@@ -135,6 +135,23 @@ def test_dedup_a_new_process_repeating_the_last_ones_frames_runs_again():
     assert len(vehicle.executed) == 4
 
 
+def test_dedup_a_new_process_is_seen_at_its_first_frame_whatever_was_lost():
+    """The last process's seq 0 and 1 were lost, so the new one's first frames fall into empty
+    places; the start-over showed only at seq 2, after its goto had run: the goto's identical
+    re-send (COMMAND_INT) then ran again. A frame behind frames that came long ago is a new
+    start at once."""
+    vehicle = Receiver()
+    a = Gcs()
+    a.heartbeat(), a.mode(HOLD)  # lost
+    vehicle.receive(a, a.mode(HOLD, confirmation=1))  # seq 2
+    vehicle.receive(a, a.heartbeat())  # seq 3
+    b = Gcs()
+    b.heartbeat()  # lost
+    vehicle.receive(b, b.goto(), dt_s=1.5)  # seq 1
+    vehicle.receive(b, b.goto(), dt_s=0.01)  # seq 2, re-sent: a repeat
+    assert vehicle.executed == [(M.MAV_CMD_DO_SET_MODE, HOLD), (M.MAV_CMD_DO_REPOSITION, 1.0)]
+
+
 def test_dedup_new_tcp_connection_is_a_new_sender():
     vehicle = Receiver()
     a = Gcs(peer="tcpin:127.0.0.1:5760@127.0.0.1:40001")

@@ -196,6 +196,30 @@ def test_invalid_item_keeps_old_mission_with_exact_result():
         assert server.last_rejection[3].startswith("item 1")
 
 
+def test_items_without_a_position_accept_nan_in_unused_fields():
+    """MAVSDK's Mission plugin sends DO_CHANGE_SPEED with x = y = 0, z = NaN in frame 2 (it
+    was refused: "altitude not finite"); ArduPilot and PX4 ignore the unused fields."""
+    server = MissionServer()
+    gcs = Gcs(server)
+    nan = math.nan
+    positionless = [
+        MissionItem(1, M.MAV_FRAME_MISSION, M.MAV_CMD_DO_CHANGE_SPEED, param1=1, param2=2.5,
+                    param3=-1, z=nan),
+        MissionItem(2, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_CMD_DO_CHANGE_SPEED, param2=1,
+                    x=2**31 - 1, y=2**31 - 1, z=nan),  # legacy NaN lat/lon saturate there
+        MissionItem(3, M.MAV_FRAME_MISSION, M.MAV_CMD_NAV_DELAY, param1=1, param2=nan, z=nan),
+        MissionItem(4, M.MAV_FRAME_MISSION, M.MAV_CMD_DO_JUMP, param1=0, param2=1, z=nan),
+        MissionItem(5, M.MAV_FRAME_MISSION, M.MAV_CMD_DO_SET_MODE, param1=1, param2=16, z=nan),
+        MissionItem(6, M.MAV_FRAME_MISSION, M.MAV_CMD_NAV_RETURN_TO_LAUNCH, z=nan),
+    ]
+    items = [wp(0), *positionless]
+    assert gcs.upload(items).type == M.MAV_MISSION_ACCEPTED
+    assert len(server.items()) == len(items)
+    # an item that goes somewhere still needs a finite altitude
+    assert gcs.upload([wp(0), wp(1, alt=nan)]).type == M.MAV_MISSION_INVALID_PARAM7
+    assert len(server.items()) == len(items)
+
+
 def test_legacy_nan_latitude_is_param5_error():
     server = MissionServer()
     gcs = Gcs(server)

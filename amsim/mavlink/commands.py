@@ -234,6 +234,7 @@ class _SenderLog:
     latest answer per MAV_CMD."""
 
     newest: int = 0  # the place of its newest frame in its stream
+    newest_s: float = -math.inf  # when that frame came
     slots: dict[int, _Slot] = field(default_factory=dict)  # seq -> the last frame heard there
     answers: dict[int, _Answer] = field(default_factory=dict)  # MAV_CMD -> latest executed
 
@@ -258,11 +259,12 @@ class CommandDedup:
 
     A sender that starts over is never repeating itself: a frame that takes a place in its
     stream already filled by another frame (or by the same one, later than the repeat
-    window) means a new connection or a new process (each starts its sequence at 0), and
-    everything learnt from the sender is forgotten. A new TCP connection or UDP address is
-    a new sender anyway. What a new process on the same UDP address cannot be told from is
-    a duplicated datagram: its first frame equal, byte for byte, to the last process's at
-    the same sequence number, within ``repeat_window_s``.
+    window), or one behind the newest frame when that came longer ago than the repeat window
+    (so it was not overtaken on the way), means a new connection or a new process (each
+    starts its sequence at 0), and everything learnt from the sender is forgotten. A new
+    TCP connection or UDP address is a new sender anyway. What a new process on the same UDP
+    address cannot be told from is a duplicated datagram: its first frame equal, byte for
+    byte, to the last process's at the same sequence number, within ``repeat_window_s``.
 
     Parameters
     ----------
@@ -306,18 +308,20 @@ class CommandDedup:
         ahead = (seq - log.newest) % 256
         if 0 < ahead < 128:
             count, arrival = log.newest + ahead, Arrival.NEW
-            log.newest = count
         else:
             count, arrival = log.newest - (log.newest - seq) % 256, Arrival.LATE
             slot = log.slots.get(seq)
-            if slot is not None and slot.count == count:  # that place is taken
-                if slot.digest == digest and now_s - slot.time_s <= self.repeat_window_s:
-                    return Heard(sender, Arrival.REPEAT, seq, count)
-                # another frame there, or the same much later: the sender started over
+            taken = slot is not None and slot.count == count
+            if taken and slot.digest == digest and now_s - slot.time_s <= self.repeat_window_s:
+                return Heard(sender, Arrival.REPEAT, seq, count)
+            if taken or now_s - log.newest_s > self.repeat_window_s:
+                # another frame in its place (or the same one much later), or behind frames
+                # that are not recent (not overtaken on the way): the sender started over
                 log.answers.clear()
                 log.slots.clear()
                 count, arrival = seq, Arrival.NEW
-                log.newest = count
+        if arrival is Arrival.NEW:
+            log.newest, log.newest_s = count, now_s
         log.slots[seq] = _Slot(count, digest, now_s)
         return Heard(sender, arrival, seq, count)
 

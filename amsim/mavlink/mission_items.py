@@ -63,6 +63,18 @@ MISSION_COMMANDS: dict[int, dict[int, frozenset[int]]] = {
 }
 """Supported commands per mission type, each with the frames it accepts."""
 
+_POSITIONLESS = frozenset(
+    {
+        mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH,
+        mavlink.MAV_CMD_NAV_DELAY,
+        mavlink.MAV_CMD_DO_JUMP,
+        mavlink.MAV_CMD_DO_CHANGE_SPEED,
+        mavlink.MAV_CMD_DO_SET_MODE,
+    }
+)
+"""Mission commands whose x, y and z mean nothing: any value (NaN too) is accepted there, as
+ArduPilot and PX4 do (MAVSDK's Mission plugin sends DO_CHANGE_SPEED with z = NaN)."""
+
 _POLYGON_COMMANDS = frozenset(
     {
         mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
@@ -333,9 +345,11 @@ def validate_items(items: Sequence[MissionItem], mission_type: int) -> Validatio
                 i,
                 f"item {i}: frame {item.frame} unsupported for command {item.command}",
             )
-        bad = _check_position(item, i)
-        if bad is None and not math.isfinite(item.z):
-            bad = (mavlink.MAV_MISSION_INVALID_PARAM7, i, f"item {i}: altitude not finite")
+        bad = None
+        if item.command not in _POSITIONLESS:
+            bad = _check_position(item, i)
+            if bad is None and not math.isfinite(item.z):
+                bad = (mavlink.MAV_MISSION_INVALID_PARAM7, i, f"item {i}: altitude not finite")
         if bad is None and mission_type == _MISSION_TYPE:
             bad = _check_mission_item(item, i, len(items))
         if bad is not None:
