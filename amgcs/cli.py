@@ -20,8 +20,13 @@ from typing import Any
 import click
 
 from amgcs import mission_files as mf
+from amgcs import mission_transfer as mt
 from amgcs.client import (
+    COMMAND_RETRIES,
+    COMMAND_RETRY_S,
     DEFAULT_URL,
+    PARAM_RETRIES,
+    PARAM_RETRY_S,
     Client,
     GcsError,
     LinkLost,
@@ -105,10 +110,11 @@ def _clean(value: Any) -> Any:
               help="seconds to wait for the vehicle's heartbeat and for each answer")
 @click.option("--retry-s", "retry_s", type=click.FloatRange(min=0.001), default=None, envvar="AMGCS_RETRY_S",
               help="re-send a mission, command or parameter message after this many seconds without "
-                   "an answer  [default: 1.5 for missions, 1 for commands and parameters]")
+                   f"an answer  [default: {mt.TIMEOUT_S:g} for missions, {COMMAND_RETRY_S:g} for commands, "
+                   f"{PARAM_RETRY_S:g} for parameters]")
 @click.option("--retries", type=click.IntRange(min=0), default=None, envvar="AMGCS_RETRIES",
-              help="re-sends of one message before giving up  [default: 5 for missions, 4 for commands, "
-                   "3 for a parameter]")
+              help=f"re-sends of one message before giving up  [default: {mt.MAX_RETRIES} for missions, "
+                   f"{COMMAND_RETRIES} for commands, {PARAM_RETRIES} for a parameter]")
 @click.option("--signing-key", "signing_key_path", metavar="FILE", default=None, envvar="AMGCS_SIGNING_KEY",
               help="MAVLink 2 signing key (32 bytes, 64 hex digits or a passphrase): sign what is sent, "
                    "accept only what is signed with it (docs/signing.md)")

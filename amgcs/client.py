@@ -43,13 +43,18 @@ mavutil.set_dialect("all")
 from pymavlink.dialects.v20 import all as mavlink  # noqa: E402
 
 from amgcs import mission_transfer as mt  # noqa: E402
+from amgcs import shared_port  # noqa: E402
 from amgcs.mission_files import MissionPlan, PlanItem, fence_from_mission_items  # noqa: E402
 from amgcs.telemetry import StatusTextJoiner, VehicleState, update  # noqa: E402
 from amsim.mavlink.modes import Mode  # noqa: E402
 from amsim.mavlink.signing import SigningState  # noqa: E402
 
 __all__ = [
+    "COMMAND_RETRIES",
+    "COMMAND_RETRY_S",
     "DEFAULT_URL",
+    "PARAM_RETRIES",
+    "PARAM_RETRY_S",
     "Client",
     "CommandRefused",
     "CommandTimeout",
@@ -71,6 +76,10 @@ __all__ = [
 ]
 
 DEFAULT_URL = "udpin:127.0.0.1:14550"
+COMMAND_RETRY_S = 1.0  # wait for a COMMAND_ACK before re-sending (confirmation + 1)
+COMMAND_RETRIES = 6  # re-sends of a command: 7 tries in all
+PARAM_RETRY_S = 1.0  # wait for a PARAM_VALUE before re-sending
+PARAM_RETRIES = 3  # re-sends of a parameter read or write
 GCS_SYSID = 255
 GCS_COMPID = 190
 MAV_TYPE_GCS = mavlink.MAV_TYPE_GCS
@@ -334,10 +343,12 @@ class Client:
         Called with a line of information for the user (e.g. several vehicles).
     retry_s : float or None
         Re-send timer of the mission, command and parameter exchanges (wall seconds);
-        None: their defaults (1.5 s for missions, 1 s for commands and parameters).
+        None: their defaults (:data:`amgcs.mission_transfer.TIMEOUT_S` for missions,
+        :data:`COMMAND_RETRY_S`, :data:`PARAM_RETRY_S`).
     retries : int or None
-        Re-sends of one message before giving up; None: their defaults (5 for missions,
-        4 for commands, 3 for a parameter).
+        Re-sends of one message before giving up; None: their defaults
+        (:data:`amgcs.mission_transfer.MAX_RETRIES`, :data:`COMMAND_RETRIES`,
+        :data:`PARAM_RETRIES`).
     """
 
     retry_s: float | None = None
@@ -387,6 +398,10 @@ class Client:
         ConnectionFailed, NoHeartbeat
         """
         device = _check_url(self.url)
+        address = shared_port.listen_address(self.url)
+        if address is not None and shared_port.held_by_another(*address):
+            self.on_note(f"warning: another program already listens on UDP {address[0]}:{address[1]}; "
+                         f"each datagram from the vehicle reaches only one of you: {shared_port.ADVICE}")
         try:
             self.conn = mavutil.mavlink_connection(
                 device, source_system=self.source_system, source_component=self.source_component,
@@ -574,14 +589,15 @@ class Client:
                 raise NoHeartbeat(f"no heartbeat from system {self.wanted_sysid} on {self.url} within "
                                   f"{self.timeout_s:g} s (heard systems {heard})")
             raise NoHeartbeat(f"no heartbeat on {self.url} within {self.timeout_s:g} s "
-                              + (self.signing_hint().strip()
+                              + (self.signing_hint().strip() or shared_port.hint(self.url).strip()
                                  or "(is the vehicle running and sending there?)"))
 
     def check_alive(self, silence_s: float = 5.0) -> None:
         """Raise LinkLost when the vehicle has been silent for ``silence_s`` seconds."""
         last = self.last_vehicle_message_s
         if last is not None and self.now() - last > silence_s:
-            raise LinkLost(f"vehicle {self.target_system} silent for {self.now() - last:.0f} s: link lost")
+            raise LinkLost(f"vehicle {self.target_system} silent for {self.now() - last:.0f} s: link lost"
+                           + shared_port.hint(self.url, maybe=True))
 
     def text_mark(self) -> int:
         """Marker for :meth:`texts_since`."""
@@ -616,8 +632,8 @@ class Client:
         frame : int, optional
             Send as COMMAND_INT in this MAV_FRAME (else COMMAND_LONG).
         ack_timeout_s, retries : float, int, optional
-            Wait per try and number of re-sends (default :attr:`retry_s` or 1 s, and
-            :attr:`retries` or 6).
+            Wait per try and number of re-sends (default :attr:`retry_s` or
+            :data:`COMMAND_RETRY_S`, and :attr:`retries` or :data:`COMMAND_RETRIES`).
 
         Returns
         -------
@@ -629,9 +645,9 @@ class Client:
         CommandRefused, CommandTimeout
         """
         if ack_timeout_s is None:
-            ack_timeout_s = 1.0 if self.retry_s is None else float(self.retry_s)
+            ack_timeout_s = COMMAND_RETRY_S if self.retry_s is None else float(self.retry_s)
         if retries is None:
-            retries = 6 if self.retries is None else int(self.retries)
+            retries = COMMAND_RETRIES if self.retries is None else int(self.retries)
         p = [float(v) for v in params]
         mark = self.text_mark()
         ts, tc = self.target_system, self.target_component
@@ -881,8 +897,8 @@ class Client:
 
     def _param_exchange(self, name: str, send: Callable[[], None], what: str) -> ParamValue:
         mark = self.text_mark()
-        wait_s = 1.0 if self.retry_s is None else float(self.retry_s)
-        for _attempt in range(4 if self.retries is None else int(self.retries) + 1):
+        wait_s = PARAM_RETRY_S if self.retry_s is None else float(self.retry_s)
+        for _attempt in range((PARAM_RETRIES if self.retries is None else int(self.retries)) + 1):
             send()
             m = self.wait_for(lambda m: m.get_type() == "PARAM_VALUE"
                               and self._param_value(m).name == name, wait_s)

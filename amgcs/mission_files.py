@@ -782,7 +782,11 @@ def _parse_simple_item(raw: dict[str, Any], where: str) -> tuple[PlanItem, int |
 
 
 def _parse_mission_items(mission: dict[str, Any], name: str) -> tuple[PlanItem, ...]:
-    raw_items = _array(mission.get("items", []), name, "mission.items")
+    if "items" not in mission:
+        # QGC always writes it ("items": [] for no mission): a file without it is not a plan
+        # of no items, and uploading it would clear the vehicle's mission
+        raise MissionFileError(f'{name}: mission has no "items" key (an empty mission is "items": [])')
+    raw_items = _array(mission["items"], name, "mission.items")
     parsed: list[PlanItem] = []
     jump_ids: dict[int, int] = {}
     for index, raw in enumerate(raw_items):

@@ -12,7 +12,6 @@ import functools
 import math
 import time
 from collections.abc import Callable
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -147,8 +146,7 @@ class MavlinkVehicle:
 
     # ------------------------------------------------------------------ inbound
     def handle(self, msg: MAVLinkMessage, peer: str) -> list[MAVLinkMessage]:
-        """Answer one message from a ground station, received from link peer ``peer`` (a
-        :data:`amsim.mavlink.links.PeerId`: with the source ids, who sent it; see CommandDedup)."""
+        """Answer one message from a ground station, from link peer ``peer`` (a PeerId)."""
         kind = msg.get_type()
         if self.signing is not None and self.signing.key is not None and not msg.get_signed() \
                 and self._unsigned_refused(kind, msg):
@@ -175,8 +173,7 @@ class MavlinkVehicle:
                 self.vehicle.say(reply.error, Severity.WARNING)
             return list(reply.messages)
         if kind in ("COMMAND_LONG", "COMMAND_INT"):
-            return self._on_command(replace(Command.from_message(msg), link_seq=msg.get_seq()),
-                                    heard)
+            return self._on_command(Command.from_message(msg), heard)
         if kind == "SET_POSITION_TARGET_GLOBAL_INT" and self._for_me(msg):
             return self._on_position_target_global(msg)
         if kind == "SET_POSITION_TARGET_LOCAL_NED" and self._for_me(msg):

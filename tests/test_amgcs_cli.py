@@ -6,9 +6,11 @@ import json
 import math
 import os
 import re
+import select
 import socket
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterator
 
@@ -97,6 +99,76 @@ def test_bad_url_and_refused_tcp_are_one_line_errors():
     assert "cannot open" in fails(amgcs("--connect", f"tcp:127.0.0.1:{port}", "--timeout", "1", "status"))
 
 
+def _holder(port: int) -> socket.socket:
+    """A second ground station's socket on ``port``, bound as pymavlink's udpin binds it."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    sock.bind(("127.0.0.1", port))
+    return sock
+
+
+def test_a_second_listener_on_the_udp_port_is_named():
+    """Two ground stations on one UDP port take each other's datagrams. One that starts
+    while another holds the port is warned at once, and its errors say why."""
+    port = free_port(socket.SOCK_DGRAM)
+    holder = _holder(port)
+    try:
+        result = amgcs("--connect", f"udpin:127.0.0.1:{port}", "--timeout", "1", "status")
+    finally:
+        holder.close()
+    line = fails(result)
+    assert "no heartbeat" in line and f"another program listens on UDP port {port}" in line, line
+    assert "tcp:127.0.0.1:5760" in line and "mavproxy.py --out" in line
+    assert f"warning: another program already listens on UDP 127.0.0.1:{port}" in result.stderr
+
+
+def test_link_lost_to_a_second_listener_on_the_udp_port_says_so(ground):
+    """``amgcs watch`` on the port the vehicle sends to; another program then binds the same
+    port (as a second amgcs does) and gets the datagrams (on Linux the last socket bound gets
+    them all): after 5 s of silence the error names the cause and what to use instead."""
+    url = f"udpin:127.0.0.1:{ground.udp_port}"
+    cmd = [sys.executable, "-m", "amgcs.cli", "--connect", url, "watch", "--interval", "0.2",
+           "--duration", "120"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    holder = None
+    try:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            if "battery" in line:  # telemetry arrives
+                break
+        holder = _holder(ground.udp_port)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if holder is not None:
+            holder.close()
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 1 and "Traceback" not in err, err
+    error = [line for line in err.splitlines() if line.startswith("Error: ")][-1]
+    assert "link lost" in error and f"another program listens on UDP port {ground.udp_port}" in error, err
+
+
+def test_udp_listeners_are_counted_from_the_kernel_table(tmp_path):
+    from amgcs import shared_port
+
+    if shared_port.listeners(1) is None:
+        pytest.skip("no /proc/net/udp here")
+    port = free_port(socket.SOCK_DGRAM)
+    assert shared_port.listeners(port) == 0 and not shared_port.held_by_another("127.0.0.1", port)
+    first = _holder(port)
+    try:
+        assert shared_port.listeners(port) == 1 and shared_port.held_by_another("127.0.0.1", port)
+        assert shared_port.hint(f"udpin:127.0.0.1:{port}", ours=True) == ""  # that one is us
+        with _holder(port):
+            assert shared_port.listeners(port) == 2
+            assert "another program listens" in shared_port.hint(f"udpin:127.0.0.1:{port}")
+    finally:
+        first.close()
+    assert shared_port.listeners(port, tables=(str(tmp_path / "none"),)) is None
+    assert shared_port.hint(f"tcp:127.0.0.1:{port}", maybe=True) == ""
+
+
 def test_status_text_and_json_over_udp_and_tcp(ground):
     out = ok(amgcs("status", sitl=ground))
     for word in ("mode", "DRIVE", "environment", "ground", "armed", "disarmed", "battery", "GPS", "3D fix",
@@ -121,6 +193,56 @@ def test_sysid_picks_one_of_several_vehicles(ground):
         assert "system 7" in line and "heard systems" in line
     finally:
         stop_sitl(other)
+
+
+class DeafVehicle:
+    """A MAVLink peer on real UDP that beats like a vehicle and answers nothing; it counts
+    what it receives (to see how many times ``amgcs`` tries)."""
+
+    def __init__(self) -> None:
+        from amsim.mavlink.dialect import Codec
+
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.port = free_port(socket.SOCK_DGRAM)  # where amgcs listens (udpin)
+        self.counts: dict[str, int] = {}
+        self._tx, self._rx = Codec(1, 1), Codec()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        beat = mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GROUND_ROVER, 0, 0, 0, 3, 3)
+        while not self._stop.is_set():
+            self.sock.sendto(self._tx.encode(beat), ("127.0.0.1", self.port))
+            ready, _, _ = select.select([self.sock], [], [], 0.05)
+            if ready:
+                for m in self._rx.parse(self.sock.recv(65535), datagram=True):
+                    self.counts[m.get_type()] = self.counts.get(m.get_type(), 0) + 1
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5)
+        self.sock.close()
+
+
+def test_help_states_the_retry_defaults_amgcs_uses(tmp_path):
+    """``--help`` said 5 re-sends for missions and 4 for commands; the code made 10 and 6."""
+    text = " ".join(ok(amgcs("--help")).split())
+    found = re.search(r"\[default: (\d+) for missions, (\d+) for commands, (\d+) for a parameter\]", text)
+    assert found, text
+    missions, commands, params = (int(n) for n in found.groups())
+    deaf = DeafVehicle()
+    try:
+        pre = ("--connect", f"udpin:127.0.0.1:{deaf.port}", "--retry-s", "0.02")
+        assert f"after {commands + 1} tries" in fails(amgcs(*pre, "mode", "HOLD"))
+        fails(amgcs(*pre, "mission", "upload", str(PLAN)))
+        fails(amgcs(*pre, "param", "set", "NAV_TKO_ALT", "3"))
+    finally:
+        deaf.close()
+    assert deaf.counts.get("COMMAND_LONG") == commands + 1, deaf.counts
+    assert deaf.counts.get("MISSION_COUNT") == missions + 1, deaf.counts
+    assert deaf.counts.get("PARAM_SET") == params + 1, deaf.counts
 
 
 # --------------------------------------------------------------------------- modes and commands
@@ -202,6 +324,25 @@ def test_mission_upload_then_download_gives_the_same_items(ground, tmp_path, sou
     data = json.loads(ok(amgcs("mission", "download", "--json", sitl=ground)))
     assert [i["command"] for i in data["items"]] == [22, 16, 16, 21, 16]
     assert "Take off to 3.0 m" in ok(amgcs("mission", "download", sitl=ground))
+
+
+def test_plan_without_items_is_refused_and_the_mission_stays(ground, tmp_path):
+    """A .plan whose mission has no "items" key validated as "0 items: OK" and its upload
+    cleared the vehicle's mission."""
+    ok(amgcs("mission", "upload", str(PLAN), sitl=ground))
+    bad = tmp_path / "no_items.plan"
+    bad.write_text(json.dumps({"fileType": "Plan", "version": 1, "groundStation": "QGroundControl",
+                               "mission": {"version": 2, "firmwareType": 12, "vehicleType": 2,
+                                           "cruiseSpeed": 15, "hoverSpeed": 5,
+                                           "plannedHomePosition": [47.397742, 8.545594, 488]},
+                               "geoFence": {"version": 2, "polygons": [], "circles": []},
+                               "rallyPoints": {"version": 2, "points": []}}))
+    for command in (("mission", "validate"), ("mission", "upload"), ("fly",)):
+        result = amgcs(*command, str(bad), sitl=ground)
+        line = fails(result)
+        assert str(bad) in line and '"items"' in line, line
+        assert len(result.stderr.strip().splitlines()) == 1, result.stderr
+    assert len(json.loads(ok(amgcs("mission", "download", "--json", sitl=ground)))["items"]) == 5
 
 
 def test_mission_clear(ground):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import subprocess
 import threading
 import time
@@ -162,6 +163,18 @@ def sdk(sitl10) -> Iterator[SdkVehicle]:
         yield SdkVehicle(system)
     assert sitl10.proc.poll() is None, \
         f"amsim exited during the test: {sitl10.proc.stderr.read()[-2000:]}"
+
+
+def test_readme_mavsdk_url_connects_without_a_deprecation_warning(sitl10, capfd):
+    """README told MAVSDK users ``tcp://``, which MAVSDK deprecates (a warning each time)."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    found = re.search(r"MAVSDK to `([a-z]+)://127\.0\.0\.1:5760`", readme)
+    assert found, "README names no MAVSDK URL"
+    with Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION)) as m:
+        m.add_any_connection(f"{found.group(1)}://127.0.0.1:{sitl10.tcp_port}")
+        assert m.first_autopilot(15.0) is not None
+    captured = capfd.readouterr()
+    assert "deprecated" not in (captured.out + captured.err).lower(), captured
 
 
 def poll(fn, pred, timeout: float = TIMEOUT_S, what: str = ""):

@@ -40,9 +40,6 @@ class Command:
         Addressed ids (0 = broadcast).
     confirmation : int
         Retransmission counter (0 for the first send; always 0 for COMMAND_INT).
-    link_seq : int or None
-        MAVLink sequence number of the frame, when known: a datagram the link repeated
-        carries the same one (not part of :meth:`identity`).
     """
 
     command: int
@@ -54,7 +51,6 @@ class Command:
     target_system: int = 0
     target_component: int = 0
     confirmation: int = 0
-    link_seq: int | None = None
 
     @classmethod
     def from_message(cls, msg: MAVLinkMessage) -> Command:
