@@ -12,7 +12,6 @@ import functools
 import math
 import time
 from collections.abc import Callable
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -21,13 +20,13 @@ from amsim import __version__
 from amsim.actuators import Environment, pwm_us
 from amsim.geo import Home
 from amsim.mavlink import modes
-from amsim.mavlink.commands import Command, CommandDedup, command_ack
+from amsim.mavlink.commands import Arrival, Command, CommandDedup, Heard, command_ack
 from amsim.mavlink.dialect import (
     MSG_ID_PROTOCOL_VERSION,
     MAVLinkMessage,
     ProtocolVersionMessage,
-    encode_text,
     mavlink,
+    statustext_messages,
 )
 from amsim.mavlink.mission_items import MissionItem
 from amsim.mavlink.mission_protocol import MissionServer, mission_item_reached_message
@@ -136,6 +135,7 @@ class MavlinkVehicle:
         self.streams = StreamScheduler(default_intervals(vehicle.params))
         self.dedup = CommandDedup()
         self._modes_seq = 0
+        self._text_id = 0  # of the last chunked STATUSTEXT
         self.gcs_last_heartbeat_s: float | None = None
         # sim seconds per wall second, set by the loop: a GCS beats on its own (wall) clock,
         # so FS_GCS_TIMEOUT is stretched by it and a fast run loses the GCS as a slow one would
@@ -145,13 +145,15 @@ class MavlinkVehicle:
         self.signing: SigningState | None = None  # set by the Sitl; while on, see _unsigned_refused
 
     # ------------------------------------------------------------------ inbound
-    def handle(self, msg: MAVLinkMessage) -> list[MAVLinkMessage]:
-        """Answer one message from a ground station."""
+    def handle(self, msg: MAVLinkMessage, peer: str) -> list[MAVLinkMessage]:
+        """Answer one message from a ground station, from link peer ``peer`` (a PeerId)."""
         kind = msg.get_type()
         if self.signing is not None and self.signing.key is not None and not msg.get_signed() \
                 and self._unsigned_refused(kind, msg):
             return []
         now = self._wall()
+        heard = self.dedup.hear((peer, msg.get_srcSystem(), msg.get_srcComponent()),
+                                msg.get_seq(), bytes(msg.get_msgbuf()), now)
         if kind == "HEARTBEAT":
             if msg.type == M.MAV_TYPE_GCS:
                 self.gcs_last_heartbeat_s = self.vehicle.time_s
@@ -171,8 +173,7 @@ class MavlinkVehicle:
                 self.vehicle.say(reply.error, Severity.WARNING)
             return list(reply.messages)
         if kind in ("COMMAND_LONG", "COMMAND_INT"):
-            # the MAVLink sequence number tells a repeated datagram from a fresh send
-            return self._on_command(replace(Command.from_message(msg), link_seq=msg.get_seq()))
+            return self._on_command(Command.from_message(msg), heard)
         if kind == "SET_POSITION_TARGET_GLOBAL_INT" and self._for_me(msg):
             return self._on_position_target_global(msg)
         if kind == "SET_POSITION_TARGET_LOCAL_NED" and self._for_me(msg):
@@ -239,19 +240,21 @@ class MavlinkVehicle:
         return []
 
     # ----------------------------------------------------------------- commands
-    def _on_command(self, cmd: Command) -> list[MAVLinkMessage]:
+    def _on_command(self, cmd: Command, heard: Heard) -> list[MAVLinkMessage]:
         if not cmd.is_for(self.system_id, self.component_id):
             return []
-        # the dedup window is a protocol timer: wall clock, as the GCS's retransmissions are
+        # the dedup windows are protocol timers: wall clock, as the GCS's retransmissions are
         now = self._wall()
-        previous = self.dedup.lookup(cmd, now)
+        previous = self.dedup.lookup(cmd, heard, now, (self.vehicle.mode, self.vehicle.armed))
         if previous is not None:
             return [command_ack(cmd, previous[0], previous[1])]
+        if heard.arrival is Arrival.REPEAT:  # of a frame that got no answer (it failed)
+            return []
         self.commands_handled += 1
         extra: list[MAVLinkMessage] = []
         outcome = self._execute(cmd, extra)
         result = _RESULT[outcome.result]
-        self.dedup.remember(cmd, result, now)
+        self.dedup.remember(cmd, heard, result, now, state=(self.vehicle.mode, self.vehicle.armed))
         return [command_ack(cmd, result), *extra]
 
     def _execute(self, cmd: Command, extra: list[MAVLinkMessage]) -> Outcome:
@@ -375,7 +378,7 @@ class MavlinkVehicle:
             try:
                 self.vehicle.set_params(load_toml(self.params_path, self.vehicle.params))
             except ParamsError as exc:
-                self.vehicle.say(str(exc)[:50], Severity.WARNING)
+                self.vehicle.say(str(exc), Severity.WARNING)
                 return Outcome(Result.FAILED, str(exc))
             return Outcome(Result.ACCEPTED)
         return Outcome(Result.UNSUPPORTED)
@@ -399,8 +402,8 @@ class MavlinkVehicle:
             out.append(mission_item_reached_message(v.reached.popleft().seq))
         while v.events:
             ev = v.events.popleft()
-            out.append(M.MAVLink_statustext_message(_SEVERITY[ev.severity],
-                                                    encode_text(ev.text, 50)))
+            self._text_id = self._text_id % 0xFFFF + 1  # the id of a chunked text: 1..65535
+            out += statustext_messages(_SEVERITY[ev.severity], ev.text, self._text_id)
         return out
 
     def _gcs_failsafe(self) -> None:

@@ -180,12 +180,12 @@ class Sitl:
                 self._setup_signing(peer, msg)
                 continue
             try:
-                replies = self.mav.handle(msg)
+                replies = self.mav.handle(msg, peer)
                 self._send(replies)  # inside: a reply with a value no field holds raises here
             except (ValueError, TypeError, ArithmeticError, struct.error) as exc:
                 # a well-formed frame with values no handler expected: drop it, keep flying
                 self.rejected_messages += 1
-                self.vehicle.say(f"Ignored bad {msg.get_type()}: {type(exc).__name__}"[:50],
+                self.vehicle.say(f"Ignored bad {msg.get_type()}: {type(exc).__name__}",
                                  Severity.WARNING)
         return len(msgs)
 
