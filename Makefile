@@ -16,6 +16,8 @@ $(STAMP): pyproject.toml
 
 # The headline mission end to end: a real amsim process, the mission uploaded by amgcs over
 # MAVLink, armed, AUTO, followed to the end; a Rerun recording, a .tlog and a per-leg summary.
+# The vehicle's state store is $(OUT)/state, wiped at start: the demo never depends on what a
+# user stored in ~/.local/state/amsim, and leaves what it uploaded in $(OUT)/state/sysid-1/.
 DEMO_SPEEDUP ?= 20
 DEMO_PORT    ?= 14590
 DEMO_MISSION ?= missions/fly_sail_drive.plan
@@ -24,7 +26,7 @@ demo: $(STAMP)
 	@mkdir -p $(OUT)
 	$(VENV)/bin/amsim paper --csv $(OUT)/paper --rrd $(OUT)/paper.rrd
 	@echo "amsim run --speedup $(DEMO_SPEEDUP) (log in $(OUT)/demo-amsim.log); amgcs fly $(DEMO_MISSION)"
-	@$(VENV)/bin/amsim run --speedup $(DEMO_SPEEDUP) --tcp off \
+	@$(VENV)/bin/amsim run --speedup $(DEMO_SPEEDUP) --tcp off --state $(OUT)/state --wipe \
 	    --out udpout:127.0.0.1:$(DEMO_PORT) > $(OUT)/demo-amsim.log 2>&1 & pid=$$!; \
 	  trap 'kill $$pid 2>/dev/null; wait $$pid 2>/dev/null' EXIT; \
 	  $(VENV)/bin/amgcs --connect udpin:127.0.0.1:$(DEMO_PORT) --timeout 60 \
@@ -38,7 +40,8 @@ test: $(STAMP) lint
 	$(VENV)/bin/pytest -q
 
 # the long runs: an hour of sim time at 50x with a looping mission (AMSIM_SOAK_SIM_S), 100
-# lossy-link trials at 30 % loss, 10^6 fuzzed frames
+# lossy-link trials at 30 % loss, 10^6 fuzzed frames, 200 kill -9 during state store writes
+# (AMSIM_SOAK_KILLS)
 soak: $(STAMP)
 	$(VENV)/bin/pytest -q -s -m soak tests/
 

@@ -71,7 +71,17 @@ def paper(csv_dir: Path | None, rrd_path: Path | None, params_path: Path | None,
 @click.option("--speedup", type=click.FloatRange(min=0.0), default=1.0, show_default=True,
               help="sim time per wall time (0 = as fast as the machine allows)")
 @click.option("--params", "params_path", type=click.Path(dir_okay=False, path_type=Path),
-              help="TOML parameter file: loaded at start if it exists; MAV_CMD_PREFLIGHT_STORAGE writes it")
+              help="TOML parameter file: loaded at start if it exists, over the defaults; values "
+                   "the state store keeps (PARAM_SETs) override it, --wipe clears them; "
+                   "MAV_CMD_PREFLIGHT_STORAGE writes it")
+@click.option("--state", "state", default=None, metavar="DIR|off",
+              help="state store: the last accepted mission, fence and rally points and every "
+                   "parameter changed by PARAM_SET are written to DIR/sysid-N/ before they are "
+                   "acknowledged, and loaded at start [default: $XDG_STATE_HOME/amsim, else "
+                   "~/.local/state/amsim]; 'off' keeps nothing (docs/storage.md)")
+@click.option("--wipe", is_flag=True, default=False,
+              help="clear this vehicle's state store and start from the defaults (and --params), "
+                   "like ArduPilot SITL's -w")
 @click.option("--duration", type=click.FloatRange(min=0.0), default=None,
               help="stop after this many seconds of sim time")
 @click.option("--world", "world_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
@@ -84,13 +94,18 @@ def paper(csv_dir: Path | None, rrd_path: Path | None, params_path: Path | None,
               help="MAVLink 2 signing key (32 bytes, 64 hex digits or a passphrase): sign what is sent, "
                    "ignore unsigned commands and writes (docs/signing.md)")
 def run(outs: tuple[str, ...], tcp: str, sysid: int, count: int, home_text: str, speedup: float,
-        params_path: Path | None, duration: float | None, world_path: Path | None,
-        seed: int, perfect_sensors: bool, signing_key_path: str | None) -> None:
-    """Run the vehicle as a MAVLink SITL (starts on the ground, disarmed, in DRIVE)."""
+        params_path: Path | None, state: str | None, wipe: bool, duration: float | None,
+        world_path: Path | None, seed: int, perfect_sensors: bool,
+        signing_key_path: str | None) -> None:
+    """Run the vehicle as a MAVLink SITL (starts on the ground, disarmed, in DRIVE).
+
+    It comes back with what it had: the state store (--state) keeps the last accepted
+    mission, fence, rally points and changed parameters per system id."""
     from amsim.geo import Home
     from amsim.mavlink.links import LinkError
     from amsim.mavlink.signing import SigningKeyError, read_key
     from amsim.sitl import Sitl, SitlConfig, install_signal_handlers
+    from amsim.state_store import StoreError, default_root
     from amsim.world import WorldError
 
     try:
@@ -107,21 +122,26 @@ def run(outs: tuple[str, ...], tcp: str, sysid: int, count: int, home_text: str,
     urls = list(outs) if outs else ["udpout:127.0.0.1:14550"]
     if tcp.lower() != "off":
         urls.append(f"tcpin:{tcp}")
+    state_dir = (None if state is not None and state.lower() == "off"
+                 else default_root() if state is None else Path(state).expanduser())
     config = SitlConfig(urls=urls, system_id=sysid, home=home, speedup=speedup, params=params,
                         params_path=params_path, duration_s=duration, world_path=world_path,
-                        seed=seed, perfect_sensors=perfect_sensors, signing_key=signing_key)
+                        seed=seed, perfect_sensors=perfect_sensors, signing_key=signing_key,
+                        state_dir=state_dir, wipe_state=wipe)
     if count > 1:
         _run_fleet(config, count)
         return
     try:
         sitl = Sitl(config)
-    except (LinkError, WorldError) as exc:
+    except (LinkError, WorldError, StoreError) as exc:
         raise click.ClickException(str(exc)) from None
     for line in sitl.describe():
         click.echo(f"amsim: {line}")
     click.echo(f"amsim: system {sysid}, home {home.lat_deg:.6f},{home.lon_deg:.6f},"
                f"{home.alt_m:.1f} m, speedup {speedup:g}", err=False)
     click.echo(f"amsim: {sitl.vehicle.world.describe()}")
+    for line in sitl.state_lines:
+        click.echo(f"amsim: {line}")
     if signing_key is not None:
         click.echo("amsim: MAVLink 2 signing on: unsigned commands, mission and parameter writes are ignored")
     install_signal_handlers(sitl)
@@ -134,11 +154,12 @@ def _run_fleet(config, count: int) -> None:
     """``amsim run --count N`` with N > 1: every vehicle in one loop (amsim.sitl.Fleet)."""
     from amsim.mavlink.links import LinkError
     from amsim.sitl import Fleet, install_signal_handlers
+    from amsim.state_store import StoreError
     from amsim.world import WorldError
 
     try:
         fleet = Fleet(config, count)
-    except (LinkError, WorldError, ValueError) as exc:
+    except (LinkError, WorldError, StoreError, ValueError) as exc:
         raise click.ClickException(str(exc)) from None
     for line in fleet.describe():
         click.echo(f"amsim: {line}")
@@ -147,6 +168,8 @@ def _run_fleet(config, count: int) -> None:
                f"{config.home.lat_deg:.6f},{config.home.lon_deg:.6f},{config.home.alt_m:.1f} m "
                f"(+5 m east per vehicle), speedup {config.speedup:g}")
     click.echo(f"amsim: {fleet.units[0].vehicle.world.describe()}")
+    for line in fleet.state_lines():
+        click.echo(f"amsim: {line}")
     if getattr(config, "signing_key", None) is not None:
         click.echo("amsim: MAVLink 2 signing on: unsigned commands, mission and parameter writes are ignored")
     install_signal_handlers(fleet)

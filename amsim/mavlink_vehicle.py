@@ -35,9 +35,10 @@ from amsim.mavlink.modes import Mode
 from amsim.mavlink.param_protocol import ParamServer
 from amsim.mavlink.signing import SigningState, unsigned_allowed
 from amsim.mavlink.streams import StreamScheduler
-from amsim.params import ParamsError, dump_toml, flatten, load_toml, with_values
+from amsim.params import ParamsError, flatten, with_values
 from amsim.physics.frames import quaternion_from_euler
 from amsim.sensors import G0_M_S2, Sensor
+from amsim.state_store import StateStore, preflight_storage
 from amsim.vehicle import Outcome, Result, Severity, Vehicle
 
 M = mavlink
@@ -120,17 +121,22 @@ class MavlinkVehicle:
         Where MAV_CMD_PREFLIGHT_STORAGE saves the parameters (TOML).
     wall_clock : callable
         Wall time in seconds, for protocol re-send timers (tests pass their own).
+    store : StateStore, optional
+        The state store (DESIGN §7): uploads, clears and PARAM_SETs are written to it before
+        they are acknowledged, and refused when that fails. None: nothing is kept.
     """
 
     def __init__(self, vehicle: Vehicle, system_id: int = 1, params_path: Path | None = None,
-                 wall_clock: Callable[[], float] = time.monotonic) -> None:
+                 wall_clock: Callable[[], float] = time.monotonic,
+                 store: StateStore | None = None) -> None:
         self.vehicle = vehicle
         self.system_id = system_id
         self.component_id = 1
         self.params_path = params_path
+        self.store = store
         self._wall = wall_clock
         self.missions = MissionServer(on_changed=self._mission_changed, system_id=system_id,
-                                      component_id=1)
+                                      component_id=1, persist=self._persist_lists)
         self.param_server = ParamServer(lambda: flatten(self.vehicle.params), self._set_param,
                                         system_id=system_id, component_id=1)
         self.streams = StreamScheduler(default_intervals(vehicle.params))
@@ -218,13 +224,23 @@ class MavlinkVehicle:
         self.vehicle.set_mission_current(seq)
         return [self._mission_current()]
 
+    def _persist_lists(self, lists: dict[int, tuple[MissionItem, ...]]) -> bool:
+        error = None if self.store is None else self.store.save_missions(lists)
+        if error is not None:
+            self.vehicle.say(f"Not stored: {error}"[:50], Severity.ERROR)
+        return error is None
+
     def _set_param(self, name: str, value: float) -> tuple[bool, float, str | None]:
+        old = flatten(self.vehicle.params).get(name, math.nan)
         try:
-            self.vehicle.set_params(with_values(self.vehicle.params, {name: value}))
+            params = with_values(self.vehicle.params, {name: value})
         except ParamsError as exc:
-            old = flatten(self.vehicle.params).get(name, math.nan)
             return False, old, str(exc)
-        return True, flatten(self.vehicle.params)[name], None
+        error = None if self.store is None else self.store.save_params(params)
+        if error is not None:  # durable before PARAM_VALUE says so; else the old value stays
+            return False, old, f"{name} not stored: {error.split(': ', 1)[-1]}"
+        self.vehicle.set_params(params)
+        return True, flatten(params)[name], None
 
     def _on_position_target_global(self, msg: MAVLinkMessage) -> list[MAVLinkMessage]:
         lat, lon = msg.lat_int / 1e7, msg.lon_int / 1e7
@@ -318,7 +334,7 @@ class MavlinkVehicle:
             extra.append(self._protocol_version())
             return Outcome(Result.ACCEPTED)
         if c == M.MAV_CMD_PREFLIGHT_STORAGE:
-            return self._storage(p[0])
+            return preflight_storage(p[0], v, self.params_path, self.store)
         return Outcome(Result.UNSUPPORTED, "command not supported")
 
     def _takeoff_alt(self, cmd: Command) -> float | None:
@@ -358,27 +374,6 @@ class MavlinkVehicle:
                 return Outcome(Result.DENIED, "home position invalid")
         v.set_home(Home(lat, lon, alt, v.home.heading_deg))
         return Outcome(Result.ACCEPTED)
-
-    def _storage(self, action: float) -> Outcome:
-        if not _finite(action):
-            return Outcome(Result.DENIED, "param1 must be 0 (read) or 1 (write)")
-        if self.params_path is None:
-            self.vehicle.say("No --params file to save to", Severity.WARNING)
-            return Outcome(Result.FAILED, "no parameter file")
-        if round(action) == 1:  # write
-            tmp = self.params_path.with_suffix(self.params_path.suffix + ".part")
-            tmp.write_text(dump_toml(self.vehicle.params), encoding="utf-8")
-            tmp.replace(self.params_path)
-            self.vehicle.say(f"Parameters saved to {self.params_path.name}")
-            return Outcome(Result.ACCEPTED)
-        if round(action) == 0:  # read
-            try:
-                self.vehicle.set_params(load_toml(self.params_path, self.vehicle.params))
-            except ParamsError as exc:
-                self.vehicle.say(str(exc)[:50], Severity.WARNING)
-                return Outcome(Result.FAILED, str(exc))
-            return Outcome(Result.ACCEPTED)
-        return Outcome(Result.UNSUPPORTED)
 
     # ----------------------------------------------------------------- outbound
     def tick(self) -> list[MAVLinkMessage]:

@@ -336,6 +336,11 @@ def parameters_markdown() -> str:
              "Every parameter is a MAVLink REAL32 parameter (PARAM_SET takes effect at once) and a "
              "key of the `--params` TOML file (`[params] NAME = value`, or `[section] field = "
              "value`).", "",
+             "Order at start, as ArduPilot SITL's `--defaults` file and `eeprom.bin`: the defaults "
+             "below, then the `--params` file, then the state store. A PARAM_SET that leaves a value "
+             "different from the defaults and `--params` is written to the state store before it "
+             "is answered, and that value wins at the next start; `amsim run --wipe` clears the "
+             "store, `--state off` keeps nothing (docs/storage.md).", "",
              "| name | section.field | default | unit | range | meaning |",
              "|---|---|---|---|---|---|"]
     for i in param_table():

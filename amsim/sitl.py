@@ -22,8 +22,9 @@ from amsim.mavlink.dialect import Codec, MAVLinkMessage
 from amsim.mavlink.links import LinkSet, PeerId, is_trusted_peer
 from amsim.mavlink.signing import SigningState
 from amsim.mavlink_vehicle import MavlinkVehicle
-from amsim.params import Params
+from amsim.params import Params, with_values
 from amsim.sensors import SensorConfig
+from amsim.state_store import StateStore
 from amsim.vehicle import CONTROL_TICKS, PHYSICS_RATE_HZ, Severity, Vehicle
 from amsim.world import default_world, load_world
 
@@ -45,6 +46,8 @@ class SitlConfig:
     seed: int = 0  # seeds the world's gusts and waves, and the sensor noise
     perfect_sensors: bool = False  # noise-free sensors, estimate = truth (the paper's assumption)
     signing_key: bytes | None = None  # MAVLink 2 signing (docs/signing.md); None: off
+    state_dir: Path | None = None  # the state store's root (DESIGN §7, docs/storage.md); None: off
+    wipe_state: bool = False  # empty this vehicle's state store before loading it
 
 
 class Sitl:
@@ -56,9 +59,18 @@ class Sitl:
         world = (default_world(config.home, config.seed) if config.world_path is None
                  else load_world(config.world_path, config.home, config.seed))
         self.links = LinkSet.from_urls(config.urls)
+        self.store: StateStore | None = None
+        if config.state_dir is not None:
+            self.store = StateStore(config.state_dir, config.system_id, config.params)
+            try:
+                self.store.open(wipe=config.wipe_state)  # StoreError: in use, cannot create
+            except Exception:
+                self.links.close()
+                raise
         self.vehicle = Vehicle(config.params, config.home, world,
                                sensors=SensorConfig(seed=config.seed, perfect=config.perfect_sensors))
-        self.mav = MavlinkVehicle(self.vehicle, config.system_id, config.params_path)
+        self.mav = MavlinkVehicle(self.vehicle, config.system_id, config.params_path,
+                                  store=self.store)
         self.codec = Codec(config.system_id, 1)
         # one signing state for every link and peer: a frame replayed anywhere is a replay
         self.signing = SigningState(config.signing_key)
@@ -70,9 +82,38 @@ class Sitl:
         self.messages_out = 0
         self.messages_in = 0
         self.rejected_messages = 0
+        self.state_lines = self.load_state()
 
     def describe(self) -> list[str]:
         return self.links.describe()
+
+    def load_state(self) -> list[str]:
+        """Load the state store over the base (defaults + ``--params`` file): the stored
+        parameters, mission, fence and rally points. Returns the console lines saying what
+        was loaded from where (and which file was moved aside). Called at start;
+        MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN can call it again to come back as after a restart."""
+        store = self.store
+        if store is None:
+            return ["state store off (--state off): nothing is kept across restarts"]
+        state = store.load()
+        self.vehicle.set_params(with_values(self.config.params, state.params))
+        for mission_type, items in state.lists.items():
+            if items or self.mav.missions.items(mission_type):
+                self.mav.missions.replace(mission_type, items)
+        lines = [f"state store: {problem}" for problem in state.problems]
+        if self.config.wipe_state:
+            lines.append(f"{store.describe()}: wiped (--wipe), starting from the defaults")
+        elif state.empty:
+            lines.append(f"{store.describe()}: nothing stored yet")
+        else:
+            lines.append(f"{store.describe()}: loaded {state.summary()}")
+        return lines
+
+    def close(self) -> None:
+        """Close the links and release the state store."""
+        self.links.close()
+        if self.store is not None:
+            self.store.close()
 
     def summary(self, wall_s: float) -> str:
         """One line for the end of a run: sim time, speed, messages, what was lost."""
@@ -81,9 +122,11 @@ class Sitl:
         rate = sim_s / wall_s if wall_s > 0 else float("inf")
         signing = (f"; {self.signing.describe()}"
                    if self.signing.active or self.signing.rejected else "")
+        failed = self.store.failed_writes if self.store is not None else 0
+        store = f"; state store: {failed} writes failed (not acknowledged)" if failed else ""
         return (f"sim {sim_s:.1f} s in {wall_s:.1f} s wall ({rate:.1f}x); messages out "
                 f"{self.messages_out}, in {self.messages_in}, rejected {self.rejected_messages}; "
-                f"dropped {udp} UDP datagrams, {tcp} TCP bytes{signing}")
+                f"dropped {udp} UDP datagrams, {tcp} TCP bytes{signing}{store}")
 
     def request_stop(self, *_: object) -> None:
         self.stop_requested = True
@@ -166,7 +209,7 @@ class Sitl:
                     # far behind (machine too slow): re-anchor instead of bursting
                     t0_wall, t0_sim = clock(), self.vehicle.time_s
         finally:
-            self.links.close()
+            self.close()
 
 
 def _measured_scale(sim_s: float, wall_s: float) -> float:
@@ -202,7 +245,8 @@ def instance_url(url: str, index: int) -> str:
 def instance_config(config: SitlConfig, index: int) -> SitlConfig:
     """The configuration of vehicle ``index`` (0-based) of a fleet started with ``config``:
     sysid + index, every port + 10 index, home index * 5 m east (same altitude and heading),
-    seed + index; the rest shared (parameters, world file, speed-up, duration)."""
+    seed + index; the rest shared (parameters, world file, speed-up, duration, the state
+    store's root: each vehicle keeps its own ``sysid-N`` folder in it)."""
     h = config.home
     lat, lon, _ = h.lla_from_ned(0.0, HOME_STEP_EAST_M * index, 0.0)
     return replace(config, urls=[instance_url(u, index) for u in config.urls],
@@ -233,7 +277,7 @@ class Fleet:
                 self.units.append(Sitl(instance_config(config, i)))
         except Exception:
             for unit in self.units:
-                unit.links.close()
+                unit.close()
             raise
         self.stop_requested = False
         # every vehicle's sockets in one poll set (not select: a large fleet has over 1024),
@@ -251,6 +295,11 @@ class Fleet:
     def describe(self) -> list[str]:
         return [f"vehicle {i + 1} (sysid {u.config.system_id}): {line}"
                 for i, u in enumerate(self.units) for line in u.describe()]
+
+    def state_lines(self) -> list[str]:
+        """What each vehicle loaded from its state store (:meth:`Sitl.load_state`)."""
+        return [f"vehicle {i + 1} (sysid {u.config.system_id}): {line}"
+                for i, u in enumerate(self.units) for line in u.state_lines]
 
     def summary(self, wall_s: float) -> str:
         sim_s = self.time_s
@@ -332,4 +381,4 @@ class Fleet:
                     t0_wall, t0_sim = clock(), self.time_s  # far behind: re-anchor
         finally:
             for unit in self.units:
-                unit.links.close()
+                unit.close()

@@ -103,7 +103,7 @@ def _wpl_items(path: Path):
 def start_sitl(speedup: float, *extra: str) -> tuple[subprocess.Popen, int]:
     port = _free_port()
     proc = subprocess.Popen([sys.executable, "-m", "amsim.cli", "run", "--tcp", f"127.0.0.1:{port}",
-                             "--out", "udpout:127.0.0.1:9", "--speedup", f"{speedup:g}", *extra],
+                             "--out", "udpout:127.0.0.1:9", "--speedup", f"{speedup:g}", "--state", "off", *extra],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
     end = time.monotonic() + 60
     while time.monotonic() < end:
@@ -189,7 +189,8 @@ def bench_missions(repeats: int = REPEATS) -> dict[str, list[float]]:
         files = {"plan": d / "m.plan", "waypoints": d / "m.waypoints"}
         for f in files.values():
             mf.save(plan, f)
-        proc, port = start_sitl(1.0)
+        # with a state store, as a user runs it: each accepted upload is fsynced before its ACK
+        proc, port = start_sitl(1.0, "--state", str(d / "state"))
         url = f"tcp:127.0.0.1:{port}"
         try:
             for r in range(repeats):
@@ -300,7 +301,8 @@ def run_sitl_with(consumer: str, sim_s: float, rrd: Path | None) -> dict[str, fl
             time.sleep(0.05)
         time.sleep(0.5)
     sitl = subprocess.Popen([sys.executable, "-m", "amsim.cli", "run", "--tcp", "off", "--out",
-                             f"udpout:127.0.0.1:{port}", "--speedup", "0", "--duration", f"{sim_s:g}"],
+                             f"udpout:127.0.0.1:{port}", "--speedup", "0", "--duration", f"{sim_s:g}",
+                             "--state", "off"],
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, cwd=ROOT,
                             env=dict(os.environ, PYTHONUNBUFFERED="1"))
     assert sitl.stdout is not None
@@ -376,7 +378,7 @@ def capture(seconds_wall: float = 6.0, speedup: float = 2.0) -> tuple[list[dict]
         params.write_text(sp.PARAMS_TOML)
         proc = subprocess.Popen([sys.executable, "-m", "amsim.cli", "run", "--tcp", "off", "--out",
                                  f"udpout:127.0.0.1:{rx.port}", "--speedup", f"{speedup:g}",
-                                 "--params", str(params)],
+                                 "--params", str(params), "--state", "off"],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
         try:
             if rx.sample(timeout_s=60.0) is None:

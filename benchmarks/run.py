@@ -154,7 +154,7 @@ def bench_mavlink() -> None:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     proc = subprocess.Popen([sys.executable, "-m", "amsim.cli", "run", "--tcp", f"127.0.0.1:{port}",
-                             "--out", "udpout:127.0.0.1:9", "--speedup", "1"],
+                             "--out", "udpout:127.0.0.1:9", "--speedup", "1", "--state", "off"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         for _ in range(200):

@@ -151,7 +151,8 @@ def measure(speedup: float, window_s: float, profile_to: Path | None = None) -> 
         params.write_text(PARAMS_TOML)
         proc = subprocess.Popen(
             [sys.executable, "-m", "amsim.cli", "run", "--tcp", "off", "--out",
-             f"udpout:127.0.0.1:{rx.port}", "--speedup", f"{speedup:g}", "--params", str(params)],
+             f"udpout:127.0.0.1:{rx.port}", "--speedup", f"{speedup:g}", "--params", str(params),
+             "--state", "off"],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         try:
             if rx.sample(timeout_s=60.0) is None:

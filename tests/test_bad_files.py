@@ -168,7 +168,8 @@ def amsim_run(*args: str, udp_port: int | None = None,
     """``amsim run`` that would send to ``udp_port`` and listen on a free TCP port."""
     udp_port = udp_port or free_port(socket.SOCK_DGRAM)
     cmd = [sys.executable, "-m", "amsim.cli", "run", "--tcp", f"127.0.0.1:{free_port()}",
-           "--out", f"udpout:127.0.0.1:{udp_port}", "--speedup", "0", "--duration", "2", *args]
+           "--out", f"udpout:127.0.0.1:{udp_port}", "--speedup", "0", "--duration", "2",
+           "--state", "off", *args]
     return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=timeout_s)
 
 

@@ -182,12 +182,12 @@ def _heartbeat(conn, timeout: float = 30.0, pred=lambda m: True):
 
 
 @pytest.fixture
-def fleet3():
+def fleet3(tmp_path):
     tcp, udp = _free_base(3, socket.SOCK_STREAM), _free_base(3, socket.SOCK_DGRAM)
     proc = subprocess.Popen([sys.executable, "-m", "amsim.cli", "run", "--count", "3",
                              "--tcp", f"127.0.0.1:{tcp}", "--out", f"udpout:127.0.0.1:{udp}",
-                             "--speedup", "5"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, cwd=ROOT)
+                             "--speedup", "5", "--state", str(tmp_path / "state")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
     deadline = time.monotonic() + 60.0
     while True:
         try:

@@ -252,7 +252,7 @@ def start_rig(speedup: float = 1.0, seed: int = 0, loss: float = LOSS) -> Rig:
     monitor = Monitor()
     cmd = [sys.executable, "-m", "amsim.cli", "run", "--tcp", "off",
            "--out", f"udpout:127.0.0.1:{proxy.vehicle_port}",
-           "--out", f"udpout:127.0.0.1:{monitor.port}", "--speedup", str(speedup)]
+           "--out", f"udpout:127.0.0.1:{monitor.port}", "--speedup", str(speedup), "--state", "off"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
     if not proxy.wait_for_vehicle(60.0):
         proc.kill()

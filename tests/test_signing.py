@@ -167,7 +167,8 @@ def test_key_file_raw_hex_or_passphrase(tmp_path: Path) -> None:
 
 def test_bad_key_file_is_one_line_and_exit_1(tmp_path: Path) -> None:
     missing = str(tmp_path / "missing.key")
-    run = subprocess.run([sys.executable, "-m", "amsim.cli", "run", "--signing-key", missing, "--tcp", "off"],
+    run = subprocess.run([sys.executable, "-m", "amsim.cli", "run", "--signing-key", missing, "--tcp", "off",
+                          "--state", "off"],
                          capture_output=True, text=True, cwd=ROOT, timeout=60)
     assert run.returncode == 1 and "Traceback" not in run.stderr
     assert run.stderr.strip().splitlines() == [f"Error: signing key {missing}: no such file"]

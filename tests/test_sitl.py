@@ -200,7 +200,8 @@ def test_port_in_use_is_one_line_error():
         s.bind(("127.0.0.1", port))
         s.listen()
         res = subprocess.run([sys.executable, "-m", "amsim.cli", "run", "--tcp",
-                              f"127.0.0.1:{port}", "--duration", "1"], capture_output=True,
+                              f"127.0.0.1:{port}", "--duration", "1", "--state", "off"],
+                             capture_output=True,
                              text=True, timeout=60, cwd=ROOT)
     assert res.returncode != 0
     assert "Traceback" not in res.stderr

@@ -415,7 +415,7 @@ def test_sitl_uses_the_world_file() -> None:
 def _amsim_run(*args: str) -> subprocess.CompletedProcess:
     port = free_port(socket.SOCK_DGRAM)
     cmd = [sys.executable, "-m", "amsim.cli", "run", "--duration", "1", "--speedup", "0",
-           "--tcp", "off", "--out", f"udpout:127.0.0.1:{port}", *args]
+           "--tcp", "off", "--out", f"udpout:127.0.0.1:{port}", "--state", "off", *args]
     return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=120)
 
 

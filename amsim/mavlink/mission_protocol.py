@@ -41,6 +41,10 @@ Validator = Callable[[Sequence[MissionItem], int], ValidationResult]
 
 ChangedCallback = Callable[[int, tuple[MissionItem, ...]], None]
 
+PersistCallback = Callable[[dict[int, tuple[MissionItem, ...]]], bool]
+"""``persist(lists) -> durable``: make the new lists of every type durable before they are
+acknowledged; False (it could not) answers MAV_MISSION_ERROR and keeps the old lists."""
+
 _MISSION_MESSAGES = frozenset(
     {
         "MISSION_COUNT",
@@ -133,6 +137,10 @@ class MissionServer:
         default :func:`amsim.mavlink.mission_items.validate_items`.
     on_changed : callable, optional
         ``on_changed(mission_type, items)`` after a list was replaced or cleared.
+    persist : callable, optional
+        ``persist(lists) -> bool``, called with every type's list as it would be after an
+        accepted upload or clear, before the MISSION_ACK; False (not stored) answers
+        MAV_MISSION_ERROR and nothing changes (the callback reports why).
     system_id, component_id : int
         The vehicle's ids; messages addressed elsewhere are ignored.
     max_items : int
@@ -158,9 +166,11 @@ class MissionServer:
         max_items: int = 10000,
         retry_interval_s: float = 0.5,
         max_retries: int = 5,
+        persist: PersistCallback | None = None,
     ) -> None:
         self._validate = validate
         self._on_changed = on_changed
+        self._persist = persist
         self.system_id = system_id
         self.component_id = component_id
         self.max_items = max_items
@@ -347,7 +357,9 @@ class MissionServer:
         last_seq: int,
     ) -> MAVLinkMessage:
         result, bad_index, reason = self._validate(items, mission_type)
-        if result == mavlink.MAV_MISSION_ACCEPTED:
+        if result == mavlink.MAV_MISSION_ACCEPTED and not self._durable({mission_type: items}):
+            result = mavlink.MAV_MISSION_ERROR  # not stored: the old list stays
+        elif result == mavlink.MAV_MISSION_ACCEPTED:
             self._store(mission_type, items)
         else:
             self.last_rejection = (mission_type, result, bad_index, reason)
@@ -383,12 +395,18 @@ class MissionServer:
             return [self._ack(reply_to, mavlink.MAV_MISSION_UNSUPPORTED, mission_type)]
         if any(t in self._uploads and self._uploads[t].sender != sender for t in types):
             return [self._ack(reply_to, mavlink.MAV_MISSION_DENIED, mission_type)]
+        if not self._durable(dict.fromkeys(types, ())):
+            return [self._ack(reply_to, mavlink.MAV_MISSION_ERROR, mission_type)]
         for t in types:
             self._uploads.pop(t, None)
             self._store(t, ())
         return [self._ack(reply_to, mavlink.MAV_MISSION_ACCEPTED, mission_type)]
 
     # ----------------------------------------------------------------- helpers
+    def _durable(self, changes: dict[int, tuple[MissionItem, ...]]) -> bool:
+        """Whether the lists with ``changes`` were made durable (always, without ``persist``)."""
+        return self._persist is None or self._persist({**self._lists, **changes})
+
     def _store(self, mission_type: int, items: tuple[MissionItem, ...]) -> None:
         self._lists[mission_type] = items
         if self._on_changed is not None:
