@@ -78,6 +78,7 @@ class Sitl:
         self.mav.signing = self.signing
         self._link_codecs = [Codec(config.system_id, 1, signing=self.signing, link_id=i)
                              for i, _ in enumerate(self.links)]
+        self._wiped = config.wipe_state  # said once, by the first load_state
         self.stop_requested = False
         self.messages_out = 0
         self.messages_in = 0
@@ -101,7 +102,8 @@ class Sitl:
             if items or self.mav.missions.items(mission_type):
                 self.mav.missions.replace(mission_type, items)
         lines = [f"state store: {problem}" for problem in state.problems]
-        if self.config.wipe_state:
+        if self._wiped:
+            self._wiped = False
             lines.append(f"{store.describe()}: wiped (--wipe), starting from the defaults")
         elif state.empty:
             lines.append(f"{store.describe()}: nothing stored yet")

@@ -354,8 +354,9 @@ class StateStore:
                              "(give each vehicle its own --sysid or --state DIR)") from None
         self._lock_fd = fd
         try:
-            for stale in self.folder.glob(f".*{_TEMP_SUFFIX}"):
-                stale.unlink()
+            for name in (MISSIONS_FILE, PARAMS_FILE):  # write_atomic's names: .NAME.XXXXXXXX.tmp
+                for stale in self.folder.glob(f".{name}.*{_TEMP_SUFFIX}"):
+                    stale.unlink()
             if wipe:
                 for name in (MISSIONS_FILE, PARAMS_FILE):
                     (self.folder / name).unlink(missing_ok=True)

@@ -103,7 +103,8 @@ def _wpl_items(path: Path):
 def start_sitl(speedup: float, *extra: str) -> tuple[subprocess.Popen, int]:
     port = _free_port()
     proc = subprocess.Popen([sys.executable, "-m", "amsim.cli", "run", "--tcp", f"127.0.0.1:{port}",
-                             "--out", "udpout:127.0.0.1:9", "--speedup", f"{speedup:g}", "--state", "off", *extra],
+                             "--out", "udpout:127.0.0.1:9", "--speedup", f"{speedup:g}", "--state", "off",
+                             *extra],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
     end = time.monotonic() + 60
     while time.monotonic() < end:

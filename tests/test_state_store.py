@@ -363,6 +363,27 @@ def test_the_store_wins_over_the_params_file_and_wipe_returns_to_it(tmp_path):
     assert parse_params((state / "sysid-1" / PARAMS_FILE).read_text()) == {}
     assert "NAV_TKO_ALT = 3.75" in params.read_text()
 
+    # PREFLIGHT_STORAGE read: the file's new value in force, and after a restart too
+    s = start_sitl("--params", str(params), state=state)
+    try:
+        gcs = Gcs(s.tcp_port)
+        assert gcs.param_set("FLY_KP_Z", 4.5) == 4.5  # stored: differs from the file's 3.5
+        params.write_text(params.read_text().replace("FLY_KP_Z = 3.5", "FLY_KP_Z = 5.0"))
+        gcs.send(M.MAVLink_command_long_message(1, 1, M.MAV_CMD_PREFLIGHT_STORAGE, 0, 0, 0, 0, 0, 0, 0, 0))
+        assert gcs.recv("COMMAND_ACK").result == M.MAV_RESULT_ACCEPTED
+        assert gcs.param_get("FLY_KP_Z") == 5.0
+        gcs.close()
+    finally:
+        stop_sitl(s)
+    assert parse_params((state / "sysid-1" / PARAMS_FILE).read_text()) == {}
+    s = start_sitl("--params", str(params), state=state)
+    try:
+        gcs = Gcs(s.tcp_port)
+        assert gcs.param_get("FLY_KP_Z") == 5.0
+        gcs.close()
+    finally:
+        stop_sitl(s)
+
 
 def _limited_fsize(limit_bytes: int):
     def limit() -> None:  # in the child, before exec: files it writes stop at limit_bytes (EFBIG)
