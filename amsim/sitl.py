@@ -21,10 +21,11 @@ from amsim.geo import Home
 from amsim.mavlink.dialect import Codec, MAVLinkMessage
 from amsim.mavlink.links import LinkSet, PeerId, is_trusted_peer
 from amsim.mavlink.signing import SigningState
-from amsim.mavlink_vehicle import MavlinkVehicle
+from amsim.mavlink.streams import StreamScheduler
+from amsim.mavlink_vehicle import MavlinkVehicle, default_intervals
 from amsim.params import Params, with_values
 from amsim.sensors import SensorConfig
-from amsim.state_store import StateStore
+from amsim.state_store import StateStore, StoredState
 from amsim.vehicle import CONTROL_TICKS, PHYSICS_RATE_HZ, Severity, Vehicle
 from amsim.world import default_world, load_world
 
@@ -67,7 +68,11 @@ class Sitl:
             except Exception:
                 self.links.close()
                 raise
-        self.vehicle = Vehicle(config.params, config.home, world,
+        # the vehicle is built with the stored parameters already (what reads a parameter once,
+        # like the estimator's gravity or the default stream rates, sees the stored value)
+        stored = None if self.store is None else self.store.load()
+        params = config.params if stored is None else with_values(config.params, stored.params)
+        self.vehicle = Vehicle(params, config.home, world,
                                sensors=SensorConfig(seed=config.seed, perfect=config.perfect_sensors))
         self.mav = MavlinkVehicle(self.vehicle, config.system_id, config.params_path,
                                   store=self.store)
@@ -83,21 +88,25 @@ class Sitl:
         self.messages_out = 0
         self.messages_in = 0
         self.rejected_messages = 0
-        self.state_lines = self.load_state()
+        self.state_lines = self.load_state(stored)
 
     def describe(self) -> list[str]:
         return self.links.describe()
 
-    def load_state(self) -> list[str]:
-        """Load the state store over the base (defaults + ``--params`` file): the stored
-        parameters, mission, fence and rally points. Returns the console lines saying what
-        was loaded from where (and which file was moved aside). Called at start;
+    def load_state(self, stored: StoredState | None = None) -> list[str]:
+        """Put the state store over the base (defaults + ``--params`` file): the stored
+        parameters, mission, fence and rally points. ``stored`` is what
+        :meth:`StateStore.load` returned (default: load it now). Returns the console lines
+        saying what was loaded from where (and which file was moved aside). Called at start;
         MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN can call it again to come back as after a restart."""
         store = self.store
         if store is None:
             return ["state store off (--state off): nothing is kept across restarts"]
-        state = store.load()
-        self.vehicle.set_params(with_values(self.config.params, state.params))
+        state = stored if stored is not None else store.load()
+        params = with_values(self.config.params, state.params)
+        if params != self.vehicle.params:  # a reload: the default stream rates may change too
+            self.vehicle.set_params(params)
+            self.mav.streams = StreamScheduler(default_intervals(params))
         for mission_type, items in state.lists.items():
             if items or self.mav.missions.items(mission_type):
                 self.mav.missions.replace(mission_type, items)

@@ -42,6 +42,25 @@ DEFAULTS = flatten(Params())
 PLAN = ROOT / "missions" / "fly_sail_drive.plan"
 
 
+@pytest.fixture
+def launch():
+    """:func:`start_sitl` whose vehicles are all stopped when the test ends, passed or failed;
+    ``launch.track(proc)`` adds a process started otherwise."""
+    started: list[subprocess.Popen] = []
+
+    def start(*extra: str, **kw) -> object:
+        sitl = start_sitl(*extra, **kw)
+        started.append(sitl.proc)
+        return sitl
+
+    start.track = started.append  # type: ignore[attr-defined]
+    yield start
+    for proc in started:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
 def console(s) -> str:
     """What a vehicle stopped with SIGTERM printed."""
     s.proc.send_signal(signal.SIGTERM)
@@ -177,13 +196,37 @@ def test_an_upload_that_cannot_be_stored_is_answered_error_and_changes_nothing()
     assert seen[-1] == {MISSION: 0, FENCE: 0, RALLY: 0}  # a clear of all asks for all three at once
 
 
+def test_a_vehicle_is_built_with_its_stored_parameters(tmp_path):
+    """What reads a parameter once at start (the default stream rates) sees the stored value."""
+    from amsim.sitl import Sitl, SitlConfig
+
+    store = StateStore(tmp_path, 1)
+    store.open()
+    assert store.save_params(replace_params({"SR_GPS": 1.0, "FLY_KP_Z": 3.0})) is None
+    store.close()
+    sitl = Sitl(SitlConfig(urls=["udpout:127.0.0.1:9"], state_dir=tmp_path))
+    try:
+        assert sitl.vehicle.params.streams.gps_hz == 1.0 and sitl.vehicle.params.fly.K_pz == 3.0
+        assert sitl.mav.streams.interval_of(M.MAVLINK_MSG_ID_GPS_RAW_INT) == 1_000_000
+        assert sitl.state_lines == [f"state store {tmp_path / 'sysid-1'}: loaded mission none, fence none, "
+                                    "rally none, 2 parameters (FLY_KP_Z=3, SR_GPS=1)"]
+    finally:
+        sitl.close()
+
+
+def replace_params(values: dict[str, float]) -> Params:
+    from amsim.params import with_values
+
+    return with_values(Params(), values)
+
+
 # ------------------------------------------------------------------ real amsim processes
 
-def test_mission_fence_rally_and_params_survive_sigterm_and_sigkill(tmp_path):
+def test_mission_fence_rally_and_params_survive_sigterm_and_sigkill(tmp_path, launch):
     state = tmp_path / "state"
     lists = sample_lists()
     params = {"FLY_KP_Z": 3.25, "NAV_TKO_ALT": 4.0}
-    s = start_sitl(state=state)
+    s = launch(state=state)
     gcs = Gcs(s.tcp_port)
     upload_all(gcs, lists)
     for name, value in params.items():
@@ -193,7 +236,7 @@ def test_mission_fence_rally_and_params_survive_sigterm_and_sigkill(tmp_path):
     assert "stopped" in out
 
     # SIGTERM: everything back, and the console says what was loaded from where
-    s = start_sitl(state=state)
+    s = launch(state=state)
     line = store_line(s)
     assert f"state store {state / 'sysid-1'}: loaded mission 5 items, fence 4 items, rally 2 items, " \
            "2 parameters (FLY_KP_Z=3.25, NAV_TKO_ALT=4)" in line
@@ -212,7 +255,7 @@ def test_mission_fence_rally_and_params_survive_sigterm_and_sigkill(tmp_path):
     s.proc.wait()
     gcs.close()
 
-    s = start_sitl(state=state)
+    s = launch(state=state)
     try:
         line = store_line(s)
         assert "loaded mission 7 items, fence 4 items, rally none, 2 parameters " \
@@ -235,16 +278,16 @@ def _amgcs(sitl, *args: str) -> str:
     return res.stdout
 
 
-def test_the_headline_mission_uploaded_by_amgcs_is_there_after_a_kill(tmp_path):
+def test_the_headline_mission_uploaded_by_amgcs_is_there_after_a_kill(tmp_path, launch):
     from amgcs import mission_files as mf
 
     state = tmp_path / "state"
-    s = start_sitl(state=state)
+    s = launch(state=state)
     _amgcs(s, "mission", "upload", str(PLAN))
     s.proc.kill()
     s.proc.wait()
     assert sorted(p.name for p in (state / "sysid-1").iterdir()) == [MISSIONS_FILE]
-    s = start_sitl(state=state)
+    s = launch(state=state)
     try:
         assert "loaded mission 9 items, fence none, rally none, no parameters" in store_line(s)
         _amgcs(s, "mission", "download", "-o", str(tmp_path / "back.plan"))
@@ -256,9 +299,9 @@ def test_the_headline_mission_uploaded_by_amgcs_is_there_after_a_kill(tmp_path):
         assert got.params[4:] == pytest.approx(want.params[4:], abs=1e-7)  # lat, lon, alt
 
 
-def test_wipe_starts_from_defaults_and_clears_the_store(tmp_path):
+def test_wipe_starts_from_defaults_and_clears_the_store(tmp_path, launch):
     state = tmp_path / "state"
-    s = start_sitl(state=state)
+    s = launch(state=state)
     gcs = Gcs(s.tcp_port)
     upload_all(gcs, sample_lists())
     gcs.param_set("FLY_KP_Z", 7.0)
@@ -266,7 +309,7 @@ def test_wipe_starts_from_defaults_and_clears_the_store(tmp_path):
     stop_sitl(s)
     assert {p.name for p in (state / "sysid-1").iterdir()} == {MISSIONS_FILE, PARAMS_FILE}
 
-    s = start_sitl("--wipe", state=state)
+    s = launch("--wipe", state=state)
     try:
         assert "wiped (--wipe), starting from the defaults" in store_line(s)
         gcs = Gcs(s.tcp_port)
@@ -277,7 +320,7 @@ def test_wipe_starts_from_defaults_and_clears_the_store(tmp_path):
         gcs.close()
     finally:
         stop_sitl(s)
-    s = start_sitl(state=state)  # and it stays wiped
+    s = launch(state=state)  # and it stays wiped
     try:
         assert "nothing stored yet" in store_line(s)
     finally:
@@ -306,9 +349,10 @@ def _run(*args: str, env: dict[str, str]) -> subprocess.Popen:
     raise AssertionError("no telemetry")
 
 
-def test_the_default_store_is_under_xdg_state_home_and_state_off_keeps_nothing(tmp_path):
+def test_the_default_store_is_under_xdg_state_home_and_state_off_keeps_nothing(tmp_path, launch):
     env = dict(os.environ, XDG_STATE_HOME=str(tmp_path / "xdg"))
     proc = _run(env=env)  # no --state: the default folder
+    launch.track(proc)
     gcs = Gcs(proc.tcp_port)
     assert gcs.param_set("SAIL_KP_T", 2.75) == 2.75
     gcs.close()
@@ -321,6 +365,7 @@ def test_the_default_store_is_under_xdg_state_home_and_state_off_keeps_nothing(t
     env_off = dict(env, XDG_STATE_HOME=str(tmp_path / "xdg-off"))
     for _ in range(2):  # set, restart: the default again, and no folder was ever made
         proc = _run("--state", "off", env=env_off)
+        launch.track(proc)
         gcs = Gcs(proc.tcp_port)
         assert gcs.param_get("SAIL_KP_T") == pytest.approx(DEFAULTS["SAIL_KP_T"])
         assert gcs.param_set("SAIL_KP_T", 3.0) == 3.0
@@ -332,10 +377,10 @@ def test_the_default_store_is_under_xdg_state_home_and_state_off_keeps_nothing(t
     assert not (tmp_path / "xdg-off").exists()
 
 
-def test_the_store_wins_over_the_params_file_and_wipe_returns_to_it(tmp_path):
+def test_the_store_wins_over_the_params_file_and_wipe_returns_to_it(tmp_path, launch):
     state, params = tmp_path / "state", tmp_path / "vehicle.toml"
     params.write_text("[params]\nFLY_KP_Z = 3.5\nDRV_KP_R = 1.25\n")
-    s = start_sitl("--params", str(params), state=state)
+    s = launch("--params", str(params), state=state)
     gcs = Gcs(s.tcp_port)
     assert gcs.param_get("FLY_KP_Z") == 3.5
     assert gcs.param_set("FLY_KP_Z", 4.5) == 4.5
@@ -344,12 +389,12 @@ def test_the_store_wins_over_the_params_file_and_wipe_returns_to_it(tmp_path):
     stop_sitl(s)
     assert parse_params((state / "sysid-1" / PARAMS_FILE).read_text()) == {"FLY_KP_Z": 4.5}
 
-    s = start_sitl("--params", str(params), state=state)
+    s = launch("--params", str(params), state=state)
     gcs = Gcs(s.tcp_port)
     assert gcs.param_get("FLY_KP_Z") == 4.5 and gcs.param_get("DRV_KP_R") == 1.25
     gcs.close()
     stop_sitl(s)
-    s = start_sitl("--params", str(params), "--wipe", state=state)
+    s = launch("--params", str(params), "--wipe", state=state)
     try:
         gcs = Gcs(s.tcp_port)
         assert gcs.param_get("FLY_KP_Z") == 3.5
@@ -364,7 +409,7 @@ def test_the_store_wins_over_the_params_file_and_wipe_returns_to_it(tmp_path):
     assert "NAV_TKO_ALT = 3.75" in params.read_text()
 
     # PREFLIGHT_STORAGE read: the file's new value in force, and after a restart too
-    s = start_sitl("--params", str(params), state=state)
+    s = launch("--params", str(params), state=state)
     try:
         gcs = Gcs(s.tcp_port)
         assert gcs.param_set("FLY_KP_Z", 4.5) == 4.5  # stored: differs from the file's 3.5
@@ -376,7 +421,7 @@ def test_the_store_wins_over_the_params_file_and_wipe_returns_to_it(tmp_path):
     finally:
         stop_sitl(s)
     assert parse_params((state / "sysid-1" / PARAMS_FILE).read_text()) == {}
-    s = start_sitl("--params", str(params), state=state)
+    s = launch("--params", str(params), state=state)
     try:
         gcs = Gcs(s.tcp_port)
         assert gcs.param_get("FLY_KP_Z") == 5.0
@@ -391,7 +436,7 @@ def _limited_fsize(limit_bytes: int):
     return limit
 
 
-def test_a_write_that_fails_is_not_acknowledged_and_the_old_content_stays(tmp_path):
+def test_a_write_that_fails_is_not_acknowledged_and_the_old_content_stays(tmp_path, launch):
     """A full disk, as a file-size limit on the vehicle's process (it works as root, where a
     read-only folder would not): the upload or PARAM_SET that does not fit is refused."""
     state = tmp_path / "state"
@@ -402,6 +447,7 @@ def test_a_write_that_fails_is_not_acknowledged_and_the_old_content_stays(tmp_pa
                              "--out", f"udpout:127.0.0.1:{free_port(socket.SOCK_DGRAM)}", "--speedup", "5",
                              "--state", str(state)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, cwd=ROOT, preexec_fn=_limited_fsize(limit))
+    launch.track(proc)
     try:
         deadline = time.monotonic() + 60
         while True:
@@ -440,7 +486,7 @@ def test_a_write_that_fails_is_not_acknowledged_and_the_old_content_stays(tmp_pa
         proc.terminate()
         out, _ = proc.communicate(timeout=20)
     assert "state store: 2 writes failed (not acknowledged)" in out
-    s = start_sitl(state=state)  # no limit now: what was acknowledged is there, nothing else
+    s = launch(state=state)  # no limit now: what was acknowledged is there, nothing else
     try:
         gcs = Gcs(s.tcp_port)
         assert same(gcs.download(MISSION), small)
@@ -450,8 +496,8 @@ def test_a_write_that_fails_is_not_acknowledged_and_the_old_content_stays(tmp_pa
         stop_sitl(s)
 
 
-def test_second_vehicle_on_one_store_is_one_line_and_exit_1(tmp_path):
-    s = start_sitl(state=tmp_path)
+def test_second_vehicle_on_one_store_is_one_line_and_exit_1(tmp_path, launch):
+    s = launch(state=tmp_path)
     try:
         res = subprocess.run([sys.executable, "-m", "amsim.cli", "run", "--tcp", "off", "--out",
                               f"udpout:127.0.0.1:{free_port(socket.SOCK_DGRAM)}", "--state", str(tmp_path),
@@ -464,7 +510,7 @@ def test_second_vehicle_on_one_store_is_one_line_and_exit_1(tmp_path):
         "(give each vehicle its own --sysid or --state DIR)"]
 
 
-def test_each_vehicle_of_a_fleet_keeps_its_own_store(tmp_path):
+def test_each_vehicle_of_a_fleet_keeps_its_own_store(tmp_path, launch):
     state = tmp_path / "state"
 
     def fleet():
@@ -481,6 +527,7 @@ def test_each_vehicle_of_a_fleet_keeps_its_own_store(tmp_path):
                                  f"127.0.0.1:{tcp}", "--out", "udpout:127.0.0.1:9", "--speedup", "5",
                                  "--state", str(state)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True, cwd=ROOT)
+        launch.track(proc)
         deadline = time.monotonic() + 60
         while True:
             try:

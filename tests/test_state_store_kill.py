@@ -91,13 +91,16 @@ def kill_9_torture(tmp_path: Path, kills: int, seed: int = 11) -> dict[str, int]
     stats = {"writes": 0, "in_flight": 0, "inside_write": 0}
     for _ in range(kills):
         s = start_sitl(state=state, speedup=5.0)
-        ledger.check(folder)  # after the restart too (it cleaned what the last kill left)
-        assert not list(folder.glob(".*.tmp"))
         killer = threading.Timer(rng.uniform(0.02, 0.4), s.proc.kill)
-        killer.start()
-        _stream_until_killed(s.tcp_port, ledger, rng, counter)
-        killer.join()
-        s.proc.wait()
+        try:
+            ledger.check(folder)  # after the restart too (it cleaned what the last kill left)
+            assert not list(folder.glob(".*.tmp"))
+            killer.start()
+            _stream_until_killed(s.tcp_port, ledger, rng, counter)
+        finally:
+            killer.cancel()
+            s.proc.kill()  # at once if the stream failed; else it is dead already
+            s.proc.wait()
         ledger.check(folder)
         stats["inside_write"] += bool(list(folder.glob(".*.tmp")))
         stats["in_flight"] += ledger.in_flight is not None
