@@ -72,3 +72,50 @@ def test_a_field_pymavlink_cannot_pack_fails_the_same_way():
         msg.pack(mavlink.MAVLink(None))
     with pytest.raises(IndexError):
         codec.encode(msg)
+
+
+def test_the_fast_packer_runs_only_on_the_pymavlink_releases_it_was_checked_against():
+    version = dialect._pymavlink_version()
+    lo, hi = dialect.PACKER_CHECKED
+    assert dialect.FAST_PACKER == (dialect._mcrf4xx is not None and lo <= version < hi)
+    # pyproject.toml bounds pymavlink to the same releases
+    import tomllib
+    from pathlib import Path
+
+    deps = tomllib.loads((Path(__file__).resolve().parent.parent / "pyproject.toml").read_text())
+    spec = next(d for d in deps["project"]["dependencies"] if d.startswith("pymavlink"))
+    assert f">={'.'.join(map(str, lo))}" in spec and f"<{'.'.join(map(str, hi[:2]))}" in spec
+
+
+def test_without_the_fast_packer_frames_are_pymavlinks_own(monkeypatch):
+    monkeypatch.setattr(dialect, "FAST_PACKER", False)
+    monkeypatch.setattr(dialect, "_fast_fields", {})
+    rng = random.Random(3)
+    codec = Codec(9, 1)
+    reference = mavlink.MAVLink(None, srcSystem=9, srcComponent=1)
+    for cls in CLASSES[:80]:
+        msg = _decoded(cls, rng)
+        reference.seq = codec.seq
+        try:
+            expected = msg.pack(reference)
+        except struct.error:
+            continue
+        assert codec.encode(msg) == expected, cls.msgname
+        assert dialect._field_values(cls) is None  # pymavlink packed it
+
+
+def test_the_parser_reads_what_pymavlinks_own_parser_reads_in_any_chunking():
+    rng = random.Random(11)
+    sender = Codec(5, 1)
+    frames = [sender.encode(_decoded(cls, rng)) for cls in CLASSES[:120]
+              if cls is not dialect.ProtocolVersionMessage]
+    stream = b"".join(frames)
+    reference = mavlink.MAVLink(None)
+    expected = [(m.get_type(), m.get_seq()) for m in reference.parse_buffer(stream) or []]
+    codec = Codec(1, 1)
+    got, i = [], 0
+    while i < len(stream):
+        step = rng.randrange(1, 300)
+        got += [(m.get_type(), m.get_seq()) for m in codec.parse(stream[i:i + step])]
+        i += step
+    assert got == expected and len(got) == len(frames)

@@ -3,6 +3,14 @@
 Uses the ``all`` dialect (MAVLink 2), which carries the standard-modes messages
 AVAILABLE_MODES (435), CURRENT_MODE (436) and AVAILABLE_MODES_MONITOR (437).
 
+Only pymavlink's public interface is used. Received bytes are framed here (start byte and
+length) and every frame is decoded by pymavlink's ``MAVLink.decode`` (CRC, signature,
+payload), so a rejected frame can be rescanned without touching the parser's private state.
+Sending, :class:`Codec` packs generated messages itself from the dialect's field tables
+(1.4 µs against 3.2 µs for ``msg.pack`` per telemetry message, byte for byte the same frame),
+only on the pymavlink releases it was checked against (:data:`PACKER_CHECKED`, the bound in
+``pyproject.toml``) and with pymavlink's C CRC; otherwise, and when signing, pymavlink packs.
+
 Examples
 --------
 >>> from amsim.mavlink.dialect import Codec, mavlink
@@ -14,6 +22,9 @@ Examples
 
 from __future__ import annotations
 
+import importlib.metadata
+import operator
+import re
 import struct
 from collections.abc import Callable, Iterable
 
@@ -21,7 +32,8 @@ from pymavlink.dialects.v20 import all as mavlink
 
 from amsim.mavlink.signing import SigningState
 
-__all__ = ["STATUSTEXT_LEN", "Codec", "MAVLinkMessage", "ProtocolVersionMessage", "encode_text",
+__all__ = ["FAST_PACKER", "STATUSTEXT_LEN", "Codec", "MAVLinkMessage", "ProtocolVersionMessage",
+           "encode_text",
            "mavlink", "roundtrip", "statustext_messages"]
 
 MAVLinkMessage = mavlink.MAVLink_message
@@ -75,33 +87,68 @@ class ProtocolVersionMessage(mavlink.MAVLink_message):
 
 mavlink.mavlink_map.setdefault(MSG_ID_PROTOCOL_VERSION, ProtocolVersionMessage)
 
-_PREFIX_REASON = "Bad prefix"
 _HEADER_V2 = struct.Struct("<BBBBBBBHB")
 _mcrf4xx = getattr(mavlink, "mcrf4xx", None)  # pymavlink's C CRC (fastcrc), when installed
-_fast_fields: dict[type, Callable[[MAVLinkMessage], tuple] | None] = {}
+_fast_fields: dict[type, Callable[[MAVLinkMessage], tuple] | None] = {}  # a cache per class
+
+#: pymavlink releases whose generated classes the fast packer was checked against
+#: (tests/test_mavlink_encode.py packs every message of the dialect both ways); pyproject.toml
+#: bounds pymavlink to them. Outside, or without pymavlink's C CRC, frames are pymavlink's own.
+PACKER_CHECKED = ((2, 4, 41), (2, 5, 0))  # [from, to)
+
+
+def _pymavlink_version() -> tuple[int, ...]:
+    try:
+        text = importlib.metadata.version("pymavlink")
+    except importlib.metadata.PackageNotFoundError:
+        return ()
+    return tuple(int(p) for p in re.findall(r"\d+", text)[:3])
+
+
+FAST_PACKER = (_mcrf4xx is not None
+               and PACKER_CHECKED[0] <= _pymavlink_version() < PACKER_CHECKED[1])
+"""Whether :class:`Codec` packs generated messages itself (about twice as fast as
+``msg.pack``, the same bytes) rather than through pymavlink's ``pack``."""
 
 
 def _field_values(cls: type) -> Callable[[MAVLinkMessage], tuple] | None:
     """A function giving a generated message's values in the order its own ``pack`` hands
     them to ``unpacker.pack`` (wire order; char arrays as their raw bytes, other arrays
     element by element), or None for a class that packs itself otherwise (hand-written ones,
-    like :class:`ProtocolVersionMessage`). Built once per class."""
+    like :class:`ProtocolVersionMessage`) and for every class when the fast packer is off
+    (:data:`FAST_PACKER`). Built once per class from the dialect's own field tables."""
     if cls in _fast_fields:
         return _fast_fields[cls]
     fn = None
-    if getattr(cls.pack, "__module__", None) == mavlink.__name__ and cls is not mavlink.MAVLink_message:
-        char = {n for n, t in zip(cls.fieldnames, cls.fieldtypes, strict=True) if t == "char"}
-        parts: list[str] = []
-        for name, n in zip(cls.ordered_fieldnames, cls.array_lengths, strict=True):
-            if name in char:
-                parts.append(f"m._{name}_raw")
-            elif n:
-                parts.extend(f"m.{name}[{i}]" for i in range(n))
-            else:
-                parts.append(f"m.{name}")
-        fn = eval(f"lambda m: ({', '.join(parts)},)")  # the dialect's own field names
+    if FAST_PACKER and getattr(cls.pack, "__module__", None) == mavlink.__name__ \
+            and cls is not mavlink.MAVLink_message:
+        fn = _values_getter(cls)
     _fast_fields[cls] = fn
     return fn
+
+
+def _values_getter(cls: type) -> Callable[[MAVLinkMessage], tuple]:
+    char = {n for n, t in zip(cls.fieldnames, cls.fieldtypes, strict=True) if t == "char"}
+    names = [f"_{n}_raw" if n in char else n for n in cls.ordered_fieldnames]
+    lengths = [0 if name in char else n
+               for name, n in zip(cls.ordered_fieldnames, cls.array_lengths, strict=True)]
+    if len(names) == 1:  # attrgetter of one name gives the value, not a tuple
+        one = operator.attrgetter(names[0])
+        get: Callable[[MAVLinkMessage], tuple] = lambda m: (one(m),)  # noqa: E731
+    else:
+        get = operator.attrgetter(*names)
+    if not any(lengths):
+        return get  # the scalars, in wire order
+
+    def values(m: MAVLinkMessage) -> tuple:
+        out: list = []
+        for v, n in zip(get(m), lengths, strict=True):
+            if n:
+                out.extend(v[i] for i in range(n))  # a short array raises IndexError, as pack does
+            else:
+                out.append(v)
+        return tuple(out)
+    return values
 
 
 def _accept_unsigned(_mav: object, _msg_id: int) -> bool:
@@ -225,7 +272,7 @@ class Codec:
             self._mav = mavlink.MAVLink(None, srcSystem=src_system, srcComponent=src_component)
         else:
             self._mav = _CheckedMAVLink(signing, src_system, src_component)
-        self._mav.robust_parsing = True
+        self._pending = b""  # the start of a frame the stream has not completed yet
         self.bad_frames = 0
         self.unknown_frames = 0
         self.frames_in = 0
@@ -300,66 +347,93 @@ class Codec:
         datagram : bool
             True when ``data`` is a whole UDP datagram.  Frames never span
             datagrams, so bytes left over at its end are garbage: they are
-            dropped (and rescanned for frames) instead of waiting for more.
+            dropped instead of waiting for more.
 
         Returns
         -------
         list of MAVLinkMessage
             Valid messages in arrival order (never bad-data placeholders).
         """
-        out = self._parse_stream(bytes(data))
-        if datagram:
-            while self._mav.buf_len() > 0:
-                self.bad_frames += 1
-                self._resync(bytes(self._mav.buf[self._mav.buf_index :]), keep_rest=False)
-                out.extend(self._parse_stream(b""))
+        buf = self._pending + bytes(data) if self._pending else bytes(data)
+        out, rest = self._frames(buf)
+        while datagram and rest:  # an incomplete frame at a datagram's end: garbage, rescanned
+            self.bad_frames += 1
+            more, rest = self._frames(rest[1:])
+            out.extend(more)
+        self._pending = rest
         return out
 
-    def _parse_stream(self, chunk: bytes) -> list[MAVLinkMessage]:
+    def _frames(self, buf: bytes) -> tuple[list[MAVLinkMessage], bytes]:
+        """Split ``buf`` into frames and decode each with pymavlink's own ``decode`` (CRC,
+        signature, payload); return the messages and the bytes of an incomplete last frame.
+
+        Framing is ours (start byte, length from the header), so a rejected frame is
+        rescanned from the byte after its start marker: a frame with a bad CRC, a bad
+        signature length or an unknown message id may hide the start of a real one."""
         out: list[MAVLinkMessage] = []
-        mav = self._mav
-        while True:
-            try:
-                msg = mav.parse_char(chunk)
-            except _PARSE_ERRORS:
-                self.bad_frames += 1
-                self._reset()
-                return out
-            chunk = b""
+        i, n = 0, len(buf)
+        while i < n:
+            start = _next_start(buf, i)
+            if start < 0:
+                self.bad_frames += 1  # garbage to the end: nothing to keep
+                return out, b""
+            if start > i:
+                self.bad_frames += 1  # garbage before a start byte
+            i = start
+            length = _frame_length(buf, i)
+            if length is None or i + length > n:
+                return out, buf[i:]  # wait for the rest (a datagram's caller drops it)
+            msg = self._decode(buf[i:i + length])
             if msg is None:
-                return out
-            if isinstance(msg, mavlink.MAVLink_bad_data):
-                self.bad_frames += 1
-                if msg.reason != _PREFIX_REASON:
-                    self._resync(bytes(msg.data))
-            elif isinstance(msg, mavlink.MAVLink_unknown):
-                # Its CRC cannot be checked (no CRC_EXTRA): it may be a fake header
-                # hiding real frames, so scan its bytes again.
-                self.unknown_frames += 1
-                self._resync(bytes(msg.get_msgbuf()))
-            elif getattr(msg, "_sig_verdict", None) is not None:
-                pass  # badly signed or replayed: dropped, counted by the signing state
-            else:
-                self.frames_in += 1
-                out.append(msg)
+                i += 1  # rescan from the byte after the rejected frame's start
+                continue
+            out.append(msg)
+            self.frames_in += 1
+            i += length
+        return out, b""
 
-    def _resync(self, rejected: bytes, keep_rest: bool = True) -> None:
-        """Put back all but the first byte of a rejected frame.
+    def _decode(self, frame: bytes) -> MAVLinkMessage | None:
+        """One frame decoded by pymavlink, or None (counted) when it is rejected."""
+        try:
+            msg = self._mav.decode(bytearray(frame))
+        except _PARSE_ERRORS:
+            self.bad_frames += 1
+            return None
+        if isinstance(msg, mavlink.MAVLink_unknown):
+            # its CRC cannot be checked (no CRC_EXTRA): it may be a fake header hiding real
+            # frames, so its bytes are scanned again
+            self.unknown_frames += 1
+            return None
+        if getattr(msg, "_sig_verdict", None) is not None:
+            return None  # badly signed or replayed: dropped, counted by the signing state
+        return msg
 
-        A frame with a bad CRC may hide the start of a real frame; scanning again
-        from the byte after its start marker finds it.
-        """
-        mav = self._mav
-        rest = mav.buf[mav.buf_index :] if keep_rest else bytearray()
-        mav.buf = bytearray(rejected[1:]) + rest
-        mav.buf_index = 0
-        mav.expected_length = mavlink.HEADER_LEN_V1 + 2
 
-    def _reset(self) -> None:
-        mav = self._mav
-        mav.buf = bytearray()
-        mav.buf_index = 0
-        mav.expected_length = mavlink.HEADER_LEN_V1 + 2
+_STX_V1, _STX_V2 = 0xFE, 0xFD
+_SIGNED = 0x01  # MAVLINK_IFLAG_SIGNED
+_SIGNATURE_LEN = 13
+
+
+_START = re.compile(b"[\xfd\xfe]")
+
+
+def _next_start(buf: bytes, i: int) -> int:
+    """Index of the next MAVLink start byte at or after ``i`` (-1: none)."""
+    if buf[i] in (_STX_V2, _STX_V1):
+        return i
+    found = _START.search(buf, i)
+    return -1 if found is None else found.start()
+
+
+def _frame_length(buf: bytes, i: int) -> int | None:
+    """Length of the frame starting at ``buf[i]`` (None while its header is incomplete)."""
+    if i + 3 > len(buf):
+        return None
+    payload = buf[i + 1]
+    if buf[i] == _STX_V1:
+        return 6 + payload + 2
+    signed = buf[i + 2] & _SIGNED
+    return 10 + payload + 2 + (_SIGNATURE_LEN if signed else 0)
 
 
 def roundtrip(msg: MAVLinkMessage, src_system: int = 255, src_component: int = 190) -> MAVLinkMessage:
