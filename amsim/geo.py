@@ -1,7 +1,9 @@
 """Home and the flat-earth conversion between local NED (m) and latitude/longitude.
 
 The robot's world spans at most a few km, where a flat earth tangent at home is
-accurate to centimetres (WGS-84 radii at home's latitude).
+accurate to centimetres (WGS-84 radii at home's latitude). This is the one geodesy of the
+product: the vehicle, its world and the ground station (item positions, leg distances, the
+Rerun view) all convert with it.
 """
 
 from __future__ import annotations
@@ -14,6 +16,23 @@ import numpy as np
 
 _A = 6378137.0  # WGS-84 semi-major axis, m
 _E2 = 6.69437999014e-3  # WGS-84 first eccentricity squared
+
+
+def radii_m(lat_deg: float) -> tuple[float, float]:
+    """Metres per radian of latitude (the meridian radius) and of longitude (the prime
+    vertical radius times cos(latitude)) on the WGS-84 ellipsoid at ``lat_deg``."""
+    s = math.sin(math.radians(lat_deg))
+    w = math.sqrt(1.0 - _E2 * s * s)
+    r_n = _A * (1.0 - _E2) / (w ** 3)  # meridian radius
+    r_e = _A / w  # prime vertical radius
+    return r_n, r_e * math.cos(math.radians(lat_deg))
+
+
+def distance_m(lat1_deg: float, lon1_deg: float, lat2_deg: float, lon2_deg: float) -> float:
+    """Horizontal distance (m) between two nearby points: the flat earth tangent at their
+    mean latitude, with the WGS-84 radii :class:`Home` uses (within 0.1 % up to 10 km)."""
+    r_n, r_e = radii_m(0.5 * (lat1_deg + lat2_deg))
+    return math.hypot(math.radians(lat2_deg - lat1_deg) * r_n, math.radians(lon2_deg - lon1_deg) * r_e)
 
 
 @dataclass(frozen=True)
@@ -50,11 +69,7 @@ class Home:
         return memo
 
     def _radii_at_lat(self) -> tuple[float, float]:
-        s = math.sin(math.radians(self.lat_deg))
-        w = math.sqrt(1.0 - _E2 * s * s)
-        r_n = _A * (1.0 - _E2) / (w ** 3)  # meridian radius
-        r_e = _A / w  # prime vertical radius
-        return r_n, r_e * math.cos(math.radians(self.lat_deg))
+        return radii_m(self.lat_deg)
 
     def ned_from_lla(self, lat_deg: float, lon_deg: float, alt_m: float
                      ) -> tuple[float, float, float]:
@@ -70,6 +85,14 @@ class Home:
         return (self.lat_deg + math.degrees(n_m / r_n),
                 self.lon_deg + math.degrees(e_m / r_e),
                 self.alt_m - d_m)
+
+    def ne_from_lat_lon(self, lat_lon_deg: np.ndarray) -> np.ndarray:
+        """:meth:`ned_from_lla`'s north and east (m) of many points: ``(k, 2)`` latitude,
+        longitude (deg) in, ``(k, 2)`` north, east out."""
+        ll = np.asarray(lat_lon_deg, dtype=float).reshape(-1, 2)
+        r_n, r_e = self._radii()
+        return np.column_stack([np.radians(ll[:, 0] - self.lat_deg) * r_n,
+                                np.radians(ll[:, 1] - self.lon_deg) * r_e])
 
 
 class EvenOddRegion:

@@ -14,6 +14,7 @@ Examples
 
 from __future__ import annotations
 
+import functools
 import struct
 from collections.abc import Callable, Iterable
 
@@ -21,8 +22,9 @@ from pymavlink.dialects.v20 import all as mavlink
 
 from amsim.mavlink.signing import SigningState
 
-__all__ = ["STATUSTEXT_LEN", "Codec", "MAVLinkMessage", "ProtocolVersionMessage", "encode_text",
-           "mavlink", "roundtrip", "statustext_messages"]
+__all__ = ["ARM_FORCE_MAGIC", "MAV_RESULT_CANCELLED", "STATUSTEXT_LEN", "Codec", "MAVLinkMessage",
+           "ProtocolVersionMessage", "encode_text", "enum_name", "mavlink", "roundtrip",
+           "statustext_messages"]
 
 MAVLinkMessage = mavlink.MAVLink_message
 """Base class of every decoded or built message."""
@@ -74,6 +76,62 @@ class ProtocolVersionMessage(mavlink.MAVLink_message):
 
 
 mavlink.mavlink_map.setdefault(MSG_ID_PROTOCOL_VERSION, ProtocolVersionMessage)
+
+
+# --- Names both sides use that pymavlink lacks, and its enums by value -----------------------
+
+ARM_FORCE_MAGIC = 21196
+"""``MAV_CMD_COMPONENT_ARM_DISARM`` param2 that skips the arming checks (ArduPilot's and
+PX4's number, not a MAVLink enum entry): the vehicle honours it, ``amgcs arm --force`` sends it."""
+
+MAV_RESULT_CANCELLED = 6
+"""``MAV_RESULT_CANCELLED`` of common.xml, which pymavlink 2.4.50's ``all`` dialect lacks."""
+
+_MISSING_ENTRIES: dict[tuple[str, int], str] = {("MAV_RESULT", MAV_RESULT_CANCELLED): "CANCELLED"}
+
+
+@functools.cache
+def _enum_prefix(enum: str) -> str:
+    """What the names of ``enum``'s entries share, up to an underscore (``MAV_MISSION_`` for
+    MAV_MISSION_RESULT, whose entries are ``MAV_MISSION_ACCEPTED``, ...)."""
+    names = [e.name for e in mavlink.enums.get(enum, {}).values() if not e.name.endswith("_ENUM_END")]
+    if not names:
+        return ""
+    first, last = min(names), max(names)
+    end = next((i for i, (a, b) in enumerate(zip(first, last, strict=False)) if a != b), len(first))
+    common = first[:end]
+    return common[: common.rfind("_") + 1]
+
+
+def enum_name(enum: str, value: int) -> str | None:
+    """The name of ``value`` in pymavlink's enum ``enum``, without the prefix its entries share.
+
+    Parameters
+    ----------
+    enum : str
+        The enum's name in the dialect, e.g. ``"MAV_RESULT"``, ``"MAV_CMD"``, ``"MAV_FRAME"``.
+    value : int
+        The number.
+
+    Returns
+    -------
+    str or None
+        E.g. ``enum_name("MAV_RESULT", 2) == "DENIED"``, ``enum_name("MAV_MISSION_RESULT", 15) ==
+        "OPERATION_CANCELLED"``, ``enum_name("MAV_CMD", 16) == "NAV_WAYPOINT"``; None for a value
+        the enum has not.
+
+    Examples
+    --------
+    >>> enum_name("MISSION_STATE", mavlink.MISSION_STATE_NOT_STARTED)
+    'NOT_STARTED'
+    """
+    missing = _MISSING_ENTRIES.get((enum, int(value)))
+    if missing is not None:
+        return missing
+    entry = mavlink.enums.get(enum, {}).get(int(value))
+    if entry is None or entry.name.endswith("_ENUM_END"):
+        return None
+    return entry.name[len(_enum_prefix(enum)):]
 
 _PREFIX_REASON = "Bad prefix"
 _HEADER_V2 = struct.Struct("<BBBBBBBHB")

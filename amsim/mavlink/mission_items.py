@@ -11,6 +11,7 @@ from amsim.mavlink.modes import Mode
 
 __all__ = [
     "GLOBAL_FRAMES",
+    "LAT_LON_FRAMES",
     "MISSION_COMMANDS",
     "MissionItem",
     "ValidationResult",
@@ -28,7 +29,12 @@ GLOBAL_FRAMES = frozenset(
         mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
     }
 )
-"""Frames whose x/y are latitude/longitude (degE7 in :class:`MissionItem`)."""
+"""The global frames the vehicle flies in (x/y latitude/longitude, degE7 in :class:`MissionItem`)."""
+
+LAT_LON_FRAMES = GLOBAL_FRAMES | {mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+                                  mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT}
+"""Every frame whose x/y are latitude/longitude: :data:`GLOBAL_FRAMES` and the terrain frames
+(QGC writes them; the vehicle refuses them)."""
 
 _MISSION_FRAME = mavlink.MAV_FRAME_MISSION
 _ANY_FRAME = GLOBAL_FRAMES | {_MISSION_FRAME}
@@ -88,7 +94,7 @@ _CIRCLE_COMMANDS = frozenset(
 
 def _position_scale(frame: int) -> float:
     """Factor from the float (MISSION_ITEM) x/y to the int (MISSION_ITEM_INT) x/y."""
-    if frame in GLOBAL_FRAMES:
+    if frame in LAT_LON_FRAMES:
         return 1e7
     if frame == _MISSION_FRAME:
         return 1.0
@@ -106,9 +112,24 @@ def _to_int32(value: float) -> int:
     return round(value)
 
 
+def _wire_int(value: float, scale: float, what: str) -> int:
+    """A float x/y as MISSION_ITEM_INT carries it; NaN (unset) is 0, as MAVSDK sends it."""
+    if math.isnan(value):
+        return 0
+    scaled = value * scale
+    if not (math.isfinite(scaled) and _INT32_MIN <= round(scaled) <= _INT32_MAX):
+        raise ValueError(f"{what} = {value:g} does not fit MISSION_ITEM_INT's int32 {what}")
+    return round(scaled)
+
+
+def _same_float(a: float, b: float) -> bool:
+    return a == b or (a != a and b != b)  # NaN equals NaN here
+
+
 @dataclass(frozen=True)
 class MissionItem:
-    """One stored mission, fence or rally item.
+    """One mission, fence or rally item, as MISSION_ITEM_INT carries it: stored by the vehicle,
+    read from and written to mission files by the ground station.
 
     Attributes
     ----------
@@ -131,6 +152,10 @@ class MissionItem:
         Altitude in metres (or param7).
     mission_type : int
         MAV_MISSION_TYPE (MISSION, FENCE or RALLY).
+
+    Notes
+    -----
+    Equality treats NaN parameters as equal to each other (a file read twice gives equal items).
     """
 
     seq: int
@@ -147,20 +172,74 @@ class MissionItem:
     z: float = 0.0
     mission_type: int = _MISSION_TYPE
 
+    def _key(self) -> tuple:
+        return (self.seq, self.frame, self.command, self.current, self.autocontinue, self.x, self.y,
+                self.mission_type)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, MissionItem):
+            return NotImplemented
+        return self._key() == other._key() and all(
+            _same_float(a, b) for a, b in zip(self._floats(), other._floats(), strict=True))
+
+    def __hash__(self) -> int:
+        return hash((self._key(), tuple(None if f != f else f for f in self._floats())))
+
+    def _floats(self) -> tuple[float, float, float, float, float]:
+        return (self.param1, self.param2, self.param3, self.param4, self.z)
+
+    @classmethod
+    def from_params(cls, command: int, frame: int, params: Sequence[float], *, current: bool = False,
+                    autocontinue: bool = True, seq: int = 0, mission_type: int = _MISSION_TYPE
+                    ) -> MissionItem:
+        """Build from the seven parameters as files and MISSION_ITEM hold them.
+
+        Parameters
+        ----------
+        command, frame : int
+            MAV_CMD and MAV_FRAME.
+        params : sequence of 7 float
+            ``param1``-``param4``, x (latitude deg in :data:`LAT_LON_FRAMES`), y (longitude deg),
+            z (altitude m). NaN x/y (unset) become 0, as MISSION_ITEM_INT senders write them.
+        current, autocontinue : bool
+            The flags.
+        seq, mission_type : int
+            Place and list.
+
+        Raises
+        ------
+        ValueError
+            Not seven parameters, or an x/y that MISSION_ITEM_INT cannot carry.
+        """
+        p = [float(v) for v in params]
+        if len(p) != 7:
+            raise ValueError(f"a mission item has 7 params, got {len(p)}")
+        scale = _position_scale(int(frame))
+        return cls(int(seq), int(frame), int(command), int(bool(current)), int(bool(autocontinue)),
+                   p[0], p[1], p[2], p[3], _wire_int(p[4], scale, "x"), _wire_int(p[5], scale, "y"), p[6],
+                   int(mission_type))
+
+    @property
+    def params(self) -> tuple[float, float, float, float, float, float, float]:
+        """The seven parameters as files and MISSION_ITEM hold them (x/y in degrees in
+        :data:`LAT_LON_FRAMES`, metres in local frames)."""
+        scale = _position_scale(self.frame)
+        return (self.param1, self.param2, self.param3, self.param4, self.x / scale, self.y / scale, self.z)
+
     @property
     def is_global(self) -> bool:
-        """True when x/y are latitude/longitude."""
+        """True when x/y are latitude/longitude in a frame the vehicle flies in."""
         return self.frame in GLOBAL_FRAMES
 
     @property
     def lat_deg(self) -> float:
-        """Latitude in degrees (global frames)."""
-        return self.x * 1e-7
+        """Latitude in degrees (lat/lon frames)."""
+        return self.x / 1e7
 
     @property
     def lon_deg(self) -> float:
-        """Longitude in degrees (global frames)."""
-        return self.y * 1e-7
+        """Longitude in degrees (lat/lon frames)."""
+        return self.y / 1e7
 
     @classmethod
     def from_mission_item_int(cls, msg: MAVLinkMessage) -> MissionItem:

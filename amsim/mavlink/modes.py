@@ -13,26 +13,51 @@ import math
 import os
 from importlib import resources
 from pathlib import Path
+from types import MappingProxyType
+from typing import Any
 
 from amsim.mavlink.dialect import MAVLinkMessage, encode_text, mavlink
 
 __all__ = [
+    "ENVIRONMENT_OF_MAV_TYPE",
     "MAVPROXY_MAV_TYPES",
+    "MAV_TYPE_OF_ENVIRONMENT",
     "Mode",
     "available_modes_message",
     "available_modes_messages",
     "available_modes_monitor_message",
     "current_mode_message",
+    "environment_of_mav_type",
     "install_mavproxy_mode_map",
+    "mav_type_of_environment",
     "mavproxy_mode_map",
 ]
 
-MAVPROXY_MAV_TYPES = (
-    mavlink.MAV_TYPE_QUADROTOR,
-    mavlink.MAV_TYPE_GROUND_ROVER,
-    mavlink.MAV_TYPE_SURFACE_BOAT,
-)
+MAV_TYPE_OF_ENVIRONMENT = MappingProxyType({
+    "air": mavlink.MAV_TYPE_QUADROTOR,
+    "ground": mavlink.MAV_TYPE_GROUND_ROVER,
+    "water": mavlink.MAV_TYPE_SURFACE_BOAT,
+})
+"""The HEARTBEAT ``type`` of each environment (DESIGN section 2), by its lower-case name: the
+vehicle reports it, the ground station reads the environment back from it."""
+
+ENVIRONMENT_OF_MAV_TYPE = MappingProxyType({t: env for env, t in MAV_TYPE_OF_ENVIRONMENT.items()})
+"""The environment name of each HEARTBEAT ``type`` the vehicle reports."""
+
+MAVPROXY_MAV_TYPES = tuple(MAV_TYPE_OF_ENVIRONMENT.values())
 """MAV_TYPE values the vehicle reports (air, ground, water)."""
+
+
+def mav_type_of_environment(environment: Any) -> int:
+    """HEARTBEAT ``type`` of an environment given by name (``"air"``) or by an enum member whose
+    name is one (``Environment.AIR``); KeyError for another."""
+    return MAV_TYPE_OF_ENVIRONMENT[str(getattr(environment, "name", environment)).lower()]
+
+
+def environment_of_mav_type(mav_type: int) -> str | None:
+    """Environment name (``"air"``, ``"ground"``, ``"water"``) of a HEARTBEAT ``type``; None for
+    a type the vehicle never reports."""
+    return ENVIRONMENT_OF_MAV_TYPE.get(int(mav_type))
 
 _MODE_NAME_LEN = 35
 
