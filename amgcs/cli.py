@@ -7,6 +7,7 @@ mode) ends with a one-line ``Error: ...`` and exit status 1, never a traceback.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import math
 import os
@@ -19,8 +20,8 @@ from typing import Any
 
 import click
 
-from amgcs import mission_files as mf
 from amgcs import mission_transfer as mt
+from amgcs import missions as mf
 from amgcs.client import (
     COMMAND_RETRIES,
     COMMAND_RETRY_S,
@@ -37,15 +38,14 @@ from amgcs.client import (
     mode_by_name,
     whole_texts,
 )
-from amgcs.mission_transfer import result_name as mission_result_name
 from amgcs.telemetry import LegTracker, StatusTextJoiner, format_legs, format_status
-from amsim.mavlink.mission_items import MissionItem, validate_items
+from amsim.mavlink.dialect import mavlink
+from amsim.mavlink.mission_items import MissionItem
 from amsim.mavlink.signing import SigningKeyError, read_key
 
 __all__ = ["main"]
 
 MISSION_STATE_COMPLETE = "complete"
-MAV_CMD_DO_JUMP = 177
 FLY_TIMEOUT_S = 3600.0
 LEFT_AUTO_GRACE_S = 3.0
 SILENCE_S = 5.0
@@ -395,74 +395,9 @@ def _progress(label: str, total: int) -> Any:
     return click.progressbar(length=max(total, 1), label=label, file=sys.stderr, show_pos=True)
 
 
-def _wpl_lines(path: Path) -> list[int]:
-    """Line number (from 1) of each item of a WPL file, in seq order."""
-    lines: list[int] = []
-    header = False
-    with contextlib.suppress(OSError, UnicodeDecodeError):
-        for n, line in enumerate(path.read_text(encoding="utf-8-sig").splitlines(), start=1):
-            s = line.strip()
-            if not s or s.startswith("#"):
-                continue
-            if not header:
-                header = True
-                continue
-            lines.append(n)
-    return lines
-
-
-def vehicle_items(items: tuple[mf.PlanItem, ...], mission_type: int = 0) -> list[MissionItem]:
-    """``items`` as the vehicle stores them (``amsim.mavlink.mission_items.MissionItem``),
-    seq from 0; used by the offline check and by in-process tests."""
-    from amgcs.mission_transfer import item_int_xy
-
-    out = []
-    for seq, it in enumerate(items):
-        x, y = item_int_xy(it)
-        out.append(MissionItem(seq, it.frame, it.command, int(it.current), int(it.autocontinue),
-                               it.param1, it.param2, it.param3, it.param4, x, y, it.z, mission_type))
-    return out
-
-
-def check_plan(plan: mf.MissionPlan, name: str) -> list[str]:
-    """Every problem the vehicle would find in ``plan``, one line each, naming the item.
-
-    Uses the vehicle's own check (:func:`amsim.mavlink.mission_items.validate_items`);
-    for a WPL file the line number is given, for a ``.plan`` the item number in its
-    ``items`` array (from 1) and the seq (from 0).
-    """
-    path = Path(name)
-    wpl_lines = _wpl_lines(path) if path.suffix.lower() in mf.WPL_SUFFIXES else None
-    problems: list[str] = []
-    for mission_type, label, items in ((0, "", plan.items), (1, "fence ", plan.fence_mission_items()),
-                                       (2, "rally ", plan.rally_mission_items())):
-        vitems = vehicle_items(tuple(items), mission_type)
-        for _ in range(len(vitems) + 1):
-            result, bad, reason = validate_items(vitems, mission_type)
-            if result == 0:
-                break
-            reason = re.sub(r"^item \d+: ", "", reason)
-            code = mission_result_name(result)
-            if bad is None:
-                problems.append(f"{name}: {label}{reason} ({code})")
-                break
-            if wpl_lines is not None and not label and bad < len(wpl_lines):
-                where = f"{name}:{wpl_lines[bad]}: seq {bad}"
-            elif not label:
-                where = f"{name}: item {bad + 1} (seq {bad})"
-            else:
-                where = f"{name}: {label}item {bad}"
-            problems.append(f"{where}: {reason} ({code})")
-            # neutralise the bad item (a zero delay) and look for the next problem
-            vitems[bad] = MissionItem(bad, 2, 93, 0, 1, 0.0, -1.0, -1.0, -1.0, 0, 0, 0.0, mission_type)
-            if mission_type != 0:
-                break
-    return problems
-
-
 def _load_checked(file: str) -> mf.MissionPlan:
     plan = mf.load(file)
-    problems = check_plan(plan, file)
+    problems = mf.check_plan(plan, file)
     if problems:
         for line in problems[1:]:
             click.echo(f"Error: {line}", err=True)
@@ -470,7 +405,7 @@ def _load_checked(file: str) -> mf.MissionPlan:
     return plan
 
 
-def _items_table(items: tuple[mf.PlanItem, ...]) -> list[str]:
+def _items_table(items: tuple[MissionItem, ...]) -> list[str]:
     lines = [f"{'seq':>4}  {'command':>7}  {'frame':>5}  item"]
     for seq, it in enumerate(items):
         mark = "*" if it.current else " "
@@ -478,9 +413,9 @@ def _items_table(items: tuple[mf.PlanItem, ...]) -> list[str]:
     return lines
 
 
-def _item_dict(seq: int, it: mf.PlanItem) -> dict[str, Any]:
+def _item_dict(seq: int, it: MissionItem) -> dict[str, Any]:
     return _clean({"seq": seq, "command": it.command, "frame": it.frame, "params": list(it.params),
-                   "autocontinue": it.autocontinue, "current": it.current,
+                   "autocontinue": bool(it.autocontinue), "current": bool(it.current),
                    "description": mf.describe_item(it)})
 
 
@@ -525,7 +460,7 @@ def _upload(client: Client, plan: mf.MissionPlan, name: str = "") -> None:
             where, ours = name, ""
             if exc.item is not None and str(exc).startswith("mission "):
                 key = f"seq {exc.item}"
-                local = [p for p in check_plan(plan, name) if f"{key})" in p or f"{key}:" in p]
+                local = [p for p in mf.check_plan(plan, name) if f"{key})" in p or f"{key}:" in p]
                 if local:
                     end = local[0].index(key) + len(key)
                     end += local[0][end:end + 1] == ")"
@@ -553,7 +488,7 @@ def mission_upload(ctx: click.Context, file: str) -> None:
 def mission_download(ctx: click.Context, output: str | None, as_json: bool) -> None:
     """Download the vehicle's mission (and fence and rally points)."""
     if output is not None:
-        mf._format_of(output)  # an unknown extension fails before connecting
+        mf.format_of(output)  # an unknown extension fails before connecting
     with _vehicle(ctx) as client:
         _settle(client, {"HOME_POSITION"}, 2.5)
         plan = client.download_mission()
@@ -587,7 +522,7 @@ def mission_validate(file: str, as_json: bool) -> None:
             _echo_json({"file": file, "ok": False, "problems": [str(exc)]})
             sys.exit(1)
         raise
-    problems = check_plan(plan, file)
+    problems = mf.check_plan(plan, file)
     if as_json:
         _echo_json({"file": file, "ok": not problems, "items": len(plan.items), "problems": problems})
         if problems:
@@ -630,11 +565,11 @@ class _Flight:
     """
 
     def __init__(self, client: Client, timeout_s: float, echo: Callable[[str], None],
-                 items: tuple[mf.PlanItem, ...] = ()) -> None:
+                 items: tuple[MissionItem, ...] = ()) -> None:
         self.client = client
         self.timeout_s = timeout_s
         self.echo = echo
-        self.last_seq = len(items) - 1 if items and items[-1].command != MAV_CMD_DO_JUMP else None
+        self.last_seq = len(items) - 1 if items and items[-1].command != mavlink.MAV_CMD_DO_JUMP else None
         self.legs = LegTracker()
         self.start_s = client.state.time_s or 0.0
         self.completed = False
@@ -709,9 +644,7 @@ def fly(ctx: click.Context, file: str, flight_timeout_s: float, tlog: str | None
         _upload(client, plan, file)
         echo(f"uploaded {len(plan.items)} items from {file}")
         if viewer is not None:
-            shown = plan if plan.planned_home else mf.MissionPlan(
-                plan.items, plan.fence, plan.rally, client.state.home, plan.cruise_speed_m_s,
-                plan.hover_speed_m_s)
+            shown = plan if plan.planned_home else dataclasses.replace(plan, planned_home=client.state.home)
             viewer.log_mission(client.target_system, shown)
         if not client.state.armed:
             client.arm()

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import dataclasses
 import math
 import os
 import re
@@ -44,8 +45,10 @@ from pymavlink.dialects.v20 import all as mavlink  # noqa: E402
 
 from amgcs import mission_transfer as mt  # noqa: E402
 from amgcs import shared_port  # noqa: E402
-from amgcs.mission_files import MissionPlan, PlanItem, fence_from_mission_items  # noqa: E402
+from amgcs.missions import MissionPlan  # noqa: E402
 from amgcs.telemetry import StatusTextJoiner, VehicleState, update  # noqa: E402
+from amsim.geofence import fence_from_items  # noqa: E402
+from amsim.mavlink.mission_items import MissionItem  # noqa: E402
 from amsim.mavlink.modes import Mode  # noqa: E402
 from amsim.mavlink.signing import SigningState  # noqa: E402
 
@@ -740,10 +743,9 @@ class Client:
             return mavlink.MAVLink_mission_count_message(ts, tc, out.count, out.mission_type)
         if isinstance(out, mt.SendItem):
             it = out.item
-            x, y = mt.item_int_xy(it)
             return mavlink.MAVLink_mission_item_int_message(
-                ts, tc, out.seq, it.frame, it.command, int(it.current), int(it.autocontinue),
-                it.param1, it.param2, it.param3, it.param4, x, y, it.z, out.mission_type)
+                ts, tc, out.seq, it.frame, it.command, it.current, it.autocontinue,
+                it.param1, it.param2, it.param3, it.param4, it.x, it.y, it.z, out.mission_type)
         if isinstance(out, mt.SendRequestList):
             return mavlink.MAVLink_mission_request_list_message(ts, tc, out.mission_type)
         if isinstance(out, mt.SendRequest):
@@ -811,7 +813,7 @@ class Client:
             out["max_retries"] = int(self.retries)
         return out
 
-    def _upload(self, items: Sequence[PlanItem], mission_type: int,
+    def _upload(self, items: Sequence[MissionItem], mission_type: int,
                 progress: Callable[[int, int], None] | None = None, attempts: int = 3) -> None:
         """One list; an upload the vehicle cancelled (it lost our items) is started again."""
         for attempt in range(attempts):
@@ -825,7 +827,7 @@ class Client:
                              f"of {attempts})")
 
     def download_items(self, mission_type: int = 0,
-                       progress: Callable[[int, int], None] | None = None) -> list[PlanItem]:
+                       progress: Callable[[int, int], None] | None = None) -> list[MissionItem]:
         """Download one list."""
         return list(self.run_transfer(mt.Download(mission_type, **self._timing()), progress).items)
 
@@ -833,15 +835,15 @@ class Client:
         """Download mission, fence and rally points (fence/rally skipped if refused)."""
         items = self.download_items(mavlink.MAV_MISSION_TYPE_MISSION, progress)
         fence: tuple = ()
-        rally: list[PlanItem] = []
+        rally: list[MissionItem] = []
         try:
             fence_items = self.download_items(mavlink.MAV_MISSION_TYPE_FENCE)
-            fence = fence_from_mission_items(fence_items)
+            fence = fence_from_items(fence_items)
             rally = self.download_items(mavlink.MAV_MISSION_TYPE_RALLY)
         except (MissionRejected, ValueError):
             pass
         home = self.state.home
-        rally_points = tuple(r.replace(current=False) for r in rally)
+        rally_points = tuple(dataclasses.replace(r, current=0) for r in rally)
         return MissionPlan(items=tuple(items), fence=fence, rally=rally_points,
                            planned_home=home)
 

@@ -59,9 +59,11 @@ from typing import Any
 import numpy as np
 import rerun as rr
 
-from amgcs import mission_files as mf
+from amgcs import missions as mf
 from amsim import viz_blueprint as vb
 from amsim.geo import Home
+from amsim.mavlink.dialect import mavlink
+from amsim.mavlink.mission_items import LAT_LON_FRAMES, MissionItem
 from amsim.mavlink.modes import Mode
 from amsim.params import Params
 
@@ -282,9 +284,9 @@ def mission_geometry(plan: mf.MissionPlan, frame_origin: Home,
     points: list[np.ndarray] = []
     labels: list[str] = []
     path: list[np.ndarray] = [home_ned]
-    amsl = {mf.FRAME_GLOBAL, mf.FRAME_GLOBAL_INT}
+    amsl = {mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_INT}
 
-    def down_of(item: mf.PlanItem, fallback: float) -> float:
+    def down_of(item: MissionItem, fallback: float) -> float:
         # GLOBAL frames are AMSL; the others (relative, terrain, MISSION) above home
         if not math.isfinite(item.z):
             return fallback
@@ -292,36 +294,30 @@ def mission_geometry(plan: mf.MissionPlan, frame_origin: Home,
         return frame.origin.alt_m - alt
 
     for seq, item in enumerate(plan.items):
-        placed = (item.frame in mf.GLOBAL_FRAMES and math.isfinite(item.x) and math.isfinite(item.y)
-                  and (item.x, item.y) != (0.0, 0.0))
+        placed = item.frame in LAT_LON_FRAMES and (item.x, item.y) != (0, 0)
         c = item.command
         if placed:
-            n, e, _ = frame.ned(item.x, item.y, base_alt)
+            n, e, _ = frame.ned(item.lat_deg, item.lon_deg, base_alt)
             d = down_of(item, prev[2])
-            if c == mf.CMD_NAV_LAND:
+            if c == mavlink.MAV_CMD_NAV_LAND:
                 d = frame.origin.alt_m - base_alt
             pt = np.array([n, e, d])
-        elif c == mf.CMD_NAV_TAKEOFF:
+        elif c == mavlink.MAV_CMD_NAV_TAKEOFF:
             pt = np.array([prev[0], prev[1], down_of(item, prev[2])])
-        elif c == mf.CMD_NAV_LAND:
+        elif c == mavlink.MAV_CMD_NAV_LAND:
             pt = np.array([prev[0], prev[1], frame.origin.alt_m - base_alt])
-        elif c == mf.CMD_NAV_RETURN_TO_LAUNCH:
+        elif c == mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             path.append(np.array([home_ned[0], home_ned[1], prev[2]]))
             pt = home_ned.copy()
         else:
             continue
         seqs.append(seq)
         points.append(pt)
-        labels.append(f"{seq} {_ITEM_NAMES.get(c, str(c))}")
+        labels.append(f"{seq} {mf.item_label(item)}")
         path.append(pt)
         prev = pt
     return MissionGeometry(tuple(seqs), np.array(points, dtype=float).reshape(-1, 3), tuple(labels),
                            np.array(path, dtype=float).reshape(-1, 3))
-
-
-_ITEM_NAMES = {mf.CMD_NAV_WAYPOINT: "WP", mf.CMD_NAV_TAKEOFF: "TAKEOFF", mf.CMD_NAV_LAND: "LAND",
-               mf.CMD_NAV_RETURN_TO_LAUNCH: "RTL", mf.CMD_NAV_LOITER_TIME: "LOITER",
-               mf.CMD_NAV_LOITER_UNLIM: "LOITER", mf.CMD_NAV_LOITER_TURNS: "LOITER"}
 
 
 def _quat_xyzw(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:

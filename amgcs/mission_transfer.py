@@ -5,11 +5,13 @@ vehicle requests each item, MISSION_ACK), :class:`Download` (MISSION_REQUEST_LIS
 MISSION_COUNT, the ground requests each item, MISSION_ACK) and :class:`Clear`
 (MISSION_CLEAR_ALL, MISSION_ACK), for one mission type each.
 
-No I/O, no clock, no pymavlink: each machine has ``start(now)``, ``handle(msg, now)``
-and ``tick(now)``, all returning the messages to send as small frozen dataclasses
+No I/O and no clock: each machine has ``start(now)``, ``handle(msg, now)`` and
+``tick(now)``, all returning the messages to send as small frozen dataclasses
 (:class:`SendCount`, :class:`SendItem`, ...) that the client encodes. ``now`` is any
 monotonic clock in seconds (tests drive a fake one). Incoming messages are decoded
-MAVLink messages (anything with ``get_type()`` and the field names).
+MAVLink messages (anything with ``get_type()`` and the field names). Items are
+:class:`amsim.mavlink.mission_items.MissionItem`, numbers and names pymavlink's (through
+:mod:`amsim.mavlink.dialect`).
 
 On a timeout (:data:`TIMEOUT_S` without an answer) the last message is sent again, up to
 :data:`MAX_RETRIES` times; re-requested items are sent again; a MISSION_ACK ends the
@@ -33,11 +35,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from amgcs.mission_files import FRAME_MISSION, GLOBAL_FRAMES, PlanItem
+from amsim.mavlink.dialect import enum_name, mavlink
+from amsim.mavlink.mission_items import MissionItem
 
 __all__ = [
     "MAX_RETRIES",
-    "MISSION_RESULTS",
     "MISSION_TYPES",
     "TIMEOUT_S",
     "Clear",
@@ -51,8 +53,6 @@ __all__ = [
     "SendRequest",
     "SendRequestList",
     "Upload",
-    "item_from_message",
-    "item_int_xy",
     "result_name",
 ]
 
@@ -63,38 +63,26 @@ MAX_RETRIES = 10  # per step: at 20 % loss each way a step fails 0.36^11 = 1e-5 
 REASON_WAIT_S = 1.0
 """How long a refused upload waits for the vehicle's STATUSTEXT."""
 
-MAV_MISSION_ACCEPTED = 0
-MAV_MISSION_OPERATION_CANCELLED = 15
-MISSION_RESULTS: dict[int, str] = {
-    0: "ACCEPTED",
-    1: "ERROR",
-    2: "UNSUPPORTED_FRAME",
-    3: "UNSUPPORTED",
-    4: "NO_SPACE",
-    5: "INVALID",
-    6: "INVALID_PARAM1",
-    7: "INVALID_PARAM2",
-    8: "INVALID_PARAM3",
-    9: "INVALID_PARAM4",
-    10: "INVALID_PARAM5_X",
-    11: "INVALID_PARAM6_Y",
-    12: "INVALID_PARAM7",
-    13: "INVALID_SEQUENCE",
-    14: "DENIED",
-    15: "OPERATION_CANCELLED",
+MAV_MISSION_ACCEPTED = mavlink.MAV_MISSION_ACCEPTED
+MAV_MISSION_OPERATION_CANCELLED = mavlink.MAV_MISSION_OPERATION_CANCELLED
+#: Results that name the item they are about (UNSUPPORTED_FRAME .. INVALID_PARAM7).
+_ITEM_RESULTS = range(mavlink.MAV_MISSION_UNSUPPORTED_FRAME, mavlink.MAV_MISSION_INVALID_PARAM7 + 1)
+MISSION_TYPES: dict[int, str] = {
+    t: str(enum_name("MAV_MISSION_TYPE", t)).lower()
+    for t in (mavlink.MAV_MISSION_TYPE_MISSION, mavlink.MAV_MISSION_TYPE_FENCE,
+              mavlink.MAV_MISSION_TYPE_RALLY, mavlink.MAV_MISSION_TYPE_ALL)
 }
-"""MAV_MISSION_RESULT names (without the ``MAV_MISSION_`` prefix)."""
-MISSION_TYPES: dict[int, str] = {0: "mission", 1: "fence", 2: "rally", 255: "all"}
+"""MAV_MISSION_TYPE names in words: mission, fence, rally, all."""
 
 _ITEM_RE = re.compile(r"\bitem #?(\d+)")
 _PREFIX_RE = re.compile(r"^\s*(mission )?(upload )?rejected:\s*", re.IGNORECASE)
 _REPEAT_RE = re.compile(r"(item \d+: )\1+")
-_WARNING = 4  # MAV_SEVERITY_WARNING: this or more severe is a refusal reason
+_WARNING = mavlink.MAV_SEVERITY_WARNING  # this or more severe is a refusal reason
 
 
 def result_name(result: int) -> str:
-    """``MAV_MISSION_RESULT`` name of a number (``result N`` when unknown)."""
-    return MISSION_RESULTS.get(int(result), f"result {int(result)}")
+    """``MAV_MISSION_RESULT`` name of a number without its prefix (``result N`` when unknown)."""
+    return enum_name("MAV_MISSION_RESULT", result) or f"result {int(result)}"
 
 
 # --------------------------------------------------------------------------- outgoing
@@ -113,7 +101,7 @@ class SendItem:
     """MISSION_ITEM_INT carrying ``item`` as ``seq`` (``current`` as in the item)."""
 
     seq: int
-    item: PlanItem
+    item: MissionItem
     mission_type: int
 
 
@@ -148,37 +136,6 @@ class SendClearAll:
 
 
 Outgoing = SendCount | SendItem | SendRequestList | SendRequest | SendAck | SendClearAll
-
-
-# --------------------------------------------------------------------------- items
-
-
-def _scale(frame: int) -> float:
-    if frame in GLOBAL_FRAMES:
-        return 1e7
-    if frame == FRAME_MISSION:
-        return 1.0
-    return 1e4
-
-
-def item_int_xy(item: PlanItem) -> tuple[int, int]:
-    """x and y of ``item`` as MISSION_ITEM_INT carries them (degE7 in global frames).
-
-    NaN (unset) becomes 0.
-    """
-    scale = _scale(item.frame)
-    return tuple(0 if math.isnan(v) else round(v * scale) for v in (item.x, item.y))  # type: ignore[return-value]
-
-
-def item_from_message(msg: Any) -> PlanItem:
-    """PlanItem of a received MISSION_ITEM_INT or (legacy) MISSION_ITEM."""
-    frame = int(msg.frame)
-    x, y = float(msg.x), float(msg.y)
-    if msg.get_type() == "MISSION_ITEM_INT":
-        scale = _scale(frame)
-        x, y = x / scale, y / scale
-    params = (float(msg.param1), float(msg.param2), float(msg.param3), float(msg.param4), x, y, float(msg.z))
-    return PlanItem(int(msg.command), frame, params, bool(msg.autocontinue), bool(msg.current))
 
 
 # --------------------------------------------------------------------------- machines
@@ -354,7 +311,7 @@ class Upload(_Transfer):
 
     Parameters
     ----------
-    items : sequence of PlanItem
+    items : sequence of MissionItem
         The list, seq 0 first.
     mission_type : int
         MAV_MISSION_TYPE (0 mission, 1 fence, 2 rally).
@@ -367,7 +324,7 @@ class Upload(_Transfer):
         Highest item seq requested so far + 1 (progress: ``requested`` of ``count``).
     """
 
-    def __init__(self, items: Sequence[PlanItem], mission_type: int = 0, timeout_s: float = TIMEOUT_S,
+    def __init__(self, items: Sequence[MissionItem], mission_type: int = 0, timeout_s: float = TIMEOUT_S,
                  max_retries: int = MAX_RETRIES, reason_wait_s: float = REASON_WAIT_S) -> None:
         super().__init__(mission_type, timeout_s, max_retries, reason_wait_s)
         self.items = tuple(items)
@@ -399,7 +356,7 @@ class Upload(_Transfer):
                 if not self._asked:
                     return []  # a late request of an earlier, longer upload
                 self._fail("protocol", f"the vehicle asked for item {seq} of {self.count}", item=seq)
-                return [SendAck(13, self.mission_type)]  # MAV_MISSION_INVALID_SEQUENCE
+                return [SendAck(mavlink.MAV_MISSION_INVALID_SEQUENCE, self.mission_type)]
             self._asked = True
             self._sent_last = self._sent_last or seq == self.count - 1
             self.requested = max(self.requested, seq + 1)
@@ -413,7 +370,7 @@ class Upload(_Transfer):
                 self.requested = self.count
                 self._finish()
             else:
-                self._reject(result, self._last_seq if result in range(2, 13) else None, now)
+                self._reject(result, self._last_seq if result in _ITEM_RESULTS else None, now)
         return []
 
 
@@ -437,7 +394,7 @@ class Download(_Transfer):
     ----------
     count : int or None
         Number of items the vehicle announced.
-    items : list of PlanItem
+    items : list of MissionItem
         Items received so far, in seq order.
     """
 
@@ -445,7 +402,7 @@ class Download(_Transfer):
                  max_retries: int = MAX_RETRIES, reason_wait_s: float = REASON_WAIT_S) -> None:
         super().__init__(mission_type, timeout_s, max_retries, reason_wait_s)
         self.count: int | None = None
-        self.items: list[PlanItem] = []
+        self.items: list[MissionItem] = []
 
     @property
     def requested(self) -> int:
@@ -474,7 +431,7 @@ class Download(_Transfer):
         if kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and self.count is not None:
             if int(msg.seq) != len(self.items):
                 return []  # a duplicate or out of order: the timer re-requests
-            self.items.append(item_from_message(msg))
+            self.items.append(MissionItem.from_message(msg))
             return self._next(now)
         # OPERATION_CANCELLED ends uploads, never a download: a late repeat of an earlier
         # upload's cancel (the vehicle repeats it over a lossy link) is no answer to us

@@ -2,7 +2,7 @@
 live Rerun view costs.
 
 Missions: a 1000-item mission (a take-off and 999 waypoints, written with
-:mod:`amgcs.mission_files` as ``.plan`` and ``.waypoints`` into a temp dir) against one
+:mod:`amgcs.missions` as ``.plan`` and ``.waypoints`` into a temp dir) against one
 ``amsim run --speedup 1`` process over TCP on loopback:
 
 * ``amgcs --connect tcp:... mission upload FILE`` / ``mission download -o OUT`` as
@@ -69,13 +69,13 @@ def _exe(name: str) -> str:
 
 def mission_plan(n: int = N_ITEMS):
     """A take-off and ``n - 1`` waypoints on a 1 m grid north-east of the default home."""
-    from amgcs import mission_files as mf
+    from amgcs import missions as mf
 
-    items = [mf.PlanItem(22, 3, (0.0, 0.0, 0.0, math.nan, LAT0, LON0, 3.0), current=True)]
+    items = [mf.MissionItem.from_params(22, 3, (0.0, 0.0, 0.0, math.nan, LAT0, LON0, 3.0), current=True)]
     for i in range(1, n):
         lat = round(LAT0 + 9e-6 * (i % 40), 7)
         lon = round(LON0 + 1.3e-5 * (i // 40), 7)
-        items.append(mf.PlanItem(16, 3, (0.0, 0.5, 0.0, math.nan, lat, lon, 3.0 + (i % 7))))
+        items.append(mf.MissionItem.from_params(16, 3, (0.0, 0.5, 0.0, math.nan, lat, lon, 3.0 + (i % 7))))
     return mf.MissionPlan(items=tuple(items), planned_home=(LAT0, LON0, 488.0))
 
 
@@ -94,8 +94,8 @@ def same_items(a, b) -> str:
 
 
 def _wpl_items(path: Path):
-    """MAVProxy's saved file as PlanItems (our WPL reader; line 0 is the first item)."""
-    from amgcs import mission_files as mf
+    """MAVProxy's saved file as MissionItems (our WPL reader; line 0 is the first item)."""
+    from amgcs import missions as mf
 
     return mf.load(path).items
 
@@ -179,7 +179,7 @@ def _rng(values: list[float], fmt: str = ".0f") -> str:
 
 def bench_missions(repeats: int = REPEATS) -> dict[str, list[float]]:
     """Items/s of each way of moving the 1000-item mission; prints one line per way."""
-    from amgcs import mission_files as mf
+    from amgcs import missions as mf
     from amgcs.client import Client
 
     plan = mission_plan()

@@ -3,43 +3,53 @@
 Run ``python missions/generate.py`` after changing a list below; ``tests/test_missions.py``
 checks the committed files are what this script writes. Positions are local north/east
 metres from the default home (see README.md) and are written as latitude/longitude with
-:func:`amgcs.mission_files.ned_to_global`; the lake they use is the default world's
+the flat earth of :func:`ned_to_global`; the lake they use is the default world's
 (``amsim/data/default_world.toml``: an ellipse centred 60 m east of home, east 20..100 m,
 north -30..30 m).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
-from amgcs.mission_files import DEFAULT_HOME, MissionPlan, PlanItem, ned_to_global, save
+from amgcs.missions import DEFAULT_HOME, MissionItem, MissionPlan, save
+from amsim.mavlink.dialect import mavlink
 
 HERE = Path(__file__).resolve().parent
-NAV_WAYPOINT, NAV_LAND, NAV_TAKEOFF = 16, 21, 22
-REL = 3  # MAV_FRAME_GLOBAL_RELATIVE_ALT
+NAV_WAYPOINT, NAV_LAND, NAV_TAKEOFF = (mavlink.MAV_CMD_NAV_WAYPOINT, mavlink.MAV_CMD_NAV_LAND,
+                                       mavlink.MAV_CMD_NAV_TAKEOFF)
+REL = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
+_FLAT_M_PER_DEG = 111319.49  # the flat earth the committed files were written with
+
+
+def ned_to_global(north_m: float, east_m: float) -> tuple[float, float]:
+    lat0, lon0, _ = DEFAULT_HOME
+    return (lat0 + north_m / _FLAT_M_PER_DEG,
+            lon0 + east_m / (_FLAT_M_PER_DEG * math.cos(math.radians(lat0))))
 
 
 def _at(command: int, north_m: float, east_m: float, alt_m: float, p1: float = 0.0,
-        p2: float = 0.0) -> PlanItem:
+        p2: float = 0.0) -> MissionItem:
     lat, lon = ned_to_global(north_m, east_m)
-    return PlanItem(command, REL, (p1, p2, 0.0, math.nan, round(lat, 7), round(lon, 7), alt_m))
+    return MissionItem.from_params(command, REL, (p1, p2, 0.0, math.nan, round(lat, 7), round(lon, 7), alt_m))
 
 
-def takeoff(north_m: float, east_m: float, alt_m: float) -> PlanItem:
+def takeoff(north_m: float, east_m: float, alt_m: float) -> MissionItem:
     return _at(NAV_TAKEOFF, north_m, east_m, alt_m)
 
 
-def waypoint(north_m: float, east_m: float, alt_m: float = 0.0, radius_m: float = 0.5) -> PlanItem:
+def waypoint(north_m: float, east_m: float, alt_m: float = 0.0, radius_m: float = 0.5) -> MissionItem:
     return _at(NAV_WAYPOINT, north_m, east_m, alt_m, p2=radius_m)
 
 
-def land(north_m: float, east_m: float) -> PlanItem:
+def land(north_m: float, east_m: float) -> MissionItem:
     return _at(NAV_LAND, north_m, east_m, 0.0)
 
 
 #: name -> (items, what it shows)
-MISSIONS: dict[str, tuple[tuple[PlanItem, ...], str]] = {
+MISSIONS: dict[str, tuple[tuple[MissionItem, ...], str]] = {
     "fly_sail_drive": ((
         takeoff(0, 0, 2.5),            # 0 ground -> air
         waypoint(0, 35, 3.0),          # 1 fly over the lake
@@ -63,8 +73,8 @@ MISSIONS: dict[str, tuple[tuple[PlanItem, ...], str]] = {
 }
 
 
-def plan_of(items: tuple[PlanItem, ...]) -> MissionPlan:
-    first = items[0].replace(current=True)
+def plan_of(items: tuple[MissionItem, ...]) -> MissionPlan:
+    first = dataclasses.replace(items[0], current=1)
     return MissionPlan(items=(first, *items[1:]), planned_home=DEFAULT_HOME)
 
 

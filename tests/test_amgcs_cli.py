@@ -17,7 +17,7 @@ from collections.abc import Iterator
 import pytest
 
 from amgcs.client import iter_tlog
-from amgcs.mission_files import load
+from amgcs.missions import load
 from amgcs.telemetry import LegTracker, VehicleState, format_status, update
 from amsim.mavlink.dialect import mavlink
 from tests.conftest import ROOT, SitlProcess, free_port, start_sitl, stop_sitl

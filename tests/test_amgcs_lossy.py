@@ -23,7 +23,8 @@ from pathlib import Path
 
 import pytest
 
-from amgcs import mission_files as mf
+from amgcs import missions as mf
+from amgcs.missions import MissionItem
 from amsim.mavlink.dialect import mavlink
 from amsim.params import Params, flatten
 from tests.conftest import ROOT
@@ -64,6 +65,9 @@ def degE7(x: float) -> float:
     return round(x * 1e7) / 1e7
 
 
+_item = MissionItem.from_params
+
+
 def make_plan(seed: int, n: int = ITEMS) -> mf.MissionPlan:
     """``n`` mixed items around the default home, every value exact through MISSION_ITEM_INT."""
     rng = random.Random(seed)
@@ -73,30 +77,30 @@ def make_plan(seed: int, n: int = ITEMS) -> mf.MissionPlan:
         return (degE7(HOME_LAT + rng.uniform(-spread, spread)),
                 degE7(HOME_LON + rng.uniform(-spread, spread)))
 
-    items = [mf.PlanItem(M.MAV_CMD_NAV_TAKEOFF, REL, (*z, *near(0), 3.0))]
+    items = [_item(M.MAV_CMD_NAV_TAKEOFF, REL, (*z, *near(0), 3.0))]
     while len(items) < n - 1:
         i, kind = len(items), rng.random()
         if kind < 0.55:
             lat, lon = near(5e-4)
             hold, alt = f32(rng.uniform(0, 5)), f32(rng.uniform(1, 5))
-            items.append(mf.PlanItem(M.MAV_CMD_NAV_WAYPOINT, REL, (hold, 0.0, 0.0, 0.0, lat, lon, alt)))
+            items.append(_item(M.MAV_CMD_NAV_WAYPOINT, REL, (hold, 0.0, 0.0, 0.0, lat, lon, alt)))
         elif kind < 0.65:
-            items.append(mf.PlanItem(M.MAV_CMD_DO_CHANGE_SPEED, MISSION,
-                                     (1.0, f32(rng.uniform(0.5, 3)), -1.0, 0.0, 0.0, 0.0, 0.0)))
+            items.append(_item(M.MAV_CMD_DO_CHANGE_SPEED, MISSION,
+                               (1.0, f32(rng.uniform(0.5, 3)), -1.0, 0.0, 0.0, 0.0, 0.0)))
         elif kind < 0.75:
             lat, lon = near(1e-4)
-            items.append(mf.PlanItem(M.MAV_CMD_NAV_LOITER_TIME, REL,
-                                     (f32(rng.uniform(0, 3)), 0.0, 0.0, 0.0, lat, lon, 3.0)))
+            items.append(_item(M.MAV_CMD_NAV_LOITER_TIME, REL,
+                               (f32(rng.uniform(0, 3)), 0.0, 0.0, 0.0, lat, lon, 3.0)))
         elif kind < 0.85:
-            items.append(mf.PlanItem(M.MAV_CMD_NAV_DELAY, MISSION,
-                                     (float(rng.randint(0, 3)), -1.0, -1.0, -1.0, 0.0, 0.0, 0.0)))
+            items.append(_item(M.MAV_CMD_NAV_DELAY, MISSION,
+                               (float(rng.randint(0, 3)), -1.0, -1.0, -1.0, 0.0, 0.0, 0.0)))
         elif kind < 0.92 and i > 1:
-            items.append(mf.PlanItem(M.MAV_CMD_DO_JUMP, MISSION,
-                                     (float(rng.randrange(1, i)), float(rng.randint(0, 2)), 0, 0, 0, 0, 0)))
+            items.append(_item(M.MAV_CMD_DO_JUMP, MISSION,
+                               (float(rng.randrange(1, i)), float(rng.randint(0, 2)), 0, 0, 0, 0, 0)))
         else:
             items.append(mf.set_mode_item(rng.choice(["HOLD", "DRIVE", "FLY"])))
     lat, lon = near(1e-4)
-    items.append(mf.PlanItem(M.MAV_CMD_NAV_LAND, REL, (*z, lat, lon, 0.0)))
+    items.append(_item(M.MAV_CMD_NAV_LAND, REL, (*z, lat, lon, 0.0)))
     return mf.MissionPlan(items=tuple(items))
 
 

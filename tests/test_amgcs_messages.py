@@ -9,7 +9,7 @@ import pytest
 
 from amgcs.cli import _Flight
 from amgcs.client import Client, whole_texts
-from amgcs.mission_files import PlanItem
+from amgcs.missions import MissionItem
 from amgcs.telemetry import StatusTextJoiner
 from amsim.mavlink.dialect import STATUSTEXT_LEN, mavlink, roundtrip, statustext_messages
 
@@ -107,9 +107,9 @@ def test_client_state_and_reasons_carry_the_whole_text():
 
 # --------------------------------------------------------------------------- fly's verdict
 
-HOP = (PlanItem(M.MAV_CMD_NAV_TAKEOFF, 3, (0, 0, 0, 0, 47.4, 8.5, 3.0)),
-       PlanItem(M.MAV_CMD_NAV_WAYPOINT, 3, (0, 0, 0, 0, 47.4, 8.5, 3.0)),
-       PlanItem(M.MAV_CMD_NAV_LAND, 3, (0, 0, 0, 0, 47.4, 8.5, 0.0)))
+HOP = (MissionItem.from_params(M.MAV_CMD_NAV_TAKEOFF, 3, (0, 0, 0, 0, 47.4, 8.5, 3.0)),
+       MissionItem.from_params(M.MAV_CMD_NAV_WAYPOINT, 3, (0, 0, 0, 0, 47.4, 8.5, 3.0)),
+       MissionItem.from_params(M.MAV_CMD_NAV_LAND, 3, (0, 0, 0, 0, 47.4, 8.5, 0.0)))
 
 
 def flight(items=HOP) -> tuple[Client, _Flight, list[str]]:
@@ -144,6 +144,6 @@ def test_fly_ends_on_mission_state_complete():
 
 
 def test_fly_a_last_do_jump_is_reached_every_lap():
-    jump = PlanItem(M.MAV_CMD_DO_JUMP, 2, (0, 2, 0, 0, 0, 0, 0))
+    jump = MissionItem.from_params(M.MAV_CMD_DO_JUMP, 2, (0, 2, 0, 0, 0, 0, 0))
     client, fl, _ = flight((*HOP, jump))
     assert not feed(client, fl, M.MAVLink_mission_item_reached_message(3)) and not fl.completed

@@ -7,7 +7,7 @@ import math
 import pytest
 
 from amgcs import mission_transfer as mt
-from amgcs.mission_files import PlanItem, load, set_mode_item
+from amgcs.missions import MissionItem, load, set_mode_item
 from amsim.mavlink.dialect import encode_text, mavlink, roundtrip
 from tests.conftest import ROOT
 
@@ -37,11 +37,10 @@ def count(n, mission_type=0):
     return vehicle(M.MAVLink_mission_count_message(255, 190, n, mission_type))
 
 
-def item_msg(seq, item: PlanItem, mission_type=0):
-    x, y = mt.item_int_xy(item)
+def item_msg(seq, item: MissionItem, mission_type=0):
     return vehicle(M.MAVLink_mission_item_int_message(
-        255, 190, seq, item.frame, item.command, int(item.current), int(item.autocontinue),
-        item.param1, item.param2, item.param3, item.param4, x, y, item.z, mission_type))
+        255, 190, seq, item.frame, item.command, item.current, item.autocontinue,
+        item.param1, item.param2, item.param3, item.param4, item.x, item.y, item.z, mission_type))
 
 
 # --------------------------------------------------------------------------- upload
@@ -272,10 +271,11 @@ def test_download_reads_legacy_mission_item_too():
     down.handle(count(1), 0.1)
     it = ITEMS[1]
     legacy = vehicle(M.MAVLink_mission_item_message(
-        255, 190, 0, it.frame, it.command, 0, 1, *it.params[:4], it.x, it.y, it.z, 0))
+        255, 190, 0, it.frame, it.command, 0, 1, *it.params, 0))  # x/y float degrees (float32)
     down.handle(legacy, 0.2)
     got = down.items[0]
-    assert got.command == it.command and abs(got.x - it.x) < 1e-6 and abs(got.y - it.y) < 1e-6
+    assert got.command == it.command
+    assert abs(got.lat_deg - it.lat_deg) < 1e-5 and abs(got.lon_deg - it.lon_deg) < 1e-5
 
 
 # --------------------------------------------------------------------------- clear

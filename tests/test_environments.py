@@ -11,8 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from amgcs import mission_files
-from amgcs.cli import vehicle_items
+from amgcs import missions as mission_files
 from amsim.actuators import ACTIVE, Environment
 from amsim.geo import Home
 from amsim.mavlink.mission_items import MissionItem
@@ -169,7 +168,7 @@ def test_modes_that_do_not_fit_the_environment_are_refused(where, mode, reason):
 
 
 def _mission(path) -> tuple[MissionItem, ...]:
-    return tuple(vehicle_items(mission_files.load(path).items))
+    return mission_files.load(path).items
 
 
 @pytest.mark.parametrize("name", ["fly_sail_drive.plan", "fly_sail_drive.waypoints"])

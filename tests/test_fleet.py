@@ -23,8 +23,7 @@ import time
 import pytest
 from pymavlink import mavutil
 
-from amgcs import mission_files
-from amgcs.cli import vehicle_items
+from amgcs import missions as mission_files
 from amsim.geo import Home
 from amsim.mavlink.dialect import Codec
 from amsim.mavlink.mission_items import MissionItem
@@ -37,7 +36,7 @@ PLAN = ROOT / "missions" / "ground_hop.plan"
 
 
 def _mission(path) -> tuple[MissionItem, ...]:
-    return tuple(vehicle_items(mission_files.load(path).items))
+    return mission_files.load(path).items
 
 
 class _Receiver:

@@ -18,10 +18,11 @@ import pytest
 from rerun.chunk import Chunk, RrdReader
 
 from amgcs import live_view as lv
-from amgcs import mission_files as mf
+from amgcs import missions as mf
 from amgcs.live_view import ViewerError, ViewerOptions, open_viewer
 from amsim import viz_blueprint as vb
 from amsim.geo import Home
+from amsim.mavlink.dialect import mavlink
 from amsim.world import default_world
 from tests.rrd_read import chunks_by_entity, static_rows, temporal_rows
 
@@ -120,18 +121,18 @@ def _record(tmp_path: Path, messages: list[dict], mission: dict[int, mf.MissionP
 
 
 def _item(command: int, lat: float = math.nan, lon: float = math.nan, alt: float = math.nan,
-          frame: int = mf.FRAME_GLOBAL_RELATIVE_ALT) -> mf.PlanItem:
-    return mf.PlanItem(command, frame, (0.0, 0.0, 0.0, math.nan, lat, lon, alt), True, False)
+          frame: int = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT) -> mf.MissionItem:
+    return mf.MissionItem.from_params(command, frame, (0.0, 0.0, 0.0, math.nan, lat, lon, alt))
 
 
 def _plan() -> mf.MissionPlan:
     lat, lon, _ = _lla(10.0, 0.0, 0.0)
     return mf.MissionPlan(items=(
-        _item(mf.CMD_NAV_TAKEOFF, alt=3.0, frame=mf.FRAME_MISSION),
-        _item(mf.CMD_NAV_WAYPOINT, lat, lon, 3.0),
-        _item(mf.CMD_NAV_LAND, frame=mf.FRAME_MISSION),
+        _item(mavlink.MAV_CMD_NAV_TAKEOFF, alt=3.0, frame=mavlink.MAV_FRAME_MISSION),
+        _item(mavlink.MAV_CMD_NAV_WAYPOINT, lat, lon, 3.0),
+        _item(mavlink.MAV_CMD_NAV_LAND, frame=mavlink.MAV_FRAME_MISSION),
         mf.set_mode_item("DRIVE"),
-        _item(mf.CMD_NAV_RETURN_TO_LAUNCH, frame=mf.FRAME_MISSION),
+        _item(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, frame=mavlink.MAV_FRAME_MISSION),
     ), planned_home=(LAT0, LON0, ALT0))
 
 
@@ -381,8 +382,9 @@ def test_triangulate_concave_polygon_covers_its_area():
 
 def test_mission_geometry_amsl_and_relative():
     lat, lon, _ = _lla(0.0, 10.0, 0.0)
-    plan = mf.MissionPlan(items=(_item(mf.CMD_NAV_WAYPOINT, lat, lon, ALT0 + 7, frame=mf.FRAME_GLOBAL),
-                                 _item(mf.CMD_NAV_WAYPOINT, lat, lon, 2.0)))
+    plan = mf.MissionPlan(items=(_item(mavlink.MAV_CMD_NAV_WAYPOINT, lat, lon, ALT0 + 7,
+                                       frame=mavlink.MAV_FRAME_GLOBAL),
+                                 _item(mavlink.MAV_CMD_NAV_WAYPOINT, lat, lon, 2.0)))
     g = lv.mission_geometry(plan, HOME, home_lla=(LAT0, LON0, ALT0 + 1))
     np.testing.assert_allclose(g.points, [[0, 10, -7], [0, 10, -3]], atol=0.01)
     assert g.seqs == (0, 1)

@@ -1,7 +1,8 @@
-"""Mission files: QGC .plan and QGC WPL 110 readers/writers (amgcs.mission_files)."""
+"""Mission files: QGC .plan and QGC WPL 110 readers/writers (amgcs.missions)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -12,15 +13,19 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from amgcs import mission_files as mf
-from amgcs.mission_files import (
+from amgcs import missions as mf
+from amgcs.missions import (
     DEFAULT_HOME,
     FenceCircle,
     FencePolygon,
     MissionFileError,
+    MissionItem,
     MissionPlan,
-    PlanItem,
 )
+from amsim.geo import Home
+from amsim.mavlink.dialect import mavlink
+from amsim.mavlink.mission_items import LAT_LON_FRAMES
+from amsim.mavlink.modes import Mode
 
 MISSIONS_DIR = Path(__file__).resolve().parent.parent / "missions"
 SHIPPED = ("paper_fly", "paper_drive", "paper_sail", "ground_hop")
@@ -52,10 +57,13 @@ def int_e7(value: float) -> int:
 
 
 def to_ned(lat_deg: float, lon_deg: float) -> tuple[float, float]:
-    lat0, lon0, _ = DEFAULT_HOME
-    north_m = (lat_deg - lat0) * mf.METRES_PER_DEG_LAT
-    east_m = (lon_deg - lon0) * mf.METRES_PER_DEG_LAT * math.cos(math.radians(lat0))
-    return north_m, east_m
+    return Home().ned_from_lla(lat_deg, lon_deg, DEFAULT_HOME[2])[:2]
+
+
+def item_of(command: int, frame: int, params, autocontinue: bool = True,
+            current: bool = False) -> MissionItem:
+    """An item as files hold it (the seven parameters, latitude/longitude in degrees)."""
+    return MissionItem.from_params(command, frame, params, autocontinue=autocontinue, current=current)
 
 
 # --- A plan using every kind of item, fence and rally ----------------------------------------
@@ -63,18 +71,18 @@ def to_ned(lat_deg: float, lon_deg: float) -> tuple[float, float]:
 
 def rich_plan() -> MissionPlan:
     lat0, lon0, _ = DEFAULT_HOME
-    wp_lat, wp_lon = mf.ned_to_global(2.0, 2.0)
+    wp_lat, wp_lon, _ = Home().lla_from_ned(2.0, 2.0, 0.0)
     items = (
-        PlanItem(22, 3, (0, 0, 0, NAN, lat0, lon0, 5.0), True, True),
-        PlanItem(16, 3, (0, 0.5, 0, NAN, wp_lat, wp_lon, 5.0)),
-        PlanItem(19, 3, (10, 0, 0, NAN, wp_lat, wp_lon, 5.0)),
-        PlanItem(178, 2, (1, 1.0, -1, 0, 0, 0, 0)),
-        PlanItem(177, 2, (1, 3, 0, 0, 0, 0, 0)),
-        PlanItem(93, 2, (5, -1, -1, -1, 0, 0, 0)),
-        PlanItem(21, 3, (0, 0, 0, NAN, wp_lat, wp_lon, 0.0)),
+        item_of(22, 3, (0, 0, 0, NAN, lat0, lon0, 5.0), True, True),
+        item_of(16, 3, (0, 0.5, 0, NAN, wp_lat, wp_lon, 5.0)),
+        item_of(19, 3, (10, 0, 0, NAN, wp_lat, wp_lon, 5.0)),
+        item_of(178, 2, (1, 1.0, -1, 0, 0, 0, 0)),
+        item_of(177, 2, (1, 3, 0, 0, 0, 0, 0)),
+        item_of(93, 2, (5, -1, -1, -1, 0, 0, 0)),
+        item_of(21, 3, (0, 0, 0, NAN, wp_lat, wp_lon, 0.0)),
         mf.set_mode_item("DRIVE"),
-        PlanItem(16, 0, (0, 0.5, 0, NAN, lat0, lon0, 488.0), False),
-        PlanItem(20, 2, (0, 0, 0, 0, 0, 0, 0)),
+        item_of(16, 0, (0, 0.5, 0, NAN, lat0, lon0, 488.0), False),
+        item_of(20, 2, (0, 0, 0, 0, 0, 0, 0)),
     )
     fence = (
         FencePolygon(True, ((47.3970, 8.5450), (47.3985, 8.5450), (47.3985, 8.5465))),
@@ -83,8 +91,8 @@ def rich_plan() -> MissionPlan:
         FenceCircle(False, (47.3980, 8.5460), 5.5),
     )
     rally = (
-        PlanItem(5100, 3, (0, 0, 0, 0, 47.3979, 8.5457, 10.0), True, True),
-        PlanItem(5100, 3, (0, 0, 0, 0, 47.3975, 8.5452, 12.5), True, False),
+        item_of(5100, 3, (0, 0, 0, 0, 47.3979, 8.5457, 10.0), True, True),
+        item_of(5100, 3, (0, 0, 0, 0, 47.3975, 8.5452, 12.5), True, False),
     )
     return MissionPlan(items, fence, rally, DEFAULT_HOME, 1.5, 2.5)
 
@@ -95,10 +103,11 @@ finite = st.floats(allow_nan=False, allow_infinity=False)
 param = st.one_of(finite, st.just(NAN))
 lat_st = st.floats(-90.0, 90.0)
 lon_st = st.floats(-180.0, 180.0)
+int32 = st.integers(-(2**31), 2**31 - 1)
 
 
 @st.composite
-def plan_items(draw, max_size: int = 12) -> tuple[PlanItem, ...]:
+def plan_items(draw, max_size: int = 12) -> tuple[MissionItem, ...]:
     count = draw(st.integers(0, max_size))
     items = []
     for index in range(count):
@@ -107,15 +116,16 @@ def plan_items(draw, max_size: int = 12) -> tuple[PlanItem, ...]:
         )
         frame = draw(st.one_of(st.sampled_from([0, 2, 3, 5, 6, 10, 11]), st.integers(0, 255)))
         p = [draw(param) for _ in range(4)]
-        if frame in mf.GLOBAL_FRAMES:
+        if frame in LAT_LON_FRAMES:
             x = draw(st.one_of(lat_st, st.just(NAN)))
             y = draw(st.one_of(lon_st, st.just(NAN)))
-        else:
-            x, y = draw(param), draw(param)
+        else:  # what MISSION_ITEM_INT carries: int32 (metres * 1e4 in local frames)
+            scale = 1.0 if frame == mavlink.MAV_FRAME_MISSION else 1e4
+            x, y = (draw(st.one_of(int32.map(lambda v, k=scale: v / k), st.just(NAN))) for _ in range(2))
         z = draw(param)
-        if command == mf.CMD_DO_JUMP:
+        if command == mavlink.MAV_CMD_DO_JUMP:
             p[0] = float(draw(st.integers(0, count - 1)))
-        items.append(PlanItem(command, frame, (*p, x, y, z), draw(st.booleans()), index == 0))
+        items.append(item_of(command, frame, (*p, x, y, z), draw(st.booleans()), index == 0))
     return tuple(items)
 
 
@@ -141,7 +151,7 @@ def fences(draw) -> tuple[mf.FenceItem, ...]:
 def plans(draw) -> MissionPlan:
     rally_points = draw(st.lists(st.tuples(lat_st, lon_st, finite), max_size=4))
     rally = tuple(
-        PlanItem(5100, 3, (0, 0, 0, 0, lat, lon, alt), True, k == 0)
+        item_of(5100, 3, (0, 0, 0, 0, lat, lon, alt), True, k == 0)
         for k, (lat, lon, alt) in enumerate(rally_points)
     )
     return MissionPlan(
@@ -165,7 +175,7 @@ def test_plan_round_trip_preserves_everything(plan: MissionPlan) -> None:
 
 @settings(max_examples=150, deadline=None)
 @given(plan_items())
-def test_wpl_round_trip_preserves_items(items: tuple[PlanItem, ...]) -> None:
+def test_wpl_round_trip_preserves_items(items: tuple[MissionItem, ...]) -> None:
     plan = MissionPlan(items=items)
     assert mf.parse_wpl(mf.format_wpl(plan)) == plan
 
@@ -182,39 +192,16 @@ def test_plan_to_wpl_to_plan_preserves_items(plan: MissionPlan) -> None:
     assert mf.parse_plan(mf.format_plan(rebuilt)) == plan
 
 
-@settings(max_examples=100, deadline=None)
-@given(fences())
-def test_fence_mission_items_round_trip(fence: tuple[mf.FenceItem, ...]) -> None:
-    items = mf.fence_to_mission_items(fence)
-    assert mf.fence_from_mission_items(items) == fence
-    assert [item.current for item in items] == [k == 0 for k in range(len(items))]
+def test_plan_fence_is_the_vehicles_fence_mission() -> None:
+    """The shapes go up as amsim.geofence encodes them (tests/test_vocabulary.py has the rest)."""
+    plan = rich_plan()
+    items = plan.fence_mission_items()
+    assert [i.command for i in items] == [5001] * 3 + [5002] * 4 + [5003, 5004]
+    assert [i.seq for i in items] == list(range(len(items))) and items[0].current == 1
+    assert {i.mission_type for i in items} == {mavlink.MAV_MISSION_TYPE_FENCE}
+    from amsim.geofence import fence_from_items
 
-
-def test_fence_mission_items_encoding() -> None:
-    polygon = FencePolygon(False, ((1.0, 2.0), (1.5, 2.0), (1.5, 2.5), (1.0, 2.5)))
-    circle = FenceCircle(True, (3.0, 4.0), 25.0)
-    items = MissionPlan(fence=(polygon, circle)).fence_mission_items()
-    assert [i.command for i in items] == [5002] * 4 + [5003]
-    assert all(i.frame == mf.FRAME_GLOBAL for i in items)
-    assert [i.param1 for i in items] == [4.0] * 4 + [25.0]
-    assert [(i.x, i.y) for i in items] == [*polygon.vertices_deg, (3.0, 4.0)]
-    inclusion = FencePolygon(True, polygon.vertices_deg).to_mission_items()
-    assert {i.command for i in inclusion} == {5001}
-    assert FenceCircle(False, (3.0, 4.0), 1.0).to_mission_items()[0].command == 5004
-
-
-@pytest.mark.parametrize(
-    ("items", "message"),
-    [
-        ((PlanItem(5001, 0, (3, 0, 0, 0, 1, 2, 0)),), "polygon of 3 vertices"),
-        ((PlanItem(5001, 0, (2.5, 0, 0, 0, 1, 2, 0)),), "not an integer >= 3"),
-        ((PlanItem(16, 0, (0, 0, 0, 0, 1, 2, 0)),), "not a fence command"),
-        ((PlanItem(5003, 0, (0, 0, 0, 0, 1, 2, 0)),), "radius"),
-    ],
-)
-def test_fence_from_bad_mission_items(items: tuple[PlanItem, ...], message: str) -> None:
-    with pytest.raises(ValueError, match=message):
-        mf.fence_from_mission_items(items)
+    assert fence_from_items(items) == plan.fence
 
 
 def test_rich_plan_files_round_trip(tmp_path: Path) -> None:
@@ -334,10 +321,10 @@ def test_wpl_reader_accepts_any_whitespace_comments_crlf_and_bom(tmp_path: Path)
     path = tmp_path / "ws.waypoints"
     path.write_bytes(text.encode("utf-8"))
     plan = mf.load(path)
-    assert plan.items == (
-        PlanItem(22, 3, (0, 0, 0, NAN, 47.397742, 8.545594, 2), True, True),
-        PlanItem(16, 3, (0, 0.5, 0, NAN, 47.39776, 8.5456205, 2), False, False),
-    )
+    assert plan.items == MissionPlan(items=(
+        item_of(22, 3, (0, 0, 0, NAN, 47.397742, 8.545594, 2), True, True),
+        item_of(16, 3, (0, 0.5, 0, NAN, 47.39776, 8.5456205, 2), False, False),
+    )).items
     assert plan.planned_home is None
 
 
@@ -392,11 +379,11 @@ def test_shipped_mission_content(name: str) -> None:
         assert item.z == alt_m
         assert item.autocontinue
         if north_m is not None:
-            n, e = to_ned(item.x, item.y)
+            n, e = to_ned(item.lat_deg, item.lon_deg)
             assert n == pytest.approx(north_m, abs=0.02)
             assert e == pytest.approx(east_m, abs=0.02)
     if name == "paper_drive":
-        assert plan.items[0] == mf.set_mode_item("DRIVE").replace(current=True)
+        assert plan.items[0] == dataclasses.replace(mf.set_mode_item("DRIVE"), current=1)
         assert plan.items[0].params[:3] == (1.0, 16.0, 0.0)
         assert mf.describe_item(plan.items[0]) == "Set mode DRIVE"
 
@@ -604,32 +591,40 @@ def test_file_level_errors(tmp_path: Path) -> None:
 def test_save_errors(tmp_path: Path) -> None:
     with pytest.raises(MissionFileError, match=r"fenced\.waypoints: a QGC WPL file holds mission items only"):
         mf.save(rich_plan(), tmp_path / "fenced.waypoints")
-    bad_param = MissionPlan(items=(PlanItem(16, 3, (0, 0, 0, 0, 47.0, 8.0, math.inf)),))
+    bad_param = MissionPlan(items=(item_of(16, 3, (0, 0, 0, 0, 47.0, 8.0, math.inf)),))
     with pytest.raises(MissionFileError, match=r"inf\.plan: item 1: params\[6\] is inf"):
         mf.save(bad_param, tmp_path / "inf.plan")
     with pytest.raises(MissionFileError, match=r"inf\.txt: item 0: ALT is inf"):
         mf.save(bad_param, tmp_path / "inf.txt")
-    bad_jump = MissionPlan(items=(PlanItem(177, 2, (5, 1, 0, 0, 0, 0, 0)),))
+    bad_jump = MissionPlan(items=(item_of(177, 2, (5, 1, 0, 0, 0, 0, 0)),))
     with pytest.raises(
         MissionFileError, match=r"jump\.plan: item 1: DO_JUMP to item 5, which does not exist"
     ):
         mf.save(bad_jump, tmp_path / "jump.plan")
-    bad_rally = MissionPlan(rally=(PlanItem(16, 0, (0, 0, 0, 0, 47.0, 8.0, 1.0)),))
+    bad_rally = MissionPlan(rally=(item_of(16, 0, (0, 0, 0, 0, 47.0, 8.0, 1.0)),))
     with pytest.raises(MissionFileError, match=r"rally\.plan: rally point 1: a \.plan stores rally points"):
         mf.save(bad_rally, tmp_path / "rally.plan")
     assert list(tmp_path.iterdir()) == []
 
 
-def test_plan_item_validation() -> None:
+def test_item_and_shape_validation() -> None:
     with pytest.raises(ValueError, match="7 params"):
-        PlanItem(16, 3, (0, 0, 0))
-    assert PlanItem(16, 3, (0, 0, 0, NAN, 1, 2, 3)) == PlanItem(16, 3, (0, 0, 0, NAN, 1, 2, 3))
-    assert PlanItem(16, 3, (0, 0, 0, NAN, 1, 2, 3)) != PlanItem(16, 3, (0, 0, 0, 0, 1, 2, 3))
-    assert len({PlanItem(16, 3, (NAN,) * 7), PlanItem(16, 3, (NAN,) * 7)}) == 1
+        item_of(16, 3, (0, 0, 0))
+    assert item_of(16, 3, (0, 0, 0, NAN, 1, 2, 3)) == item_of(16, 3, (0, 0, 0, NAN, 1, 2, 3))
+    assert item_of(16, 3, (0, 0, 0, NAN, 1, 2, 3)) != item_of(16, 3, (0, 0, 0, 0, 1, 2, 3))
+    assert len({item_of(16, 3, (NAN,) * 7), item_of(16, 3, (NAN,) * 7)}) == 1
     with pytest.raises(ValueError):
         FencePolygon(True, ((1.0, 2.0), (1.0, 3.0)))
     with pytest.raises(ValueError):
         FenceCircle(True, (1.0, 2.0), 0.0)
+
+
+def test_a_value_mission_item_int_cannot_carry_is_refused_with_its_place(tmp_path: Path) -> None:
+    """x/y go up as MISSION_ITEM_INT's int32: a file value beyond it is refused, not cut."""
+    with pytest.raises(MissionFileError, match=r"big\.plan: item 1: x = 1e\+300 does not fit"):
+        mf.parse_plan(plan_json([simple(frame=2, params=[0, 0, 0, 0, 1e300, 0, 0])]), "big.plan")
+    with pytest.raises(MissionFileError, match=r"big\.waypoints:2: y = 1e\+06 does not fit"):
+        mf.parse_wpl(wpl("0 1 1 16 0 0 0 0 0 1000000 2 1"), "big.waypoints")  # local frame: 1e4 per m
 
 
 # --- In words ----------------------------------------------------------------------------------
@@ -638,66 +633,58 @@ def test_plan_item_validation() -> None:
 @pytest.mark.parametrize(
     ("item", "words"),
     [
-        (PlanItem(22, 3, (0, 0, 0, NAN, 47.397742, 8.545594, 5)), "Take off to 5.0 m"),
+        (item_of(22, 3, (0, 0, 0, NAN, 47.397742, 8.545594, 5)), "Take off to 5.0 m"),
         (
-            PlanItem(16, 3, (0, 0.5, 0, NAN, 47.397742, 8.545594, 5)),
+            item_of(16, 3, (0, 0.5, 0, NAN, 47.397742, 8.545594, 5)),
             "Waypoint 47.397742, 8.545594 at 5.0 m (rel), hold 0 s, accept 0.5 m",
         ),
         (
-            PlanItem(16, 0, (2, 1, 0, NAN, 47.397742, 8.545594, 490)),
+            item_of(16, 0, (2, 1, 0, NAN, 47.397742, 8.545594, 490)),
             "Waypoint 47.397742, 8.545594 at 490.0 m (AMSL), hold 2 s, accept 1 m",
         ),
-        (PlanItem(21, 3, (0, 0, 0, NAN, 0, 0, 0)), "Land"),
-        (PlanItem(21, 3, (0, 0, 0, NAN, 47.5, 8.5, 0)), "Land at 47.500000, 8.500000"),
+        (item_of(21, 3, (0, 0, 0, NAN, 0, 0, 0)), "Land"),
+        (item_of(21, 3, (0, 0, 0, NAN, 47.5, 8.5, 0)), "Land at 47.500000, 8.500000"),
         (mf.set_mode_item("DRIVE"), "Set mode DRIVE"),
-        (PlanItem(176, 2, (1, 4, 4, 0, 0, 0, 0)), "Set mode AUTO"),
-        (PlanItem(176, 2, (1, float(17 << 16), 0, 0, 0, 0, 0)), "Set mode SAIL"),
-        (PlanItem(176, 2, (1, float(4 << 16 | 6 << 24), 0, 0, 0, 0, 0)), "Set mode LAND"),
-        (PlanItem(176, 2, (1, 9, 9, 0, 0, 0, 0)), "Set mode main 9 sub 9"),
-        (PlanItem(178, 2, (1, 1.0, -1, 0, 0, 0, 0)), "Change speed to 1.0 m/s"),
-        (PlanItem(177, 2, (2, 3, 0, 0, 0, 0, 0)), "Jump to item 2, 3 times"),
-        (PlanItem(177, 2, (0, 1, 0, 0, 0, 0, 0)), "Jump to item 0, 1 time"),
-        (PlanItem(177, 2, (0, -1, 0, 0, 0, 0, 0)), "Jump to item 0, forever"),
-        (PlanItem(19, 3, (10, 0, 0, NAN, 0, 0, 5)), "Loiter 10 s"),
-        (PlanItem(93, 2, (5, -1, -1, -1, 0, 0, 0)), "Delay 5 s"),
-        (PlanItem(20, 2, (0,) * 7), "Return to launch"),
+        (item_of(176, 2, (1, 4, 4, 0, 0, 0, 0)), "Set mode AUTO"),
+        (item_of(176, 2, (1, float(17 << 16), 0, 0, 0, 0, 0)), "Set mode SAIL"),
+        (item_of(176, 2, (1, float(4 << 16 | 6 << 24), 0, 0, 0, 0, 0)), "Set mode LAND"),
+        (item_of(176, 2, (1, 9, 9, 0, 0, 0, 0)), "Set mode main 9 sub 9"),
+        (item_of(178, 2, (1, 1.0, -1, 0, 0, 0, 0)), "Change speed to 1.0 m/s"),
+        (item_of(177, 2, (2, 3, 0, 0, 0, 0, 0)), "Jump to item 2, 3 times"),
+        (item_of(177, 2, (0, 1, 0, 0, 0, 0, 0)), "Jump to item 0, 1 time"),
+        (item_of(177, 2, (0, -1, 0, 0, 0, 0, 0)), "Jump to item 0, forever"),
+        (item_of(19, 3, (10, 0, 0, NAN, 0, 0, 5)), "Loiter 10 s"),
+        (item_of(93, 2, (5, -1, -1, -1, 0, 0, 0)), "Delay 5 s"),
+        (item_of(20, 2, (0,) * 7), "Return to launch"),
         (
-            PlanItem(5100, 3, (0, 0, 0, 0, 47.3979, 8.5457, 10)),
+            item_of(5100, 3, (0, 0, 0, 0, 47.3979, 8.5457, 10)),
             "Rally point 47.397900, 8.545700 at 10.0 m (rel)",
         ),
         (
-            PlanItem(5003, 0, (150, 0, 0, 0, 47.3979, 8.5457, 0)),
+            item_of(5003, 0, (150, 0, 0, 0, 47.3979, 8.5457, 0)),
             "Fence inclusion circle 47.397900, 8.545700, radius 150 m",
         ),
-        (PlanItem(206, 2, (1, 0, 0, 0, 0, 0, 0)), "Command 206 (frame 2; 1, 0, 0, 0, 0, 0, 0)"),
+        (item_of(206, 2, (1, 0, 0, 0, 0, 0, 0)), "Command 206 (frame 2; 1, 0, 0, 0, 0, 0, 0)"),
     ],
 )
-def test_describe_item(item: PlanItem, words: str) -> None:
+def test_describe_item(item: MissionItem, words: str) -> None:
     assert mf.describe_item(item) == words
 
 
-@pytest.mark.parametrize(("name", "main", "sub"), mf.MODES)
-def test_set_mode_items_decode_to_their_mode(name: str, main: int, sub: int) -> None:
-    item = mf.set_mode_item(name.lower())
-    assert item.params[:3] == (1.0, float(main), float(sub))
-    custom = mf.custom_mode_for(name)
-    assert ((custom >> 16) & 0xFF, custom >> 24) == (main, sub)
-    assert mf.mode_name_for(main, sub) == name
-    assert mf.describe_item(item) == f"Set mode {name}"
-    as_custom = item.replace(params=(1.0, float(custom), 0.0, 0.0, 0.0, 0.0, 0.0))
-    assert mf.describe_item(as_custom) == f"Set mode {name}"
+@pytest.mark.parametrize("mode", list(Mode), ids=lambda m: m.name)
+def test_set_mode_items_decode_to_their_mode(mode: Mode) -> None:
+    item = mf.set_mode_item(mode.name.lower())
+    assert item == mf.set_mode_item(mode)
+    assert item.params[:3] == (1.0, float(mode.main), float(mode.sub))
+    assert Mode.from_do_set_mode(item.param2, item.param3) is mode  # as the vehicle reads it
+    assert mf.describe_item(item) == f"Set mode {mode.name}"
+    as_custom = dataclasses.replace(item, param2=float(mode.custom_mode), param3=0.0)
+    assert mf.describe_item(as_custom) == f"Set mode {mode.name}"
 
 
 def test_unknown_mode_name() -> None:
     with pytest.raises(KeyError, match="unknown mode 'warp'"):
         mf.set_mode_item("warp")
-
-
-def test_ned_to_global() -> None:
-    lat, lon = mf.ned_to_global(111319.49, 0.0, 10.0, 20.0)
-    assert (lat, lon) == pytest.approx((11.0, 20.0))
-    lat, lon = mf.ned_to_global(0.0, 111319.49 * math.cos(math.radians(60.0)), 60.0, 20.0)
-    assert (lat, lon) == pytest.approx((60.0, 21.0))
 
 
 # --- pymavlink / MAVProxy ------------------------------------------------------------------------
@@ -788,14 +775,15 @@ def mission_raw():
         sdk.destroy()
 
 
-def _mavsdk_expected(item: PlanItem, seq: int) -> dict:
+def _mavsdk_expected(item: MissionItem, seq: int) -> dict:
     """What MAVSDK's importer makes of one of our items (MISSION_ITEM_INT fields)."""
-    if item.frame == mf.FRAME_MISSION:
-        x, y = (0 if math.isnan(v) else int(f32(v)) for v in (item.x, item.y))
+    px, py = item.params[4:6]
+    if item.frame == mavlink.MAV_FRAME_MISSION:
+        x, y = (0 if math.isnan(v) else int(f32(v)) for v in (px, py))
     else:
-        x, y = (0 if math.isnan(v) else int_e7(v) for v in (item.x, item.y))
+        x, y = (0 if math.isnan(v) else int_e7(v) for v in (px, py))
     param1 = item.param1
-    if item.command == mf.CMD_DO_JUMP:
+    if item.command == mavlink.MAV_CMD_DO_JUMP:
         param1 += 1  # MAVSDK copies the file's param1, which is the target's doJumpId
     return {
         "seq": seq,
@@ -847,13 +835,13 @@ def test_mavsdk_imports_our_plan_files(mission_raw, tmp_path: Path) -> None:
         assert len(data.geofence_items) == len(fence), path.name
         for got, ours in zip(data.geofence_items, fence, strict=True):
             assert (got.command, got.frame, got.mission_type) == (ours.command, ours.frame, 1)
-            assert (got.x, got.y) == (int_e7(ours.x), int_e7(ours.y))
+            assert (got.x, got.y) == (int_e7(ours.lat_deg), int_e7(ours.lon_deg))
             assert got.param1 == f32(ours.param1)
-            assert bool(got.current) == ours.current
+            assert bool(got.current) == bool(ours.current)
         assert len(data.rally_items) == len(plan.rally), path.name
         for got, ours in zip(data.rally_items, plan.rally, strict=True):
             assert (got.command, got.frame, got.mission_type) == (5100, 3, 2)
-            assert (got.x, got.y, got.z) == (int_e7(ours.x), int_e7(ours.y), f32(ours.z))
+            assert (got.x, got.y, got.z) == (int_e7(ours.lat_deg), int_e7(ours.lon_deg), f32(ours.z))
 
 
 def test_mavsdk_imports_our_wpl_files_keeping_line_zero(mission_raw, tmp_path: Path) -> None:
@@ -864,7 +852,7 @@ def test_mavsdk_imports_our_wpl_files_keeping_line_zero(mission_raw, tmp_path: P
         assert len(data.mission_items) == len(items), path.name
         for seq, (got, ours) in enumerate(zip(data.mission_items, items, strict=True)):
             expected = _mavsdk_expected(ours, seq)
-            if ours.command == mf.CMD_DO_JUMP:
+            if ours.command == mavlink.MAV_CMD_DO_JUMP:
                 expected["params"] = (f32(ours.param1), *expected["params"][1:])  # WPL: seq as is
             assert _same_record(_mavsdk_got(got), expected), (path.name, seq, str(got))
 

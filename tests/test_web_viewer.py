@@ -33,7 +33,7 @@ from pymavlink import mavutil
 from rerun.chunk import RrdReader
 
 from amgcs import live_view as lv
-from amgcs import mission_files
+from amgcs import missions
 from amgcs.live_view import ViewerOptions, open_viewer
 from amsim import viz_blueprint as vb
 from amsim.geo import Home
@@ -214,7 +214,7 @@ def test_web_viewer_shows_a_live_flight(tmp_path):
         empty = browser.screenshot() if empty is None else empty
 
         viewer.log_world(default_world(Home()))  # the SITL's world: its lake
-        viewer.log_mission(1, mission_files.load(ROOT / "missions" / "fly_sail_drive.plan"))
+        viewer.log_mission(1, missions.load(ROOT / "missions" / "fly_sail_drive.plan"))
         feeder = Feeder(sitl.udp_port, viewer)
         feeder.conn.wait_heartbeat(timeout=30)
         feeder.pump(1.0)
