@@ -36,18 +36,15 @@ from amgcs.client import (
     iter_tlog,
     message_dict,
     mode_by_name,
-    whole_texts,
 )
-from amgcs.telemetry import LegTracker, StatusTextJoiner, format_legs, format_status
-from amsim.mavlink.dialect import mavlink
+from amgcs.flight import Flight, format_legs
+from amgcs.telemetry import StatusTextJoiner, format_status, whole_texts
 from amsim.mavlink.mission_items import MissionItem
 from amsim.mavlink.signing import SigningKeyError, read_key
 
 __all__ = ["main"]
 
-MISSION_STATE_COMPLETE = "complete"
 FLY_TIMEOUT_S = 3600.0
-LEFT_AUTO_GRACE_S = 3.0
 SILENCE_S = 5.0
 _USER_ERRORS: tuple[type[BaseException], ...] = (GcsError, mf.MissionFileError)
 
@@ -556,70 +553,6 @@ def mission_show(file: str, as_json: bool) -> None:
 # --------------------------------------------------------------------------- fly
 
 
-class _Flight:
-    """Follows a mission from MISSION_START to its end (messages in, verdict out).
-
-    The end is what the vehicle reports of its mission, not its wording: MISSION_CURRENT
-    with ``mission_state`` COMPLETE, or MISSION_ITEM_REACHED of the last item (unless that
-    is a DO_JUMP, reached on every lap). The vehicle's STATUSTEXTs are echoed.
-    """
-
-    def __init__(self, client: Client, timeout_s: float, echo: Callable[[str], None],
-                 items: tuple[MissionItem, ...] = ()) -> None:
-        self.client = client
-        self.timeout_s = timeout_s
-        self.echo = echo
-        self.last_seq = len(items) - 1 if items and items[-1].command != mavlink.MAV_CMD_DO_JUMP else None
-        self.legs = LegTracker()
-        self.start_s = client.state.time_s or 0.0
-        self.completed = False
-        self.failure: str | None = None
-        self.seen_auto = False
-        self.left_auto_at: float | None = None
-        self.reached = -1
-        s = client.state
-        self._announce(self.legs.begin(s.environment or "?", s.mode or "?", s.time_s))
-
-    def _announce(self, leg: Any) -> None:
-        self.echo(f"leg {leg.number}: {leg.environment} ({leg.mode}) from {leg.start_s - self.start_s:.1f} s")
-
-    def feed(self, msg: Any) -> bool:
-        if not self.client.from_vehicle(msg):
-            return False
-        leg = self.legs.feed(msg)
-        if leg is not None:
-            self._announce(leg)
-        kind = msg.get_type()
-        state = self.client.state
-        now_s = state.time_s or self.start_s
-        if kind == "STATUSTEXT":
-            text = state.texts[-1].text
-            self.echo(f"  {now_s - self.start_s:.1f} s: {text}")
-            if text.lower().startswith("failsafe"):
-                self.failure = f"failsafe at {now_s - self.start_s:.1f} s: {text}"
-        elif kind == "MISSION_CURRENT" and state.mission_state == MISSION_STATE_COMPLETE:
-            self.completed = True
-        elif kind == "MISSION_ITEM_REACHED" and int(msg.seq) > self.reached:
-            self.reached = int(msg.seq)
-            self.completed = self.completed or self.reached == self.last_seq
-        elif kind == "HEARTBEAT":
-            if state.armed is False:
-                at = now_s - self.start_s
-                self.failure = f"the vehicle disarmed at {at:.1f} s before the mission completed"
-            elif state.mode == "AUTO":
-                self.seen_auto, self.left_auto_at = True, None
-            elif self.seen_auto and self.left_auto_at is None:
-                self.left_auto_at = now_s
-        if self.completed:
-            return True
-        if self.left_auto_at is not None and now_s - self.left_auto_at > LEFT_AUTO_GRACE_S:
-            at = self.left_auto_at - self.start_s
-            self.failure = f"mission interrupted at {at:.1f} s: mode {state.mode}"
-        if now_s - self.start_s > self.timeout_s:
-            self.failure = f"mission not complete after {self.timeout_s:g} s of vehicle time"
-        return self.failure is not None
-
-
 @main.command()
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option("--timeout", "flight_timeout_s", type=click.FloatRange(min=0.0), default=FLY_TIMEOUT_S,
@@ -651,10 +584,14 @@ def fly(ctx: click.Context, file: str, flight_timeout_s: float, tlog: str | None
             echo("armed")
         client.mission_start(0)
         echo("mission started")
-        flight = _Flight(client, flight_timeout_s, echo, plan.items)
+        flight = Flight(client.state, flight_timeout_s, echo, plan.items)
+
+        def follow(msg: Any) -> bool:
+            return client.from_vehicle(msg) and flight.feed(client.state, msg.get_type())
+
         try:
             while True:
-                if client.pump(1.0, flight.feed) is not None:
+                if client.pump(1.0, follow) is not None:
                     break
                 client.check_alive(SILENCE_S)
         except KeyboardInterrupt:

@@ -24,7 +24,6 @@ Errors a user can cause raise a :class:`GcsError` subclass with a one-line messa
 from __future__ import annotations
 
 import contextlib
-import copy
 import dataclasses
 import math
 import os
@@ -46,7 +45,13 @@ from pymavlink.dialects.v20 import all as mavlink  # noqa: E402
 from amgcs import mission_transfer as mt  # noqa: E402
 from amgcs import shared_port  # noqa: E402
 from amgcs.missions import MissionPlan  # noqa: E402
-from amgcs.telemetry import StatusTextJoiner, VehicleState, update  # noqa: E402
+from amgcs.telemetry import (  # noqa: E402
+    Fleet,
+    StatusTextJoiner,
+    VehicleState,
+    is_vehicle_heartbeat,
+    whole_texts,
+)
 from amsim.geofence import fence_from_items  # noqa: E402
 from amsim.mavlink.mission_items import MissionItem  # noqa: E402
 from amsim.mavlink.modes import Mode  # noqa: E402
@@ -75,7 +80,6 @@ __all__ = [
     "message_dict",
     "mode_by_name",
     "result_name",
-    "whole_texts",
 ]
 
 DEFAULT_URL = "udpin:127.0.0.1:14550"
@@ -88,6 +92,7 @@ GCS_COMPID = 190
 MAV_TYPE_GCS = mavlink.MAV_TYPE_GCS
 FORCE_MAGIC = 21196
 _SCHEMES = ("udpin:", "udpout:", "udp:", "tcp:", "tcpin:", "serial:")
+_NO_STATE = VehicleState()
 _RESULTS = {
     mavlink.MAV_RESULT_ACCEPTED: "ACCEPTED",
     mavlink.MAV_RESULT_TEMPORARILY_REJECTED: "TEMPORARILY_REJECTED",
@@ -200,19 +205,6 @@ def message_dict(msg: Any) -> dict[str, Any]:
     out = msg.to_dict()
     out["_sysid"] = msg.get_srcSystem()
     out["_compid"] = msg.get_srcComponent()
-    return out
-
-
-def whole_texts(msg: Any, joiner: StatusTextJoiner) -> list[Any]:
-    """``[msg]``; for a STATUSTEXT, a copy of it for each text it completes (none while
-    chunks are missing), carrying the whole text (see :class:`StatusTextJoiner`)."""
-    if msg.get_type() != "STATUSTEXT":
-        return [msg]
-    out = []
-    for severity, text in joiner.feed(msg):
-        whole = copy.copy(msg)
-        whole.severity, whole.text, whole.chunk_seq = severity, text, 0
-        out.append(whole)
     return out
 
 
@@ -376,7 +368,7 @@ class Client:
         self.conn: Any = None
         self.target_system: int | None = None
         self.target_component = 1
-        self.state = VehicleState()
+        self.fleet = Fleet()
         self.systems: dict[int, float] = {}
         self.listeners: list[Callable[[Any], None]] = []
         self.on_note: Callable[[str], None] = lambda _text: None
@@ -385,6 +377,11 @@ class Client:
         self.last_vehicle_message_s: float | None = None
         self._next_heartbeat_s = 0.0
         self._noted_others: set[int] = set()
+
+    @property
+    def state(self) -> VehicleState:
+        """The vehicle we talk to, as seen from here (empty before it is heard)."""
+        return self.fleet.get(self.target_system) or _NO_STATE
 
     # ------------------------------------------------------------ lifecycle
     def __enter__(self) -> Client:
@@ -477,10 +474,6 @@ class Client:
         return self._clock()
 
     # ------------------------------------------------------------ receiving
-    def _is_vehicle_heartbeat(self, msg: Any) -> bool:
-        return (msg.get_type() == "HEARTBEAT" and msg.type != MAV_TYPE_GCS
-                and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID)
-
     def _process(self, msg: Any) -> list[Any]:
         """Record ``msg`` and hand it on; a STATUSTEXT chunk only as part of its whole text.
 
@@ -496,7 +489,7 @@ class Client:
 
     def _dispatch(self, msg: Any) -> None:
         src = msg.get_srcSystem()
-        if self._is_vehicle_heartbeat(msg):
+        if is_vehicle_heartbeat(msg):
             first = src not in self.systems
             self.systems[src] = self.now()
             if self.target_system is None and self.wanted_sysid in (None, src):
@@ -512,7 +505,8 @@ class Client:
             header = getattr(msg, "_header", None)
             if header is not None and header.incompat_flags & mavlink.MAVLINK_IFLAG_SIGNED:
                 self.vehicle_signs = True
-            self.state = update(self.state, msg)
+        self.fleet.feed(msg)
+        if self.target_system is not None and src == self.target_system:
             if msg.get_type() == "STATUSTEXT":
                 self.texts.append((self.now(), int(msg.severity), self.state.texts[-1].text))
         for listener in self.listeners:

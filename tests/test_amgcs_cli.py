@@ -17,8 +17,9 @@ from collections.abc import Iterator
 import pytest
 
 from amgcs.client import iter_tlog
+from amgcs.flight import LegTracker
 from amgcs.missions import load
-from amgcs.telemetry import LegTracker, VehicleState, format_status, update
+from amgcs.telemetry import VehicleState, format_status, update
 from amsim.mavlink.dialect import mavlink
 from tests.conftest import ROOT, SitlProcess, free_port, start_sitl, stop_sitl
 
@@ -593,11 +594,16 @@ def test_state_and_legs_from_messages():
         _msg(M.MAVLink_global_position_int_message, 3000, 473977600, 85455940, 491000, 0, 0, 0, 0, 0),
         _msg(M.MAVLink_battery_status_message, 0, 0, 0, 2500, cells, 1000, 20, -1, 89),
     ]
-    started = [legs.feed(m) for m in seq]
+    states, st = [], VehicleState()
+    for m in seq:
+        st = update(st, m)
+        states.append(st)
+    started = [legs.feed(st, m.get_type()) for st, m in zip(states, seq, strict=True)]
     assert [leg.environment for leg in started if leg] == ["ground", "air"]
     one, two = legs.legs
-    assert abs(one.distance_m - 1.0) < 0.05 and one.duration_s == pytest.approx(1.0)
-    assert abs(two.distance_m - 1.0) < 0.05
+    # 1e-6 degree of latitude apart (WGS-84 at 47.4 deg: 1.0006 m)
+    assert abs(one.distance_m - 1.0006) < 1e-3 and one.duration_s == pytest.approx(1.0)
+    assert abs(two.distance_m - 1.0006) < 1e-3
     assert two.energy_wh == pytest.approx(10 / 1000 * 12.0)
     for m in seq:
         s = update(s, m)

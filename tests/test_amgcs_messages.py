@@ -7,10 +7,10 @@ import itertools
 
 import pytest
 
-from amgcs.cli import _Flight
-from amgcs.client import Client, whole_texts
+from amgcs.client import Client
+from amgcs.flight import Flight
 from amgcs.missions import MissionItem
-from amgcs.telemetry import StatusTextJoiner
+from amgcs.telemetry import StatusTextJoiner, whole_texts
 from amsim.mavlink.dialect import STATUSTEXT_LEN, mavlink, roundtrip, statustext_messages
 
 M = mavlink
@@ -112,15 +112,15 @@ HOP = (MissionItem.from_params(M.MAV_CMD_NAV_TAKEOFF, 3, (0, 0, 0, 0, 47.4, 8.5,
        MissionItem.from_params(M.MAV_CMD_NAV_LAND, 3, (0, 0, 0, 0, 47.4, 8.5, 0.0)))
 
 
-def flight(items=HOP) -> tuple[Client, _Flight, list[str]]:
+def flight(items=HOP) -> tuple[Client, Flight, list[str]]:
     client = Client()
     client._process(roundtrip(M.MAVLink_heartbeat_message(M.MAV_TYPE_QUADROTOR, 0, 129, 0, 4, 3), 1, 1))
     echoed: list[str] = []
-    return client, _Flight(client, 3600.0, echoed.append, items), echoed
+    return client, Flight(client.state, 3600.0, echoed.append, items), echoed
 
 
-def feed(client: Client, fl: _Flight, msg) -> bool:
-    return any(fl.feed(m) for m in client._process(roundtrip(msg, 1, 1)))
+def feed(client: Client, fl: Flight, msg) -> bool:
+    return any(fl.feed(client.state, m.get_type()) for m in client._process(roundtrip(msg, 1, 1)))
 
 
 def test_fly_does_not_end_on_the_words_mission_complete():
