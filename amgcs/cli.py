@@ -20,9 +20,9 @@ from typing import Any
 
 import click
 
-from amgcs import mission_transfer as mt
 from amgcs import missions as mf
-from amgcs.client import (
+from amgcs.flight import Flight, format_legs
+from amgcs.link import (
     COMMAND_RETRIES,
     COMMAND_RETRY_S,
     DEFAULT_URL,
@@ -34,10 +34,9 @@ from amgcs.client import (
     MissionRejected,
     ParamError,
     iter_tlog,
-    message_dict,
     mode_by_name,
 )
-from amgcs.flight import Flight, format_legs
+from amgcs.link import mission_transfer as mt
 from amgcs.telemetry import StatusTextJoiner, format_status, whole_texts
 from amsim.mavlink.mission_items import MissionItem
 from amsim.mavlink.signing import SigningKeyError, read_key
@@ -56,6 +55,14 @@ def _live_view() -> Any:
     except ImportError:  # pragma: no cover - depends on the install
         return None
     return live_view
+
+
+def message_dict(msg: Any) -> dict[str, Any]:
+    """``msg.to_dict()`` plus ``_sysid`` and ``_compid`` (what the live view takes)."""
+    out = msg.to_dict()
+    out["_sysid"] = msg.get_srcSystem()
+    out["_compid"] = msg.get_srcComponent()
+    return out
 
 
 def _is_user_error(exc: BaseException) -> bool:

@@ -8,7 +8,7 @@ Missions: a 1000-item mission (a take-off and 999 waypoints, written with
 * ``amgcs --connect tcp:... mission upload FILE`` / ``mission download -o OUT`` as
   subprocesses (wall time of the whole command: Python start-up, the wait for the vehicle's
   1 Hz heartbeat, the transfer; the download also asks for the fence and rally lists);
-* the same transfer in process with :class:`amgcs.client.Client` (``upload_mission``,
+* the same transfer in process with :class:`amgcs.link.Client` (``upload_mission``,
   ``download_items``), timed around the transfer only;
 * MAVProxy (``mavproxy.py --master tcp:...``, commands on its standard input): ``wp load
   FILE`` timed from the command to "Sent all 1000 waypoints" (MAVProxy's own "Loaded 1000
@@ -180,7 +180,7 @@ def _rng(values: list[float], fmt: str = ".0f") -> str:
 def bench_missions(repeats: int = REPEATS) -> dict[str, list[float]]:
     """Items/s of each way of moving the 1000-item mission; prints one line per way."""
     from amgcs import missions as mf
-    from amgcs.client import Client
+    from amgcs.link import Client
 
     plan = mission_plan()
     res: dict[str, list[float]] = {}
@@ -370,7 +370,7 @@ def capture(seconds_wall: float = 6.0, speedup: float = 2.0) -> tuple[list[dict]
     ``msg.to_dict()`` + ``_sysid``/``_compid``; and the sim seconds it spans."""
     import speedup as sp  # benchmarks/ is on sys.path: this file runs as a script
 
-    from amgcs.client import message_dict
+    from amgcs.cli import message_dict
     from amsim.mavlink.dialect import mavlink
 
     rx = sp._Receiver()

@@ -16,8 +16,8 @@ from collections.abc import Iterator
 
 import pytest
 
-from amgcs.client import iter_tlog
 from amgcs.flight import LegTracker
+from amgcs.link import iter_tlog
 from amgcs.missions import load
 from amgcs.telemetry import VehicleState, format_status, update
 from amsim.mavlink.dialect import mavlink
@@ -151,7 +151,7 @@ def test_link_lost_to_a_second_listener_on_the_udp_port_says_so(ground):
 
 
 def test_udp_listeners_are_counted_from_the_kernel_table(tmp_path):
-    from amgcs import shared_port
+    from amgcs.link import shared_port
 
     if shared_port.listeners(1) is None:
         pytest.skip("no /proc/net/udp here")
@@ -612,29 +612,51 @@ def test_state_and_legs_from_messages():
 
 
 def test_connection_urls_as_pymavlink_spells_them():
-    from amgcs.client import ConnectionFailed, _check_url
+    from amgcs.link import ConnectionFailed
+    from amgcs.link.connection import check_url
 
-    assert _check_url("udpin:127.0.0.1:14550") == "udpin:127.0.0.1:14550"
-    assert _check_url("tcp:127.0.0.1:5760") == "tcp:127.0.0.1:5760"
-    assert _check_url("/dev/ttyUSB0,57600") == "/dev/ttyUSB0,57600"
-    assert _check_url("serial:/dev/ttyACM0:115200") == "/dev/ttyACM0,115200"
-    assert _check_url("serial:/dev/ttyACM0") == "/dev/ttyACM0"
+    assert check_url("udpin:127.0.0.1:14550") == "udpin:127.0.0.1:14550"
+    assert check_url("tcp:127.0.0.1:5760") == "tcp:127.0.0.1:5760"
+    assert check_url("/dev/ttyUSB0,57600") == "/dev/ttyUSB0,57600"
+    assert check_url("serial:/dev/ttyACM0:115200") == "/dev/ttyACM0,115200"
+    assert check_url("serial:/dev/ttyACM0") == "/dev/ttyACM0"
     for bad in ("udpin:14550", "http://x", "tcp:host"):
         with pytest.raises(ConnectionFailed):
-            _check_url(bad)
+            check_url(bad)
 
 
 def test_tlog_written_is_read_back(tmp_path):
-    from amgcs.client import TlogWriter
-    from amsim.mavlink.dialect import roundtrip
+    """A link records what it receives in pymavlink's format (link number 0 in the timestamp's
+    low bits); pymavlink's reader gives it back, with the UNIX time of arrival."""
+    from amgcs.link import Link
+    from amsim.mavlink.dialect import Codec
 
+    port = free_port(socket.SOCK_DGRAM)
     path = tmp_path / "t.tlog"
-    writer = TlogWriter(path, clock=lambda: 1_700_000_000.5)
-    hb = roundtrip(mavlink.MAVLink_heartbeat_message(10, 0, 1, 16 << 16, 4, 3), 1, 1)
-    for _ in range(3):
-        writer.write(hb)
-    writer.close()
-    assert path.stat().st_size == 3 * (8 + len(hb.get_msgbuf()))
+    link = Link(f"udpin:127.0.0.1:{port}", timeout_s=10.0, tlog=path)
+    codec = Codec(1, 1)
+    hb = mavlink.MAVLink_heartbeat_message(10, 0, 1, 16 << 16, 4, 3)
+    stop = threading.Event()
+
+    def vehicle() -> None:  # a vehicle sending its heartbeat until the link has heard it
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as tx:
+            while not stop.wait(0.05):
+                tx.sendto(codec.encode(hb), ("127.0.0.1", port))
+
+    sender = threading.Thread(target=vehicle, daemon=True)
+    t0 = time.time()
+    sender.start()
+    try:
+        link.open()
+        link.pump(0.3)
+    finally:
+        stop.set()
+        sender.join()
+        link.close()
+    t1 = time.time()
     back = list(iter_tlog(path))
-    assert [m.get_type() for m in back] == ["HEARTBEAT"] * 3
-    assert back[0]._timestamp == pytest.approx(1_700_000_000.5)
+    assert len(back) == link.tlog.frames >= 1
+    assert path.stat().st_size == len(back) * (8 + len(back[0].get_msgbuf()))
+    assert {m.get_type() for m in back} == {"HEARTBEAT"}
+    assert all(t0 - 0.01 <= m._timestamp <= t1 + 0.01 and m._link == 0 for m in back)
+    assert back[0].custom_mode == 16 << 16 and back[0].get_srcSystem() == 1

@@ -7,8 +7,8 @@ import itertools
 
 import pytest
 
-from amgcs.client import Client
 from amgcs.flight import Flight
+from amgcs.link import Client
 from amgcs.missions import MissionItem
 from amgcs.telemetry import StatusTextJoiner, whole_texts
 from amsim.mavlink.dialect import STATUSTEXT_LEN, mavlink, roundtrip, statustext_messages

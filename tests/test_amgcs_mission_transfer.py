@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from amgcs import mission_transfer as mt
+from amgcs.link import mission_transfer as mt
 from amgcs.missions import MissionItem, load, set_mode_item
 from amsim.mavlink.dialect import encode_text, mavlink, roundtrip
 from tests.conftest import ROOT

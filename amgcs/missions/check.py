@@ -8,16 +8,19 @@ import dataclasses
 import re
 from pathlib import Path
 
-from amgcs.mission_transfer import result_name
 from amgcs.missions.files import WPL_SUFFIXES, read_text
 from amgcs.missions.model import MissionFileError, MissionPlan
 from amgcs.missions.wpl import item_lines
-from amsim.mavlink.dialect import mavlink
+from amsim.mavlink.dialect import enum_name, mavlink
 from amsim.mavlink.mission_items import MissionItem, validate_items
 
 __all__ = ["check_plan"]
 
 _ACCEPTED = mavlink.MAV_MISSION_ACCEPTED
+
+
+def _result_name(result: int) -> str:
+    return enum_name("MAV_MISSION_RESULT", result) or f"result {int(result)}"
 
 
 def _harmless(seq: int, mission_type: int) -> MissionItem:
@@ -50,7 +53,7 @@ def _problems(items: list[MissionItem], mission_type: int, name: str, label: str
         if result == _ACCEPTED:
             break
         reason = re.sub(r"^item \d+: ", "", reason)
-        code = result_name(result)
+        code = _result_name(result)
         if bad is None:
             problems.append(f"{name}: {label}{reason} ({code})")
             break
