@@ -37,7 +37,7 @@ from amgcs.link import (
     mode_by_name,
 )
 from amgcs.link import mission_transfer as mt
-from amgcs.telemetry import StatusTextJoiner, format_status, whole_texts
+from amgcs.telemetry import Fleet, StatusTextJoiner, format_status, whole_texts
 from amsim.mavlink.mission_items import MissionItem
 from amsim.mavlink.signing import SigningKeyError, read_key
 
@@ -49,26 +49,18 @@ _USER_ERRORS: tuple[type[BaseException], ...] = (GcsError, mf.MissionFileError)
 
 
 def _live_view() -> Any:
-    """amgcs.live_view (Rerun), imported only when a viewer is asked for; None if absent."""
+    """amgcs.view (Rerun), imported only when a viewer is asked for; None if absent."""
     try:
-        from amgcs import live_view
+        from amgcs import view
     except ImportError:  # pragma: no cover - depends on the install
         return None
-    return live_view
-
-
-def message_dict(msg: Any) -> dict[str, Any]:
-    """``msg.to_dict()`` plus ``_sysid`` and ``_compid`` (what the live view takes)."""
-    out = msg.to_dict()
-    out["_sysid"] = msg.get_srcSystem()
-    out["_compid"] = msg.get_srcComponent()
-    return out
+    return view
 
 
 def _is_user_error(exc: BaseException) -> bool:
     if isinstance(exc, _USER_ERRORS):
         return True
-    live = sys.modules.get("amgcs.live_view")
+    live = sys.modules.get("amgcs.view.server")
     viewer_error = getattr(live, "ViewerError", None) if live is not None else None
     return viewer_error is not None and isinstance(exc, viewer_error)
 
@@ -194,7 +186,7 @@ def _viewer_options(spawn: bool, web: bool, save: str | None, connect_rerun: str
         spawn, web = has_display, not has_display
     live = _live_view()
     if live is None:
-        raise click.ClickException("the Rerun live view (amgcs.live_view) is not available in this install")
+        raise click.ClickException("the Rerun live view (amgcs.view) is not available in this install")
     return live.ViewerOptions(spawn=spawn, web=web, save_path=save, connect_url=connect_rerun)
 
 
@@ -226,8 +218,16 @@ def _linger(opts: Any, always: bool = False) -> None:
 
 
 def _feed_viewer(client: Client, viewer: Any) -> None:
-    if viewer is not None:
-        client.listeners.append(lambda msg: viewer.log_message(message_dict(msg)))
+    """Every vehicle the link hears into the view, as its state after each message."""
+    if viewer is None:
+        return
+
+    def draw(msg: Any) -> None:
+        state = client.fleet.get(msg.get_srcSystem())
+        if state is not None:
+            viewer.log_state(state, msg.get_type())
+
+    client.listeners.append(draw)
 
 
 def _world_to_draw() -> Any:
@@ -781,9 +781,12 @@ def replay(file: str, save: str | None, spawn: bool, web: bool) -> None:
     count = 0
     with _viewer(opts) as viewer:
         joiner = StatusTextJoiner()  # long STATUSTEXTs shown whole, as in watch
+        fleet = Fleet()
         for msg in iter_tlog(file):
             for whole in whole_texts(msg, joiner):
-                viewer.log_message(message_dict(whole))
+                state = fleet.feed(whole)
+                if state is not None:
+                    viewer.log_state(state, whole.get_type())
             count += 1
         click.echo(f"replayed {count} messages from {file}" + (f" into {save}" if save else ""))
         _linger(opts, always=True)

@@ -23,11 +23,13 @@ line and its CPU time (``os.wait4`` rusage), three ways: nobody on PORT; ``amgcs
 ``udpin:127.0.0.1:PORT``; ``amgcs watch --rerun --save out.rrd`` there. The recording is read
 back (``rerun.chunk.RrdReader``) for the scalars logged and the ATTITUDE samples kept.
 
-10 vehicles: telemetry captured from a real ``amsim run`` (hovering at 2 m, decoded to
-``msg.to_dict()`` + ``_sysid`` as amgcs does), copied to system ids 1..10 and interleaved by
-vehicle time, fed as fast as possible to ``open_viewer(ViewerOptions(save_path=...))`` in
-process; messages/s per wall and per CPU second (all threads, the Rerun encoder included),
-``close()`` (the final flush) included, against the rate 10 vehicles send at 1x.
+10 vehicles: telemetry captured from a real ``amsim run`` (hovering at 2 m), re-encoded as
+system ids 1..10 and interleaved by vehicle time, fed as fast as possible as amgcs feeds it
+(each message into its vehicle's ``VehicleState``, the state to the view's ``log_state``) to
+``open_viewer(ViewerOptions(save_path=...))`` in process; messages/s per wall and per CPU
+second (all threads, the Rerun encoder included), ``close()`` (the final flush) included,
+against the rate 10 vehicles send at 1x and the issue's 8500 messages/s (10 vehicles x 17
+types x 50 Hz; ``tests/test_live_view.py`` checks what is drawn, not how fast).
 """
 
 from __future__ import annotations
@@ -365,12 +367,11 @@ def count_recording(path: Path) -> dict[str, float]:
     return {"values": values, "rows": rows, "attitude_rows": att}
 
 
-def capture(seconds_wall: float = 6.0, speedup: float = 2.0) -> tuple[list[dict], float]:
-    """Telemetry of a real ``amsim run`` hovering at 2 m, as amgcs hands it to the view:
-    ``msg.to_dict()`` + ``_sysid``/``_compid``; and the sim seconds it spans."""
+def capture(seconds_wall: float = 6.0, speedup: float = 2.0) -> tuple[list, float]:
+    """Telemetry of a real ``amsim run`` hovering at 2 m, as amgcs receives it (decoded
+    pymavlink messages); and the sim seconds it spans."""
     import speedup as sp  # benchmarks/ is on sys.path: this file runs as a script
 
-    from amgcs.cli import message_dict
     from amsim.mavlink.dialect import mavlink
 
     rx = sp._Receiver()
@@ -387,37 +388,44 @@ def capture(seconds_wall: float = 6.0, speedup: float = 2.0) -> tuple[list[dict]
             rx.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
             rx.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, 2.0)
             rx.drain()
-            msgs: list[dict] = []
+            msgs: list = []
             end = time.monotonic() + seconds_wall
             while time.monotonic() < end:
-                msgs += [message_dict(m) for m in rx._recv(0.2)]
+                msgs += rx._recv(0.2)
         finally:
             _stop(proc)
             rx.close()
-    times = [m["time_boot_ms"] for m in msgs if "time_boot_ms" in m]
+    times = [m.time_boot_ms for m in msgs if hasattr(m, "time_boot_ms")]
     return msgs, (max(times) - min(times)) / 1000.0
 
 
-def fleet_feed(msgs: list[dict], span_s: float, vehicles: int = 10) -> dict[str, float]:
-    """Feed ``msgs`` as ``vehicles`` vehicles (sysid 1..N, interleaved by vehicle time) to
-    ``open_viewer(save_path)``: messages/s per wall and CPU second, close() included."""
-    from amgcs.live_view import MESSAGE_TYPES, ViewerOptions, open_viewer
+def fleet_feed(msgs: list, span_s: float, vehicles: int = 10) -> dict[str, float]:
+    """Feed ``msgs`` as ``vehicles`` vehicles (sysid 1..N, re-encoded from each, interleaved by
+    vehicle time) to ``open_viewer(save_path)`` as amgcs does (each message into its vehicle's
+    state, ``amgcs.telemetry.Fleet``, the state into the view): messages/s per wall and CPU
+    second, close() included."""
+    from amgcs.telemetry import Fleet
+    from amgcs.view import MESSAGE_TYPES, ViewerOptions, open_viewer
+    from amsim.mavlink.dialect import roundtrip
 
     feed = []
     t = 0
     for i, m in enumerate(msgs):
-        t = m.get("time_boot_ms", t)
+        t = getattr(m, "time_boot_ms", t)
         for s in range(1, vehicles + 1):
-            feed.append((t, i, s, dict(m, _sysid=s)))
+            feed.append((t, i, s, roundtrip(m, s, 1)))
     feed.sort(key=lambda x: x[:3])
     stream = [m for *_, m in feed]
-    used = sum(1 for m in stream if m["mavpackettype"] in MESSAGE_TYPES)
+    used = sum(1 for m in stream if m.get_type() in MESSAGE_TYPES)
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "fleet.rrd"
         viewer = open_viewer(ViewerOptions(save_path=path))
+        fleet = Fleet()
         w0, c0 = time.perf_counter(), time.process_time()
         for m in stream:
-            viewer.log_message(m)
+            state = fleet.feed(m)
+            if state is not None:
+                viewer.log_state(state, m.get_type())
         w1 = time.perf_counter()
         viewer.close()
         w2, c2 = time.perf_counter(), time.process_time()
@@ -430,7 +438,7 @@ def fleet_feed(msgs: list[dict], span_s: float, vehicles: int = 10) -> dict[str,
 
 def bench_rerun(repeats: int = 2, sim_s: float = SIM_S) -> None:
     msgs, span = capture()
-    att_hz = sum(1 for m in msgs if m["mavpackettype"] == "ATTITUDE") / span
+    att_hz = sum(1 for m in msgs if m.get_type() == "ATTITUDE") / span
     print(f"rerun: `amsim run --speedup 0 --duration {sim_s:g}` (on the ground, DRIVE), default "
           f"telemetry over UDP, {repeats} runs each; speed per wall s and per CPU s of the amsim process:")
     rows: dict[str, list[dict]] = {}
@@ -463,7 +471,8 @@ def bench_rerun(repeats: int = 2, sim_s: float = SIM_S) -> None:
           f"{len(msgs) / span:.0f} msgs/s per vehicle at 1x, {att_hz:.0f} Hz ATTITUDE) x 10 sysids = "
           f"{f[0]['messages']} ({f[0]['used']} of types the view uses) into open_viewer(save_path): "
           f"{_rng([x['rate_wall'] for x in f])} msgs/s wall incl. close() "
-          f"({_rng([x['rate_log_only'] for x in f])} log_message only, {_rng([x['rate_cpu'] for x in f])} "
+          f"({_rng([x['rate_log_only'] for x in f])} state + log_state only, "
+          f"{_rng([x['rate_cpu'] for x in f])} "
           f"per CPU s of all threads), {_rng([x['scalars_rate'] for x in f])} scalars/s; "
           f"needed at amsim's default rates {need:.0f}/s: {ok}; the issue's ~{ISSUE_RATE:.0f}/s: {ok_issue}")
 

@@ -442,7 +442,7 @@ def test_fly_headline_mission_shows_the_vehicle_texts_whole():
 
 
 def test_fly_json_summary_into_an_rrd(fresh, tmp_path):
-    pytest.importorskip("amgcs.live_view")
+    pytest.importorskip("amgcs.view")
     rrd = tmp_path / "flight.rrd"
     data = json.loads(ok(amgcs("fly", str(PLAN), "--json", "--save", str(rrd), sitl=fresh)))
     assert data["completed"] is True and data["failure"] is None
@@ -453,7 +453,7 @@ def test_fly_json_summary_into_an_rrd(fresh, tmp_path):
 
 def test_fly_at_full_speed_into_an_rrd_as_make_demo_does(tmp_path):
     """``amsim run --speedup 0`` outpaces the ground: messages get dropped, the flight still ends."""
-    pytest.importorskip("amgcs.live_view")
+    pytest.importorskip("amgcs.view")
     sitl = start_sitl(speedup=0)
     try:
         rrd = tmp_path / "demo.rrd"
@@ -536,14 +536,14 @@ def test_watch_for_a_while_records_a_tlog(ground, tmp_path):
 
 
 def test_watch_rerun_into_an_rrd(ground, tmp_path):
-    pytest.importorskip("amgcs.live_view")
+    pytest.importorskip("amgcs.view")
     rrd = tmp_path / "watch.rrd"
     ok(amgcs("watch", "--rerun", "--save", str(rrd), "--duration", "1", sitl=ground))
     assert rrd.stat().st_size > 0
 
 
 def test_replay_of_a_missing_or_empty_tlog_is_an_error(tmp_path):
-    pytest.importorskip("amgcs.live_view")
+    pytest.importorskip("amgcs.view")
     assert "no such file" in fails(amgcs("replay", str(tmp_path / "none.tlog"), "--save",
                                          str(tmp_path / "x.rrd")))
     empty = tmp_path / "empty.tlog"
@@ -552,7 +552,7 @@ def test_replay_of_a_missing_or_empty_tlog_is_an_error(tmp_path):
 
 
 def test_replay_into_an_rrd(ground, tmp_path):
-    pytest.importorskip("amgcs.live_view")
+    pytest.importorskip("amgcs.view")
     tlog = tmp_path / "w.tlog"
     ok(amgcs("watch", "--duration", "1", "--tlog", str(tlog), sitl=ground))
     rrd = tmp_path / "w.rrd"

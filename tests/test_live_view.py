@@ -1,7 +1,10 @@
-"""The live Rerun view (amgcs.live_view): telemetry dicts in, a recording read back with Rerun's API."""
+"""The live Rerun view (amgcs.view): vehicles' states (from real MAVLink messages) in, a recording
+read back with Rerun's API."""
 
 from __future__ import annotations
 
+import functools
+import inspect
 import itertools
 import math
 import socket
@@ -17,12 +20,14 @@ import pyarrow as pa
 import pytest
 from rerun.chunk import Chunk, RrdReader
 
-from amgcs import live_view as lv
 from amgcs import missions as mf
-from amgcs.live_view import ViewerError, ViewerOptions, open_viewer
+from amgcs import view as lv
+from amgcs.telemetry import Fleet
+from amgcs.view import ViewerError, ViewerOptions, open_viewer, server
+from amgcs.view import scene as lv_scene
 from amsim import viz_blueprint as vb
 from amsim.geo import Home
-from amsim.mavlink.dialect import mavlink
+from amsim.mavlink.dialect import mavlink, roundtrip
 from amsim.world import default_world
 from tests.rrd_read import chunks_by_entity, static_rows, temporal_rows
 
@@ -104,6 +109,34 @@ def feed(sysid: int, seconds: float, rate_hz: float = 50.0, t0_ms: int = 1000,
 _chunks, _temporal, _static = chunks_by_entity, temporal_rows, static_rows
 
 
+@functools.cache
+def _required(kind: str) -> tuple[type, tuple[str, ...]]:
+    cls = getattr(mavlink, f"MAVLink_{kind.lower()}_message")
+    params = inspect.signature(cls.__init__).parameters.values()
+    return cls, tuple(p.name for p in params if p.default is inspect.Parameter.empty and p.name != "self")
+
+
+def wire(m: dict):
+    """The feed's message as a ground station receives it (fields it leaves out are 0)."""
+    cls, required = _required(m["mavpackettype"])
+    fields = {k: v.encode() if isinstance(v, str) else v for k, v in m.items()
+              if k not in ("mavpackettype", "_sysid")}
+    for name in required:
+        fields.setdefault(name, 0)
+    return roundtrip(cls(**fields), m["_sysid"], 1)
+
+
+def log_all(viewer, messages, fleet: Fleet | None = None) -> Fleet:
+    """Each message into its sender's state, and the state into the view (as amgcs does)."""
+    fleet = Fleet() if fleet is None else fleet
+    for m in messages:
+        msg = wire(m) if isinstance(m, dict) else m
+        state = fleet.feed(msg)
+        if state is not None:
+            viewer.log_state(state, msg.get_type())
+    return fleet
+
+
 def _record(tmp_path: Path, messages: list[dict], mission: dict[int, mf.MissionPlan] | None = None,
             world=None) -> dict[str, list[Chunk]]:
     path = tmp_path / "live.rrd"
@@ -113,8 +146,7 @@ def _record(tmp_path: Path, messages: list[dict], mission: dict[int, mf.MissionP
         viewer.log_mission(sysid, plan)
     if world is not None:
         viewer.log_world(world)
-    for m in messages:
-        viewer.log_message(m)
+    log_all(viewer, messages)
     viewer.close()
     viewer.close()  # twice is harmless
     return _chunks(path)
@@ -235,7 +267,7 @@ def test_trail_coloured_by_environment(two_vehicles):
     for a, b in itertools.pairwise(final):
         assert a[-1] == b[0]
     points = sum(len(s) for s in final) - 2
-    assert abs(points - 12 / lv.TRAIL_DT_S) <= 3  # one point per TRAIL_DT_S
+    assert abs(points - 12 / lv_scene.TRAIL_DT_S) <= 3  # one point per TRAIL_DT_S
 
 
 def test_log_has_events(two_vehicles):
@@ -270,8 +302,7 @@ def test_mission_waypoints_and_path(two_vehicles):
 def test_blueprint_has_every_vehicle(two_vehicles, tmp_path):
     path = tmp_path / "bp.rrd"
     viewer = open_viewer(ViewerOptions(save_path=path))
-    for m in feed(3, 0.2) + feed(4, 0.2):
-        viewer.log_message(m)
+    log_all(viewer, feed(3, 0.2) + feed(4, 0.2))
     viewer.close()
     reader = RrdReader(path)
     layouts = []
@@ -304,19 +335,32 @@ def test_fallback_sources_and_early_messages(tmp_path):
     assert t[0] == 1000 * 1_000_000 and texts[0] == ["environment ground"]
 
 
-def test_malformed_messages_are_skipped(tmp_path):
+def test_states_that_cannot_be_drawn_are_skipped(tmp_path):
+    """A hostile NaN position is dropped, not drawn; a message that changed nothing (a second
+    battery, another servo port, a gimbal's heartbeat) draws nothing again."""
     path = tmp_path / "bad.rrd"
     viewer = open_viewer(ViewerOptions(save_path=path))
-    good = feed(1, 0.1)
-    viewer.log_message({"mavpackettype": "ATTITUDE", "_sysid": 1, "time_boot_ms": 5})  # no angles
-    viewer.log_message({"mavpackettype": "GLOBAL_POSITION_INT", "_sysid": 1, "time_boot_ms": 6,
-                        "lat": None, "lon": 1, "alt": 0, "relative_alt": 0, "vx": 0, "vy": 0, "vz": 0})
-    viewer.log_message({"mavpackettype": "NOT_A_MESSAGE", "_sysid": 1})
-    for m in good:
-        viewer.log_message(m)
+    fleet = Fleet()
+    log_all(viewer, [{"_sysid": 1, "mavpackettype": "LOCAL_POSITION_NED", "time_boot_ms": 5,
+                      "x": math.nan, "y": 0.0, "z": 0.0, "vx": 0.0, "vy": 0.0, "vz": 0.0}], fleet)
+    assert viewer.dropped == 1
+    log_all(viewer, feed(1, 0.1), fleet)
+    before = fleet.get(1)
+    log_all(viewer, [{"_sysid": 1, "mavpackettype": "BATTERY_STATUS", "id": 1, "voltages": [3000] * 10,
+                      "current_battery": 100, "battery_remaining": 10},
+                     {"_sysid": 1, "mavpackettype": "SERVO_OUTPUT_RAW", "port": 1, "servo1_raw": 1900},
+                     {"_sysid": 1, "mavpackettype": "HEARTBEAT", "type": mavlink.MAV_TYPE_GIMBAL,
+                      "autopilot": mavlink.MAV_AUTOPILOT_INVALID}], fleet)
+    after = fleet.get(1)
+    assert after.updates == before.updates and after.environment == before.environment == "water"
     viewer.close()
-    assert viewer.dropped == 2
-    assert "world/vehicles/1/body" in _chunks(path)
+    assert viewer.dropped == 1
+    chunks = _chunks(path)
+    v = vb.vehicle_entities(lv.vehicle_prefix(1))
+    _, batt = _temporal(chunks[v.group("battery")], "Scalars:scalars")
+    assert all(row[2] != 10.0 for row in batt)  # battery 1 is not the vehicle's
+    _, act = _temporal(chunks[v.group("actuators")], "Scalars:scalars")
+    assert len(act) == 5 and all(row[0] == pytest.approx(0.1) for row in act)  # port 0's, once each
 
 
 def test_trail_blocks_keep_the_cost_linear(tmp_path):
@@ -330,7 +374,7 @@ def test_trail_blocks_keep_the_cost_linear(tmp_path):
     for b in blocks:
         _, strips = _temporal(chunks[b], "LineStrips3D:strips")
         pts = [p for s in strips[-1] for p in s]
-        assert len(pts) <= vb.TRAIL_BLOCK_S / lv.TRAIL_DT_S + 4
+        assert len(pts) <= vb.TRAIL_BLOCK_S / lv_scene.TRAIL_DT_S + 4
         ends.append((pts[0], pts[-1]))
     for (_, end), (start, _) in itertools.pairwise(ends):
         assert end == start  # blocks join
@@ -394,8 +438,7 @@ def test_mission_before_any_position_is_drawn_later(tmp_path):
     path = tmp_path / "m.rrd"
     viewer = open_viewer(ViewerOptions(save_path=path))
     viewer.log_mission(5, _plan())
-    for m in feed(5, 0.5):
-        viewer.log_message(m)
+    log_all(viewer, feed(5, 0.5))
     viewer.close()
     chunks = _chunks(path)
     assert "world/vehicles/5/mission/waypoints" in chunks
@@ -413,7 +456,7 @@ def test_bad_options_are_one_line_errors(tmp_path, monkeypatch):
         open_viewer(ViewerOptions(web=True, web_port=70000))
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    monkeypatch.setattr(lv.sys, "platform", "linux")
+    monkeypatch.setattr(server.sys, "platform", "linux")
     with pytest.raises(ViewerError, match="no display"):
         open_viewer(ViewerOptions(spawn=True))
     with socket.socket() as s:
@@ -435,7 +478,7 @@ def test_connect_url_forms():
 
 
 def test_default_without_display_is_the_web_viewer(monkeypatch):
-    monkeypatch.setattr(lv, "has_display", lambda: False)
+    monkeypatch.setattr(server, "has_display", lambda: False)
     viewer = open_viewer(ViewerOptions(web_port=0, grpc_port=0))
     try:
         assert viewer.url is not None and viewer.url.startswith("http://127.0.0.1:")
@@ -447,10 +490,10 @@ def test_default_without_display_is_the_web_viewer(monkeypatch):
 def test_exit_without_close_completes_the_file_and_stops_the_server(tmp_path):
     script = (
         "import os, sys\n"
-        "from amgcs.live_view import ViewerOptions, open_viewer\n"
-        "from tests.test_live_view import feed\n"
+        "from amgcs.view import ViewerOptions, open_viewer\n"
+        "from tests.test_live_view import feed, log_all\n"
         "v = open_viewer(ViewerOptions(web=True, web_port=0, grpc_port=0, save_path=sys.argv[1]))\n"
-        "[v.log_message(m) for m in feed(1, 1.0)]\n"
+        "log_all(v, feed(1, 1.0))\n"
         "print(v.url.split(':')[2].split('/')[0], flush=True)\n"
         "os._exit(0) if sys.argv[2] == 'kill' else sys.exit(0)\n"
     )
@@ -473,19 +516,24 @@ def _listening(port: int) -> bool:
         return s.connect_ex(("127.0.0.1", port)) == 0
 
 
-# ---------------------------------------------------------------------------------- throughput
+# ---------------------------------------------------------------------------------- many vehicles
 
 
-def test_keeps_up_with_ten_vehicles_at_50_hz(tmp_path):
-    """10 vehicles x 17 message types x 50 Hz = 8500 messages per second of telemetry."""
-    seconds = 10.0
+def test_ten_vehicles_at_50_hz_each_get_their_tree(tmp_path):
+    """10 vehicles x 17 message types x 50 Hz, interleaved: every vehicle its own entity tree
+    and every sample in it. (How fast: ``make bench``, benchmarks/gcs.py's 10-vehicle line,
+    against the issue's 8500 messages/s.)"""
+    seconds = 2.0
     streams = [feed(sysid, seconds) for sysid in range(1, 11)]
     messages = [m for tick in zip(*streams, strict=True) for m in tick]
-    viewer = open_viewer(ViewerOptions(save_path=tmp_path / "bench.rrd"))
-    start = time.perf_counter()
-    for m in messages:
-        viewer.log_message(m)
+    path = tmp_path / "ten.rrd"
+    viewer = open_viewer(ViewerOptions(save_path=path))
+    fleet = log_all(viewer, messages)
     viewer.close()
-    rate = len(messages) / (time.perf_counter() - start)
-    print(f"\nlive view: {rate:.0f} messages/s ({len(messages)} messages, 10 vehicles)")
-    assert rate > 8500, f"{rate:.0f} messages/s"
+    assert fleet.sysids == list(range(1, 11)) and viewer.sysids == list(range(1, 11))
+    chunks = _chunks(path)
+    per_vehicle = int(seconds * 50)
+    for sysid in range(1, 11):
+        v = vb.vehicle_entities(lv.vehicle_prefix(sysid))
+        t, _ = _temporal(chunks[v.group("position")], "Scalars:scalars")
+        assert len(t) == per_vehicle, sysid

@@ -1,7 +1,7 @@
 """``amgcs watch --web``: a real ``amsim run``'s telemetry shown by Rerun's web viewer in headless Chromium.
 
 The test process receives the SITL's UDP telemetry with pymavlink, feeds it to a
-:class:`amgcs.live_view.LiveViewer` opened with ``web=True`` (and ``save_path``, to read
+:class:`amgcs.view.LiveViewer` opened with ``web=True`` (and ``save_path``, to read
 the same recording back), and drives Debian's ``chromium`` over the DevTools protocol
 (``--remote-debugging-pipe``: NUL-separated JSON on file descriptors 3 and 4), taking
 screenshots in real time: ``--screenshot`` with ``--virtual-time-budget`` fires before the
@@ -32,9 +32,10 @@ from PIL import Image
 from pymavlink import mavutil
 from rerun.chunk import RrdReader
 
-from amgcs import live_view as lv
 from amgcs import missions
-from amgcs.live_view import ViewerOptions, open_viewer
+from amgcs import view as lv
+from amgcs.telemetry import Fleet
+from amgcs.view import ViewerOptions, open_viewer
 from amsim import viz_blueprint as vb
 from amsim.geo import Home
 from amsim.world import default_world
@@ -150,12 +151,14 @@ def wait_until(pred, timeout: float, step: float = 1.0):
 
 
 class Feeder:
-    """pymavlink on the SITL's UDP port; every message goes to the viewer as a dict."""
+    """pymavlink on the SITL's UDP port; every message into the vehicle's state, the state into
+    the viewer (as amgcs does)."""
 
     def __init__(self, udp_port: int, viewer: lv.LiveViewer) -> None:
         self.conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{udp_port}", source_system=250,
                                                source_component=190)
         self.viewer = viewer
+        self.fleet = Fleet()
         self.count: dict[str, int] = defaultdict(int)
         self.boot_ms: list[int] = []  # time_boot_ms of the messages the view reads
         self.logged_ms: list[int] = []  # ... of those it always logs (not fallbacks)
@@ -168,8 +171,9 @@ class Feeder:
             if m is None or m.get_type() == "BAD_DATA" or m.get_srcSystem() != 1:
                 continue
             d = m.to_dict()
-            d["_sysid"] = m.get_srcSystem()
-            self.viewer.log_message(d)
+            state = self.fleet.feed(m)
+            if state is not None:
+                self.viewer.log_state(state, m.get_type())
             kind = m.get_type()
             self.count[kind] += 1
             self.last[kind] = m

@@ -110,6 +110,7 @@ class VehicleState:
     texts: tuple[StatusText, ...] = field(default=())
     messages: int = 0
     # what the Rerun view draws besides (not in the status screen)
+    updates: int = 0  # messages that changed more than the time (a follower's "anything new?")
     time_boot_ms: int | None = None  # time_s exactly, for the view's timeline
     attitude_rad: tuple[float, float, float] | None = None  # roll, pitch, yaw
     rates_rad_s: tuple[float, float, float] | None = None  # roll, pitch, yaw rates
@@ -133,7 +134,7 @@ class VehicleState:
         return out
 
 
-_VIEW_FIELDS = frozenset({"time_boot_ms", "attitude_rad", "rates_rad_s", "quaternion_wxyz",
+_VIEW_FIELDS = frozenset({"updates", "time_boot_ms", "attitude_rad", "rates_rad_s", "quaternion_wxyz",
                           "local_position_ned_m", "local_velocity_ned_m_s", "airspeed_m_s", "servo_us",
                           "home_local_ned_m"})
 _STATUS_FIELDS = frozenset(f.name for f in dataclasses.fields(VehicleState)) - _VIEW_FIELDS
@@ -315,8 +316,10 @@ def update(state: VehicleState, msg: Any) -> VehicleState:
         ch["time_s"] = t / 1000.0
         ch["time_boot_ms"] = int(t)
     decode = _DECODERS.get(msg.get_type())
-    if decode is not None:
-        ch.update(decode(msg, state))
+    changes = decode(msg, state) if decode is not None else None
+    if changes:
+        ch.update(changes)
+        ch["updates"] = state.updates + 1
     return _replace(state, ch)
 
 
