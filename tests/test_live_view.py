@@ -24,7 +24,6 @@ from amgcs import missions as mf
 from amgcs import view as lv
 from amgcs.telemetry import Fleet
 from amgcs.view import ViewerError, ViewerOptions, open_viewer, server
-from amgcs.view import scene as lv_scene
 from amsim import viz_blueprint as vb
 from amsim.geo import Home
 from amsim.mavlink.dialect import mavlink, roundtrip
@@ -267,7 +266,7 @@ def test_trail_coloured_by_environment(two_vehicles):
     for a, b in itertools.pairwise(final):
         assert a[-1] == b[0]
     points = sum(len(s) for s in final) - 2
-    assert abs(points - 12 / lv_scene.TRAIL_DT_S) <= 3  # one point per TRAIL_DT_S
+    assert abs(points - 12 / lv.TRAIL_DT_S) <= 3  # one point per TRAIL_DT_S
 
 
 def test_log_has_events(two_vehicles):
@@ -374,7 +373,7 @@ def test_trail_blocks_keep_the_cost_linear(tmp_path):
     for b in blocks:
         _, strips = _temporal(chunks[b], "LineStrips3D:strips")
         pts = [p for s in strips[-1] for p in s]
-        assert len(pts) <= vb.TRAIL_BLOCK_S / lv_scene.TRAIL_DT_S + 4
+        assert len(pts) <= vb.TRAIL_BLOCK_S / lv.TRAIL_DT_S + 4
         ends.append((pts[0], pts[-1]))
     for (_, end), (start, _) in itertools.pairwise(ends):
         assert end == start  # blocks join

@@ -180,3 +180,37 @@ def _fence_item(command, param1, x=473977420, y=85455940):
 def test_fence_from_bad_items(items, message):
     with pytest.raises(ValueError, match=message):
         fence_from_items(items)
+
+
+# --- who may import what ------------------------------------------------------------------------
+
+ALLOWED_FROM_AMSIM = {"amsim.mavlink.dialect", "amsim.mavlink.modes", "amsim.mavlink.mission_items",
+                      "amsim.geofence", "amsim.geo", "amsim.mavlink.signing", "amsim.world",
+                      "amsim.viz_blueprint", "amsim.params"}
+
+
+def _imports(path):
+    import ast
+
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            yield from (alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            yield from ((f"{node.module}.{a.name}" if node.module == "amsim" else node.module)
+                        for a in node.names)
+
+
+def test_amgcs_imports_only_the_shared_vocabulary_of_amsim_and_pymavlink_in_one_place():
+    """docs/architecture.md: amgcs reads amsim's vocabulary modules only, and pymavlink in
+    amgcs/link/mav.py only; amsim never imports amgcs."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    for path in sorted((root / "amgcs").rglob("*.py")):
+        for name in _imports(path):
+            if name.startswith("amsim"):
+                assert name in ALLOWED_FROM_AMSIM, (path.name, name)
+            if name.startswith("pymavlink"):
+                assert path == root / "amgcs" / "link" / "mav.py", (path, name)
+    for path in sorted((root / "amsim").rglob("*.py")):
+        assert not any(name.startswith("amgcs") for name in _imports(path)), path

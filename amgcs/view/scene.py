@@ -21,6 +21,7 @@ Entity tree (one vehicle per MAVLink system id, prefix ``world/vehicles/<sysid>`
     plots/vehicles/<id>/<group>           Scalars over time, one instance per signal (LIVE_SERIES)
     log/vehicles/<id>                     TextLog over time
 
+Each vehicle's samples are kept by a :class:`~amgcs.view.track.Track`.
 The 3D frame is NED (m) from the first HOME_POSITION received, or the first
 GLOBAL_POSITION_INT when that comes before any home, by the one geodesy
 (:class:`amsim.geo.Home`). Time is the ``sim_time`` timeline
@@ -41,7 +42,6 @@ import atexit
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -49,7 +49,8 @@ import rerun as rr
 
 from amgcs.missions import MissionPlan, describe_item
 from amgcs.telemetry import VehicleState
-from amgcs.view.geometry import MissionGeometry, mission_geometry, triangulate_polygon
+from amgcs.view.geometry import mission_geometry, triangulate_polygon
+from amgcs.view.track import FLUSH_S, FLUSH_WALL_S, Track, times
 from amsim import viz_blueprint as vb
 from amsim.geo import Home
 from amsim.mavlink.dialect import mavlink
@@ -59,15 +60,6 @@ from amsim.params import Params
 __all__ = ["APPLICATION_ID", "FLUSH_S", "MESSAGE_TYPES", "PLOT_WINDOW_S", "LiveViewer", "vehicle_prefix"]
 
 APPLICATION_ID = "amgcs_live"
-#: Buffered samples go out after this much vehicle time ...
-FLUSH_S = 0.5
-#: ... or this much wall time, whichever comes first.
-FLUSH_WALL_S = 0.5
-#: The trail keeps one point per this much vehicle time (and one at every environment change).
-TRAIL_DT_S = 0.1
-_TRAIL_DT_MS = round(TRAIL_DT_S * 1000)
-#: A position source (GLOBAL_POSITION_INT, ATTITUDE, BATTERY_STATUS) counts as present for this long.
-SOURCE_TIMEOUT_S = 2.0
 #: The time-series panels show this much vehicle time before the cursor (the whole
 #: history stays in the recording; widen it in the viewer's panel settings).
 PLOT_WINDOW_S = 120.0
@@ -84,24 +76,18 @@ _WATER_LINE = (20, 90, 200)
 _HOME_COLOR = (40, 200, 80)
 # sizes in UI points (Rerun reads a negative radius so): they stay visible at any zoom,
 # from a 1 m hop to a lake 200 m across
-_TRAIL_R, _PATH_R, _WAYPOINT_R, _HOME_R, _CURRENT_R = -2.5, -1.5, -5.0, -7.0, -8.0
+_PATH_R, _WAYPOINT_R, _HOME_R, _CURRENT_R = -1.5, -5.0, -7.0, -8.0
 _LEVELS = {mavlink.MAV_SEVERITY_EMERGENCY: "CRITICAL", mavlink.MAV_SEVERITY_ALERT: "CRITICAL",
            mavlink.MAV_SEVERITY_CRITICAL: "CRITICAL", mavlink.MAV_SEVERITY_ERROR: "ERROR",
            mavlink.MAV_SEVERITY_WARNING: "WARN", mavlink.MAV_SEVERITY_NOTICE: "INFO",
            mavlink.MAV_SEVERITY_INFO: "INFO", mavlink.MAV_SEVERITY_DEBUG: "DEBUG"}
 #: Table 1's wheels E, F (servo5, servo6) turn both ways: PWM 1500 is stop.
 _REVERSIBLE = (False, False, False, False, True, True, False, False)
-_NAN3 = (math.nan, math.nan, math.nan)
 
 
 def vehicle_prefix(sysid: int) -> str:
     """The entity prefix of MAVLink system ``sysid``: ``world/vehicles/<sysid>``."""
     return f"{vb.WORLD}/vehicles/{int(sysid)}"
-
-
-def _times(ms: list[int]) -> rr.TimeColumn:
-    """The ``sim_time`` column of times in ms (exact: no float seconds on the way)."""
-    return rr.TimeColumn(vb.TIMELINE, duration=np.asarray(ms, dtype=np.int64).astype("timedelta64[ms]"))
 
 
 def _or_nan(value: float | None) -> float:
@@ -115,69 +101,7 @@ def _actuator(pwm_us: int | None, reversible: bool) -> float:
     return (pwm_us - 1500) / 500.0 if reversible else (pwm_us - 1000) / 1000.0
 
 
-@dataclass
-class _Vehicle:
-    """What the view keeps about one system id: buffers, and the state that events compare."""
-
-    sysid: int
-    index: int
-    entities: vb.VehicleEntities
-    series: dict[str, tuple[list[int], list[tuple[float, ...]]]]
-    paths: dict[str, str]
-    t: float | None = None  # the latest time_boot_ms, s
-    t_ms: int = 0  # ... and in ms: buffers hold ms, so the timeline is exact
-    updates: int = -1  # VehicleState.updates of the last state drawn
-    early: list[tuple[VehicleState, str]] = field(default_factory=list)
-    flushed_t: float = 0.0
-    flushed_wall: float = 0.0
-    # pose
-    pos: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    quat: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
-    have_pos: bool = False
-    body_t: list[int] = field(default_factory=list)
-    body_pos: list[tuple[float, float, float]] = field(default_factory=list)
-    body_quat: list[tuple[float, float, float, float]] = field(default_factory=list)
-    last_gpi_t: float = -math.inf
-    last_att_t: float = -math.inf
-    last_batt_t: float = -math.inf
-    # trail
-    block: int = 0
-    block_start: float | None = None
-    trail_pts: list[tuple[float, float, float]] = field(default_factory=list)
-    trail_env: list[str] = field(default_factory=list)
-    trail_last_ms: int = 0
-    trail_dirty: bool = False
-    # events
-    env: str | None = None
-    mode: str | None = None
-    armed: bool | None = None
-    home: tuple[float, float, float] | None = None
-    home_local: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    mission_seq: int | None = None
-    plan: MissionPlan | None = None
-    geometry: MissionGeometry | None = None
-    log_t: list[int] = field(default_factory=list)
-    log_text: list[str] = field(default_factory=list)
-    log_level: list[str] = field(default_factory=list)
-    messages: int = 0
-
-    def add(self, group: str, *values: float) -> None:
-        """One sample of every signal of ``group`` (in :data:`LIVE_SERIES` order), now."""
-        ts, vs = self.series[group]
-        ts.append(self.t_ms)
-        vs.append(values)
-
-    def say(self, text: str, level: str = "INFO") -> None:
-        self.log_t.append(self.t_ms)
-        self.log_text.append(text)
-        self.log_level.append(level)
-
-    def fresh(self, since_t: float, t: float) -> bool:
-        """Whether a source last seen at ``since_t`` is still present at ``t``."""
-        return t - since_t < SOURCE_TIMEOUT_S and t >= since_t
-
-
-Handler = Callable[[_Vehicle, VehicleState, float], None]
+Handler = Callable[[Track, VehicleState, float], None]
 
 
 class LiveViewer:
@@ -203,7 +127,7 @@ class LiveViewer:
         self.url = url
         self._params = params or Params()
         self._on_close = on_close
-        self._vehicles: dict[int, _Vehicle] = {}
+        self._vehicles: dict[int, Track] = {}
         self._origin: Home | None = None
         self._world: Any = None
         self._world_logged = False
@@ -273,9 +197,9 @@ class LiveViewer:
         if not self._handle(handler, v, state, t):
             return
         if abs(t - v.flushed_t) >= FLUSH_S or self._wall() - v.flushed_wall >= FLUSH_WALL_S:
-            self._flush_vehicle(v)
+            v.flush(self._rec, self._wall())
 
-    def _handle(self, handler: Handler, v: _Vehicle, state: VehicleState, t: float) -> bool:
+    def _handle(self, handler: Handler, v: Track, state: VehicleState, t: float) -> bool:
         try:
             handler(v, state, t)
         except (TypeError, ValueError, OverflowError):
@@ -306,7 +230,7 @@ class LiveViewer:
     def flush(self) -> None:
         """Send every buffered sample now."""
         for v in self._vehicles.values():
-            self._flush_vehicle(v)
+            v.flush(self._rec, self._wall())
         self._rec.flush(timeout_sec=10.0)
 
     def close(self) -> None:
@@ -316,7 +240,7 @@ class LiveViewer:
         atexit.unregister(self.close)
         try:
             for v in self._vehicles.values():
-                self._flush_vehicle(v)
+                v.flush(self._rec, self._wall())
             self._rec.flush(timeout_sec=30.0)
         finally:
             self._closed = True
@@ -331,7 +255,7 @@ class LiveViewer:
         self.close()
 
     # ------------------------------------------------------------------ vehicles
-    def _add_vehicle(self, sysid: int) -> _Vehicle:
+    def _add_vehicle(self, sysid: int) -> Track:
         prefix = vehicle_prefix(sysid)
         ent = vb.vehicle_entities(prefix)
         series: dict[str, tuple[list[int], list[tuple[float, ...]]]] = {}
@@ -339,7 +263,7 @@ class LiveViewer:
         for g in vb.LIVE_SERIES:
             series[g.name] = ([], [])
             paths[g.name] = ent.group(g.name)
-        v = _Vehicle(sysid, len(self._vehicles), ent, series, paths)
+        v = Track(sysid, len(self._vehicles), ent, series, paths)
         self._vehicles[sysid] = v
         color = vb.vehicle_color(v.index)
         vb.log_vehicle_geometry(self._rec, prefix, self._params, color=color)
@@ -359,45 +283,17 @@ class LiveViewer:
         self._draw_world()
 
     # ------------------------------------------------------------------ handlers
-    def _pose(self, v: _Vehicle) -> None:
-        v.body_t.append(v.t_ms)
-        v.body_pos.append(v.pos)
-        v.body_quat.append(v.quat)
-
-    def _position(self, v: _Vehicle, t: float, n: float, e: float, d: float) -> None:
-        if not all(math.isfinite(c) for c in (n, e, d)):
-            raise ValueError("position not finite")
-        v.pos = (n, e, d)
-        v.have_pos = True
-        v.add("position", n, e, d)
-        self._pose(v)
-        env = v.env or "unknown"
-        if v.block_start is None:
-            v.block_start = t
-        elif t - v.block_start >= vb.TRAIL_BLOCK_S or t < v.block_start:
-            self._send_trail(v)
-            v.block += 1
-            v.block_start = t
-            v.trail_pts = v.trail_pts[-1:]
-            v.trail_env = v.trail_env[-1:]
-        dt_ms = v.t_ms - v.trail_last_ms
-        if not v.trail_pts or dt_ms >= _TRAIL_DT_MS or dt_ms < 0 or v.trail_env[-1] != env:
-            v.trail_pts.append(v.pos)
-            v.trail_env.append(env)
-            v.trail_last_ms = v.t_ms
-            v.trail_dirty = True
-
-    def _global_position(self, v: _Vehicle, s: VehicleState, t: float) -> None:
+    def _global_position(self, v: Track, s: VehicleState, t: float) -> None:
         lat, lon, alt = s.lat_deg, s.lon_deg, s.alt_amsl_m
         if self._origin is None:
             self._set_origin(lat, lon, alt)
         assert self._origin is not None
         v.last_gpi_t = t
-        self._position(v, t, *self._origin.ned_from_lla(lat, lon, alt))
+        v.position(self._rec, t, *self._origin.ned_from_lla(lat, lon, alt))
         v.add("altitude", alt, s.alt_rel_m)
         v.add("velocity", *s.velocity_ned_m_s)
 
-    def _local_position(self, v: _Vehicle, s: VehicleState, t: float) -> None:
+    def _local_position(self, v: Track, s: VehicleState, t: float) -> None:
         if v.fresh(v.last_gpi_t, t):
             return
         off = (0.0, 0.0, 0.0)
@@ -405,43 +301,43 @@ class LiveViewer:
             hn, he, hd = self._origin.ned_from_lla(*v.home)
             off = (hn - v.home_local[0], he - v.home_local[1], hd - v.home_local[2])
         x, y, z = s.local_position_ned_m
-        self._position(v, t, off[0] + x, off[1] + y, off[2] + z)
+        v.position(self._rec, t, off[0] + x, off[1] + y, off[2] + z)
         v.add("velocity", *s.local_velocity_ned_m_s)
 
-    def _attitude_sample(self, v: _Vehicle, s: VehicleState) -> None:
+    def _attitude_sample(self, v: Track, s: VehicleState) -> None:
         w, x, y, z = s.quaternion_wxyz
         v.quat = (x, y, z, w)
         v.add("attitude", *s.attitude_rad)
         v.add("rates", *s.rates_rad_s)
         if v.have_pos:
-            self._pose(v)
+            v.pose()
 
-    def _attitude(self, v: _Vehicle, s: VehicleState, t: float) -> None:
+    def _attitude(self, v: Track, s: VehicleState, t: float) -> None:
         v.last_att_t = t
         self._attitude_sample(v, s)
 
-    def _attitude_quaternion(self, v: _Vehicle, s: VehicleState, t: float) -> None:
+    def _attitude_quaternion(self, v: Track, s: VehicleState, t: float) -> None:
         if not v.fresh(v.last_att_t, t):  # ATTITUDE first; the quaternion when it is missing
             self._attitude_sample(v, s)
 
-    def _vfr_hud(self, v: _Vehicle, s: VehicleState, t: float) -> None:
+    def _vfr_hud(self, v: Track, s: VehicleState, t: float) -> None:
         v.add("speed", s.groundspeed_m_s, s.airspeed_m_s, s.climb_m_s)
 
-    def _servo_output(self, v: _Vehicle, s: VehicleState, t: float) -> None:
+    def _servo_output(self, v: Track, s: VehicleState, t: float) -> None:
         v.add("actuators", *(_actuator(us, rev) for us, rev in zip(s.servo_us, _REVERSIBLE, strict=True)))
 
-    def _battery(self, v: _Vehicle, s: VehicleState) -> None:
+    def _battery(self, v: Track, s: VehicleState) -> None:
         v.add("battery", _or_nan(s.battery_v), _or_nan(s.battery_a), _or_nan(s.battery_pct))  # unknown: gaps
 
-    def _sys_status(self, v: _Vehicle, s: VehicleState, t: float) -> None:
+    def _sys_status(self, v: Track, s: VehicleState, t: float) -> None:
         if not v.fresh(v.last_batt_t, t):  # BATTERY_STATUS first; SYS_STATUS when it is missing
             self._battery(v, s)
 
-    def _battery_status(self, v: _Vehicle, s: VehicleState, t: float) -> None:
+    def _battery_status(self, v: Track, s: VehicleState, t: float) -> None:
         v.last_batt_t = t
         self._battery(v, s)
 
-    def _heartbeat(self, v: _Vehicle, s: VehicleState, t: float) -> None:
+    def _heartbeat(self, v: Track, s: VehicleState, t: float) -> None:
         if s.mav_type not in ENVIRONMENT_OF_MAV_TYPE:
             return
         env = s.environment
@@ -458,7 +354,7 @@ class LiveViewer:
                 v.say("armed" if s.armed else "disarmed")
             v.armed = s.armed
 
-    def _home_position(self, v: _Vehicle, s: VehicleState, t: float) -> None:
+    def _home_position(self, v: Track, s: VehicleState, t: float) -> None:
         home = s.home
         v.home_local = s.home_local_ned_m or (0.0, 0.0, 0.0)
         if v.home is not None and all(abs(a - b) < 1e-7 for a, b in zip(home[:2], v.home[:2], strict=True)) \
@@ -473,18 +369,18 @@ class LiveViewer:
             self._draw_home(v)
             self._draw_mission(v)
 
-    def _statustext(self, v: _Vehicle, s: VehicleState, t: float) -> None:
+    def _statustext(self, v: Track, s: VehicleState, t: float) -> None:
         text = s.texts[-1]
         v.say(text.text.strip(), _LEVELS.get(text.severity, "INFO"))
 
-    def _item_reached(self, v: _Vehicle, s: VehicleState, t: float) -> None:
+    def _item_reached(self, v: Track, s: VehicleState, t: float) -> None:
         seq = s.mission_reached
         text = f"reached mission item {seq}"
         if v.plan is not None and 0 <= seq < len(v.plan.items):
             text += f": {describe_item(v.plan.items[seq])}"
         v.say(text)
 
-    def _mission_current(self, v: _Vehicle, s: VehicleState, t: float) -> None:
+    def _mission_current(self, v: Track, s: VehicleState, t: float) -> None:
         seq = s.mission_seq
         if seq == v.mission_seq:
             return
@@ -494,19 +390,19 @@ class LiveViewer:
             return
         k = g.seqs.index(seq)
         self._rec.send_columns(f"{v.entities.mission}/current",
-                               indexes=[_times([v.t_ms])],
+                               indexes=[times([v.t_ms])],
                                columns=rr.Points3D.columns(positions=g.points[k:k + 1],
                                                            labels=[f"current: {g.labels[k]}"]))
 
     # ------------------------------------------------------------------ drawing
-    def _draw_home(self, v: _Vehicle) -> None:
+    def _draw_home(self, v: Track) -> None:
         if self._origin is None or v.home is None:
             return
         self._rec.log(v.entities.home, rr.Points3D([self._origin.ned_from_lla(*v.home)], radii=_HOME_R,
                                                    colors=[_HOME_COLOR], labels=[f"home {v.sysid}"],
                                                    show_labels=True), static=True)
 
-    def _draw_mission(self, v: _Vehicle) -> None:
+    def _draw_mission(self, v: Track) -> None:
         if self._origin is None or v.plan is None:
             return
         g = mission_geometry(v.plan, self._origin, v.home)
@@ -550,43 +446,3 @@ class LiveViewer:
                                                          labels=[name] + [""] * (len(strips) - 1)),
                       static=True)
 
-    # ------------------------------------------------------------------ flushing
-    def _send_trail(self, v: _Vehicle) -> None:
-        if not v.trail_dirty or not v.trail_pts:
-            return
-        v.trail_dirty = False
-        strips: list[list[tuple[float, float, float]]] = []
-        colors: list[vb.RGB] = []
-        start = 0
-        envs = v.trail_env
-        for k in range(1, len(envs) + 1):
-            if k == len(envs) or envs[k] != envs[start]:
-                # each run of one environment, joined to the next run's first point
-                strips.append(v.trail_pts[start:min(k + 1, len(envs))])
-                colors.append(vb.ENVIRONMENT_COLORS.get(envs[start], vb.ENVIRONMENT_COLORS["unknown"]))
-                start = k
-        self._rec.send_columns(
-            v.entities.trail_block(v.block),
-            indexes=[_times([v.trail_last_ms])],
-            columns=rr.LineStrips3D.columns(strips=strips, colors=colors,
-                                            radii=[_TRAIL_R] * len(strips)).partition([len(strips)]))
-
-    def _flush_vehicle(self, v: _Vehicle) -> None:
-        rec = self._rec
-        for key, (ts, vs) in v.series.items():
-            if ts:
-                rec.send_columns(v.paths[key], indexes=[_times(ts)],
-                                 columns=rr.Scalars.columns(scalars=np.array(vs, dtype=np.float64)))
-                ts.clear()
-                vs.clear()
-        if v.body_t:
-            rec.send_columns(v.entities.body, indexes=[_times(v.body_t)],
-                             columns=rr.Transform3D.columns(translation=v.body_pos, quaternion=v.body_quat))
-            v.body_t, v.body_pos, v.body_quat = [], [], []
-        self._send_trail(v)
-        if v.log_t:
-            rec.send_columns(v.entities.log, indexes=[_times(v.log_t)],
-                             columns=rr.TextLog.columns(text=v.log_text, level=v.log_level))
-            v.log_t, v.log_text, v.log_level = [], [], []
-        v.flushed_t = v.t if v.t is not None else 0.0
-        v.flushed_wall = self._wall()

@@ -225,6 +225,21 @@ def _recording(sinks: list[Any]) -> rr.RecordingStream:
     return rec
 
 
+def _checked(opts: ViewerOptions) -> tuple[bool, bool, int, int, str | None]:
+    """spawn, web (the machine's default when nothing is asked), the web and gRPC ports, the URL
+    to connect to; ViewerError for a bad port or URL, or spawn without a display."""
+    spawn, web = bool(opts.spawn), bool(opts.web)
+    if not (spawn or web or opts.save_path or opts.connect_url):
+        spawn, web = (True, False) if has_display() else (False, True)
+    web_port = _check_port(9090 if opts.web_port is None else opts.web_port, "web port")
+    grpc_port = _check_port(9876 if opts.grpc_port is None else opts.grpc_port, "gRPC port")
+    connect = normalize_connect_url(opts.connect_url) if opts.connect_url else None
+    if spawn and not has_display():
+        raise ViewerError("no display for the native Rerun viewer (DISPLAY is not set); "
+                          "use --web or --save FILE.rrd")
+    return spawn, web, web_port, grpc_port, connect
+
+
 def open_viewer(opts: ViewerOptions, *, params: Params | None = None) -> LiveViewer:
     """Open the sinks ``opts`` asks for and return the viewer to feed.
 
@@ -237,15 +252,7 @@ def open_viewer(opts: ViewerOptions, *, params: Params | None = None) -> LiveVie
         A port in use, a bad URL, no display for ``spawn``, an unwritable file, or the
         viewer failing to start.
     """
-    spawn, web = bool(opts.spawn), bool(opts.web)
-    if not (spawn or web or opts.save_path or opts.connect_url):
-        spawn, web = (True, False) if has_display() else (False, True)
-    web_port = _check_port(9090 if opts.web_port is None else opts.web_port, "web port")
-    grpc_port = _check_port(9876 if opts.grpc_port is None else opts.grpc_port, "gRPC port")
-    connect = normalize_connect_url(opts.connect_url) if opts.connect_url else None
-    if spawn and not has_display():
-        raise ViewerError("no display for the native Rerun viewer (DISPLAY is not set); "
-                          "use --web or --save FILE.rrd")
+    spawn, web, web_port, grpc_port, connect = _checked(opts)
     sinks: list[Any] = [] if opts.save_path is None else [_file_sink(opts.save_path)]
     if connect is not None:
         sinks.append(rr.GrpcSink(connect))

@@ -1,0 +1,5 @@
+"""``python -m amgcs.cli``."""
+
+from amgcs.cli import main
+
+main()
