@@ -83,6 +83,10 @@ class Link:
     signing_key : bytes, optional
         MAVLink 2 signing key (32 bytes): what we send is signed, and only correctly
         signed messages are accepted (see docs/signing.md); None: no signing.
+    fleet : Fleet, optional
+        Where the vehicles heard are kept (give several links one fleet to follow the
+        vehicles of all of them; a vehicle heard on two of them is folded in twice); default
+        a new one.
 
     Attributes
     ----------
@@ -114,7 +118,8 @@ class Link:
     def __init__(self, url: str = DEFAULT_URL, sysid: int | None = None, timeout_s: float = 10.0,
                  source_system: int = GCS_SYSID, source_component: int = GCS_COMPID,
                  tlog: str | os.PathLike[str] | None = None,
-                 clock: Callable[[], float] = time.monotonic, signing_key: bytes | None = None) -> None:
+                 clock: Callable[[], float] = time.monotonic, signing_key: bytes | None = None,
+                 fleet: Fleet | None = None) -> None:
         self.url = url
         self.signing = None if signing_key is None else SigningState(signing_key)
         self.unsigned_in = 0  # unsigned frames dropped (with a key)
@@ -130,7 +135,7 @@ class Link:
         self.conn: Any = None
         self.target_system: int | None = None
         self.target_component = 1
-        self.fleet = Fleet()
+        self.fleet = Fleet() if fleet is None else fleet
         self.systems: dict[int, float] = {}
         self.listeners: list[Callable[[Any], None]] = []
         self.on_note: Callable[[str], None] = lambda _text: None
