@@ -3,7 +3,8 @@
 Run ``python missions/generate.py`` after changing a list below; ``tests/test_missions.py``
 checks the committed files are what this script writes. Positions are local north/east
 metres from the default home (see README.md) and are written as latitude/longitude with
-the flat earth of :func:`ned_to_global`; the lake they use is the default world's
+the vehicle's own geodesy (:meth:`amsim.geo.Home.lla_from_ned`: WGS-84 radii at home), so a
+waypoint "35 m east" is 35 m east in the vehicle's frame; the lake they use is the default world's
 (``amsim/data/default_world.toml``: an ellipse centred 60 m east of home, east 20..100 m,
 north -30..30 m).
 """
@@ -15,24 +16,19 @@ import math
 from pathlib import Path
 
 from amgcs.missions import DEFAULT_HOME, MissionItem, MissionPlan, save
+from amsim.geo import Home
 from amsim.mavlink.dialect import mavlink
 
 HERE = Path(__file__).resolve().parent
 NAV_WAYPOINT, NAV_LAND, NAV_TAKEOFF = (mavlink.MAV_CMD_NAV_WAYPOINT, mavlink.MAV_CMD_NAV_LAND,
                                        mavlink.MAV_CMD_NAV_TAKEOFF)
 REL = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
-_FLAT_M_PER_DEG = 111319.49  # the flat earth the committed files were written with
-
-
-def ned_to_global(north_m: float, east_m: float) -> tuple[float, float]:
-    lat0, lon0, _ = DEFAULT_HOME
-    return (lat0 + north_m / _FLAT_M_PER_DEG,
-            lon0 + east_m / (_FLAT_M_PER_DEG * math.cos(math.radians(lat0))))
+HOME = Home(*DEFAULT_HOME)
 
 
 def _at(command: int, north_m: float, east_m: float, alt_m: float, p1: float = 0.0,
         p2: float = 0.0) -> MissionItem:
-    lat, lon = ned_to_global(north_m, east_m)
+    lat, lon, _ = HOME.lla_from_ned(north_m, east_m, 0.0)
     return MissionItem.from_params(command, REL, (p1, p2, 0.0, math.nan, round(lat, 7), round(lon, 7), alt_m))
 
 

@@ -20,6 +20,7 @@ from amgcs.flight import LegTracker
 from amgcs.link import iter_tlog
 from amgcs.missions import load
 from amgcs.telemetry import VehicleState, format_status, update
+from amsim.geo import Home, distance_m
 from amsim.mavlink.dialect import mavlink
 from tests.conftest import ROOT, SitlProcess, free_port, start_sitl, stop_sitl
 
@@ -278,10 +279,10 @@ def test_arm_takeoff_goto_hold_land_rtl_disarm(fresh):
     assert s["environment"] == "air"
     line = fails(amgcs("disarm", sitl=fresh))
     assert "disarm refused" in line and "airborne" in line
-    lat, lon = 47.397742 + 5 / 111319.49, 8.545594
+    lat, lon, _ = Home().lla_from_ned(5.0, 0.0, 0.0)  # 5 m north of the default home
     ok(amgcs("goto", f"{lat:.7f}", f"{lon:.7f}", "3", sitl=fresh))
-    s = poll_state(fresh, lambda s: abs(s["lat_deg"] - lat) * 111319.49 < 1.0)
-    assert abs(s["lat_deg"] - lat) * 111319.49 < 1.0
+    s = poll_state(fresh, lambda s: distance_m(s["lat_deg"], s["lon_deg"], lat, lon) < 1.0)
+    assert distance_m(s["lat_deg"], s["lon_deg"], lat, lon) < 1.0
     assert "HOLD" in ok(amgcs("hold", sitl=fresh))
     assert state(fresh)["mode"] == "HOLD"
     ok(amgcs("land", sitl=fresh))
