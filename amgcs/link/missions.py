@@ -41,7 +41,7 @@ class MissionsMixin:
         raise TypeError(f"not a mission message: {out!r}")
 
     def run_transfer(self, machine: Any, progress: Callable[[int, int], None] | None = None) -> Any:
-        """Drive a :mod:`amgcs.mission_transfer` machine to its end over the link.
+        """Drive a :mod:`amgcs.link.mission_transfer` machine to its end over the link.
 
         Returns
         -------
@@ -89,7 +89,7 @@ class MissionsMixin:
             self._upload(rally, mavlink.MAV_MISSION_TYPE_RALLY)
 
     def _timing(self) -> dict[str, Any]:
-        """Keyword arguments of a :mod:`amgcs.mission_transfer` machine: the re-send timing."""
+        """Keyword arguments of a :mod:`amgcs.link.mission_transfer` machine: the re-send timing."""
         out: dict[str, Any] = {}
         if self.retry_s is not None:
             out["timeout_s"] = float(self.retry_s)
