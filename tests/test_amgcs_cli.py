@@ -16,9 +16,11 @@ from collections.abc import Iterator
 
 import pytest
 
-from amgcs.client import iter_tlog
-from amgcs.mission_files import load
-from amgcs.telemetry import LegTracker, VehicleState, format_status, update
+from amgcs.flight import LegTracker
+from amgcs.link import iter_tlog
+from amgcs.missions import load
+from amgcs.telemetry import VehicleState, format_status, update
+from amsim.geo import Home, distance_m
 from amsim.mavlink.dialect import mavlink
 from tests.conftest import ROOT, SitlProcess, free_port, start_sitl, stop_sitl
 
@@ -150,7 +152,7 @@ def test_link_lost_to_a_second_listener_on_the_udp_port_says_so(ground):
 
 
 def test_udp_listeners_are_counted_from_the_kernel_table(tmp_path):
-    from amgcs import shared_port
+    from amgcs.link import shared_port
 
     if shared_port.listeners(1) is None:
         pytest.skip("no /proc/net/udp here")
@@ -277,10 +279,10 @@ def test_arm_takeoff_goto_hold_land_rtl_disarm(fresh):
     assert s["environment"] == "air"
     line = fails(amgcs("disarm", sitl=fresh))
     assert "disarm refused" in line and "airborne" in line
-    lat, lon = 47.397742 + 5 / 111319.49, 8.545594
+    lat, lon, _ = Home().lla_from_ned(5.0, 0.0, 0.0)  # 5 m north of the default home
     ok(amgcs("goto", f"{lat:.7f}", f"{lon:.7f}", "3", sitl=fresh))
-    s = poll_state(fresh, lambda s: abs(s["lat_deg"] - lat) * 111319.49 < 1.0)
-    assert abs(s["lat_deg"] - lat) * 111319.49 < 1.0
+    s = poll_state(fresh, lambda s: distance_m(s["lat_deg"], s["lon_deg"], lat, lon) < 1.0)
+    assert distance_m(s["lat_deg"], s["lon_deg"], lat, lon) < 1.0
     assert "HOLD" in ok(amgcs("hold", sitl=fresh))
     assert state(fresh)["mode"] == "HOLD"
     ok(amgcs("land", sitl=fresh))
@@ -441,7 +443,7 @@ def test_fly_headline_mission_shows_the_vehicle_texts_whole():
 
 
 def test_fly_json_summary_into_an_rrd(fresh, tmp_path):
-    pytest.importorskip("amgcs.live_view")
+    pytest.importorskip("amgcs.view")
     rrd = tmp_path / "flight.rrd"
     data = json.loads(ok(amgcs("fly", str(PLAN), "--json", "--save", str(rrd), sitl=fresh)))
     assert data["completed"] is True and data["failure"] is None
@@ -452,7 +454,7 @@ def test_fly_json_summary_into_an_rrd(fresh, tmp_path):
 
 def test_fly_at_full_speed_into_an_rrd_as_make_demo_does(tmp_path):
     """``amsim run --speedup 0`` outpaces the ground: messages get dropped, the flight still ends."""
-    pytest.importorskip("amgcs.live_view")
+    pytest.importorskip("amgcs.view")
     sitl = start_sitl(speedup=0)
     try:
         rrd = tmp_path / "demo.rrd"
@@ -535,14 +537,14 @@ def test_watch_for_a_while_records_a_tlog(ground, tmp_path):
 
 
 def test_watch_rerun_into_an_rrd(ground, tmp_path):
-    pytest.importorskip("amgcs.live_view")
+    pytest.importorskip("amgcs.view")
     rrd = tmp_path / "watch.rrd"
     ok(amgcs("watch", "--rerun", "--save", str(rrd), "--duration", "1", sitl=ground))
     assert rrd.stat().st_size > 0
 
 
 def test_replay_of_a_missing_or_empty_tlog_is_an_error(tmp_path):
-    pytest.importorskip("amgcs.live_view")
+    pytest.importorskip("amgcs.view")
     assert "no such file" in fails(amgcs("replay", str(tmp_path / "none.tlog"), "--save",
                                          str(tmp_path / "x.rrd")))
     empty = tmp_path / "empty.tlog"
@@ -551,7 +553,7 @@ def test_replay_of_a_missing_or_empty_tlog_is_an_error(tmp_path):
 
 
 def test_replay_into_an_rrd(ground, tmp_path):
-    pytest.importorskip("amgcs.live_view")
+    pytest.importorskip("amgcs.view")
     tlog = tmp_path / "w.tlog"
     ok(amgcs("watch", "--duration", "1", "--tlog", str(tlog), sitl=ground))
     rrd = tmp_path / "w.rrd"
@@ -593,11 +595,16 @@ def test_state_and_legs_from_messages():
         _msg(M.MAVLink_global_position_int_message, 3000, 473977600, 85455940, 491000, 0, 0, 0, 0, 0),
         _msg(M.MAVLink_battery_status_message, 0, 0, 0, 2500, cells, 1000, 20, -1, 89),
     ]
-    started = [legs.feed(m) for m in seq]
+    states, st = [], VehicleState()
+    for m in seq:
+        st = update(st, m)
+        states.append(st)
+    started = [legs.feed(st, m.get_type()) for st, m in zip(states, seq, strict=True)]
     assert [leg.environment for leg in started if leg] == ["ground", "air"]
     one, two = legs.legs
-    assert abs(one.distance_m - 1.0) < 0.05 and one.duration_s == pytest.approx(1.0)
-    assert abs(two.distance_m - 1.0) < 0.05
+    # 1e-6 degree of latitude apart (WGS-84 at 47.4 deg: 1.0006 m)
+    assert abs(one.distance_m - 1.0006) < 1e-3 and one.duration_s == pytest.approx(1.0)
+    assert abs(two.distance_m - 1.0006) < 1e-3
     assert two.energy_wh == pytest.approx(10 / 1000 * 12.0)
     for m in seq:
         s = update(s, m)
@@ -606,29 +613,51 @@ def test_state_and_legs_from_messages():
 
 
 def test_connection_urls_as_pymavlink_spells_them():
-    from amgcs.client import ConnectionFailed, _check_url
+    from amgcs.link import ConnectionFailed
+    from amgcs.link.connection import check_url
 
-    assert _check_url("udpin:127.0.0.1:14550") == "udpin:127.0.0.1:14550"
-    assert _check_url("tcp:127.0.0.1:5760") == "tcp:127.0.0.1:5760"
-    assert _check_url("/dev/ttyUSB0,57600") == "/dev/ttyUSB0,57600"
-    assert _check_url("serial:/dev/ttyACM0:115200") == "/dev/ttyACM0,115200"
-    assert _check_url("serial:/dev/ttyACM0") == "/dev/ttyACM0"
+    assert check_url("udpin:127.0.0.1:14550") == "udpin:127.0.0.1:14550"
+    assert check_url("tcp:127.0.0.1:5760") == "tcp:127.0.0.1:5760"
+    assert check_url("/dev/ttyUSB0,57600") == "/dev/ttyUSB0,57600"
+    assert check_url("serial:/dev/ttyACM0:115200") == "/dev/ttyACM0,115200"
+    assert check_url("serial:/dev/ttyACM0") == "/dev/ttyACM0"
     for bad in ("udpin:14550", "http://x", "tcp:host"):
         with pytest.raises(ConnectionFailed):
-            _check_url(bad)
+            check_url(bad)
 
 
 def test_tlog_written_is_read_back(tmp_path):
-    from amgcs.client import TlogWriter
-    from amsim.mavlink.dialect import roundtrip
+    """A link records what it receives in pymavlink's format (link number 0 in the timestamp's
+    low bits); pymavlink's reader gives it back, with the UNIX time of arrival."""
+    from amgcs.link import Link
+    from amsim.mavlink.dialect import Codec
 
+    port = free_port(socket.SOCK_DGRAM)
     path = tmp_path / "t.tlog"
-    writer = TlogWriter(path, clock=lambda: 1_700_000_000.5)
-    hb = roundtrip(mavlink.MAVLink_heartbeat_message(10, 0, 1, 16 << 16, 4, 3), 1, 1)
-    for _ in range(3):
-        writer.write(hb)
-    writer.close()
-    assert path.stat().st_size == 3 * (8 + len(hb.get_msgbuf()))
+    link = Link(f"udpin:127.0.0.1:{port}", timeout_s=10.0, tlog=path)
+    codec = Codec(1, 1)
+    hb = mavlink.MAVLink_heartbeat_message(10, 0, 1, 16 << 16, 4, 3)
+    stop = threading.Event()
+
+    def vehicle() -> None:  # a vehicle sending its heartbeat until the link has heard it
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as tx:
+            while not stop.wait(0.05):
+                tx.sendto(codec.encode(hb), ("127.0.0.1", port))
+
+    sender = threading.Thread(target=vehicle, daemon=True)
+    t0 = time.time()
+    sender.start()
+    try:
+        link.open()
+        link.pump(0.3)
+    finally:
+        stop.set()
+        sender.join()
+        link.close()
+    t1 = time.time()
     back = list(iter_tlog(path))
-    assert [m.get_type() for m in back] == ["HEARTBEAT"] * 3
-    assert back[0]._timestamp == pytest.approx(1_700_000_000.5)
+    assert len(back) == link.tlog.frames >= 1
+    assert path.stat().st_size == len(back) * (8 + len(back[0].get_msgbuf()))
+    assert {m.get_type() for m in back} == {"HEARTBEAT"}
+    assert all(t0 - 0.01 <= m._timestamp <= t1 + 0.01 and m._link == 0 for m in back)
+    assert back[0].custom_mode == 16 << 16 and back[0].get_srcSystem() == 1

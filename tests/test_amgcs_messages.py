@@ -7,10 +7,10 @@ import itertools
 
 import pytest
 
-from amgcs.cli import _Flight
-from amgcs.client import Client, whole_texts
-from amgcs.mission_files import PlanItem
-from amgcs.telemetry import StatusTextJoiner
+from amgcs.flight import Flight
+from amgcs.link import Client
+from amgcs.missions import MissionItem
+from amgcs.telemetry import StatusTextJoiner, whole_texts
 from amsim.mavlink.dialect import STATUSTEXT_LEN, mavlink, roundtrip, statustext_messages
 
 M = mavlink
@@ -107,20 +107,20 @@ def test_client_state_and_reasons_carry_the_whole_text():
 
 # --------------------------------------------------------------------------- fly's verdict
 
-HOP = (PlanItem(M.MAV_CMD_NAV_TAKEOFF, 3, (0, 0, 0, 0, 47.4, 8.5, 3.0)),
-       PlanItem(M.MAV_CMD_NAV_WAYPOINT, 3, (0, 0, 0, 0, 47.4, 8.5, 3.0)),
-       PlanItem(M.MAV_CMD_NAV_LAND, 3, (0, 0, 0, 0, 47.4, 8.5, 0.0)))
+HOP = (MissionItem.from_params(M.MAV_CMD_NAV_TAKEOFF, 3, (0, 0, 0, 0, 47.4, 8.5, 3.0)),
+       MissionItem.from_params(M.MAV_CMD_NAV_WAYPOINT, 3, (0, 0, 0, 0, 47.4, 8.5, 3.0)),
+       MissionItem.from_params(M.MAV_CMD_NAV_LAND, 3, (0, 0, 0, 0, 47.4, 8.5, 0.0)))
 
 
-def flight(items=HOP) -> tuple[Client, _Flight, list[str]]:
+def flight(items=HOP) -> tuple[Client, Flight, list[str]]:
     client = Client()
     client._process(roundtrip(M.MAVLink_heartbeat_message(M.MAV_TYPE_QUADROTOR, 0, 129, 0, 4, 3), 1, 1))
     echoed: list[str] = []
-    return client, _Flight(client, 3600.0, echoed.append, items), echoed
+    return client, Flight(client.state, 3600.0, echoed.append, items), echoed
 
 
-def feed(client: Client, fl: _Flight, msg) -> bool:
-    return any(fl.feed(m) for m in client._process(roundtrip(msg, 1, 1)))
+def feed(client: Client, fl: Flight, msg) -> bool:
+    return any(fl.feed(client.state, m.get_type()) for m in client._process(roundtrip(msg, 1, 1)))
 
 
 def test_fly_does_not_end_on_the_words_mission_complete():
@@ -144,6 +144,6 @@ def test_fly_ends_on_mission_state_complete():
 
 
 def test_fly_a_last_do_jump_is_reached_every_lap():
-    jump = PlanItem(M.MAV_CMD_DO_JUMP, 2, (0, 2, 0, 0, 0, 0, 0))
+    jump = MissionItem.from_params(M.MAV_CMD_DO_JUMP, 2, (0, 2, 0, 0, 0, 0, 0))
     client, fl, _ = flight((*HOP, jump))
     assert not feed(client, fl, M.MAVLink_mission_item_reached_message(3)) and not fl.completed

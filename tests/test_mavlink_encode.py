@@ -77,7 +77,7 @@ def test_a_field_pymavlink_cannot_pack_fails_the_same_way():
 def test_the_fast_packer_runs_only_on_the_pymavlink_releases_it_was_checked_against():
     version = dialect._pymavlink_version()
     lo, hi = dialect.PACKER_CHECKED
-    assert dialect.FAST_PACKER == (dialect._mcrf4xx is not None and lo <= version < hi)
+    assert (dialect._mcrf4xx is not None and lo <= version < hi) == dialect.FAST_PACKER
     # pyproject.toml bounds pymavlink to the same releases
     import tomllib
     from pathlib import Path
