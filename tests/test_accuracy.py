@@ -1,11 +1,11 @@
 """Issue 7: our flying integrator (RK4 at 400 Hz) against solve_ivp (DOP853, rtol 1e-9) over
 10 s of hover, step and spin, in the same closed loop (controller at 400 Hz, zero-order hold):
-position within 1 cm, attitude within 0.1 deg. The loops live in ``benchmarks/accuracy.py``,
-which also prints them as a ``make bench`` row."""
+position within 1 cm, attitude within 0.1 deg. The loops live in ``tests/helpers/accuracy.py``;
+``benchmarks/accuracy.py`` prints them as a ``make bench`` row."""
 
 import pytest
 
-from benchmarks import accuracy
+from tests.helpers import accuracy
 
 pytest.importorskip("scipy")
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import re
 import select
 import socket
@@ -22,41 +21,13 @@ from amgcs.missions import load
 from amgcs.telemetry import VehicleState, format_status, update
 from amsim.geo import Home, distance_m
 from amsim.mavlink.dialect import mavlink
-from tests.conftest import ROOT, SitlProcess, free_port, start_sitl, stop_sitl
+from tests.helpers.amgcs_cli import amgcs, fails, ok
+from tests.helpers.sitl import ROOT, SitlProcess, free_port, start_sitl, stop_sitl
 
 PLAN = ROOT / "missions" / "ground_hop.plan"
 WAYPOINTS = ROOT / "missions" / "ground_hop.waypoints"
 SPEEDUP = 20.0
 POLL_LIMIT_S = 60.0  # generous bound on polling loops, never an assertion on speed
-
-
-def amgcs(*args: str, sitl: SitlProcess | None = None, tcp: bool = False, timeout_s: float = 120.0,
-          env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
-    """Run ``python -m amgcs.cli`` connected to ``sitl``."""
-    pre: list[str] = []
-    if sitl is not None:
-        url = sitl.tcp_url if tcp else f"udpin:127.0.0.1:{sitl.udp_port}"
-        pre = ["--connect", url]
-    run_env = dict(os.environ, **(env or {}))
-    run_env.pop("DISPLAY", None)
-    run_env.pop("WAYLAND_DISPLAY", None)
-    return subprocess.run([sys.executable, "-m", "amgcs.cli", *pre, *args], capture_output=True, text=True,
-                          cwd=ROOT, timeout=timeout_s, env=run_env)
-
-
-def ok(result: subprocess.CompletedProcess[str]) -> str:
-    assert result.returncode == 0, f"exit {result.returncode}\n{result.stdout}\n{result.stderr}"
-    assert "Traceback" not in result.stderr
-    return result.stdout
-
-
-def fails(result: subprocess.CompletedProcess[str]) -> str:
-    """A user error: exit 1, one ``Error:`` line, no traceback; returns that line."""
-    assert result.returncode == 1, f"exit {result.returncode}\n{result.stdout}\n{result.stderr}"
-    assert "Traceback" not in result.stderr, result.stderr
-    errors = [line for line in result.stderr.splitlines() if line.startswith("Error: ")]
-    assert errors, result.stderr
-    return errors[-1]
 
 
 def state(sitl: SitlProcess, **kw) -> dict:

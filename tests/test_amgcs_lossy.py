@@ -13,11 +13,9 @@ Figures: docs/robustness.md ("amgcs through loss").
 from __future__ import annotations
 
 import json
-import os
 import random
 import struct
 import subprocess
-import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -27,8 +25,9 @@ from amgcs import missions as mf
 from amgcs.missions import MissionItem
 from amsim.mavlink.dialect import mavlink
 from amsim.params import Params, flatten
-from tests.conftest import ROOT
-from tests.test_lossy_links import LOSS, Rig, start_rig, stop_rig
+from tests.helpers.amgcs_cli import amgcs as run_amgcs
+from tests.helpers.amgcs_cli import ok
+from tests.helpers.lossy_rig import LOSS, Rig, start_rig, stop_rig
 
 M = mavlink
 TRIALS = 20
@@ -43,18 +42,8 @@ MISSION = M.MAV_FRAME_MISSION
 
 def amgcs(rig: Rig, *args: str, timeout_s: float = 180.0) -> subprocess.CompletedProcess[str]:
     """``amgcs`` through the proxy, with the short re-send timer."""
-    env = dict(os.environ)
-    env.pop("DISPLAY", None)
-    env.pop("WAYLAND_DISPLAY", None)
-    cmd = [sys.executable, "-m", "amgcs.cli", "--connect", f"udpout:127.0.0.1:{rig.proxy.gcs_port}",
-           "--retry-s", RETRY_S, "--retries", RETRIES, *args]
-    return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=timeout_s, env=env)
-
-
-def ok(result: subprocess.CompletedProcess[str]) -> str:
-    assert result.returncode == 0, f"exit {result.returncode}\n{result.stdout}\n{result.stderr}"
-    assert "Traceback" not in result.stderr
-    return result.stdout
+    return run_amgcs("--retry-s", RETRY_S, "--retries", RETRIES, *args,
+                     url=f"udpout:127.0.0.1:{rig.proxy.gcs_port}", timeout_s=timeout_s)
 
 
 def f32(x: float) -> float:

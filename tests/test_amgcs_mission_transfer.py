@@ -9,7 +9,7 @@ import pytest
 from amgcs.link import mission_transfer as mt
 from amgcs.missions import MissionItem, load, set_mode_item
 from amsim.mavlink.dialect import encode_text, mavlink, roundtrip
-from tests.conftest import ROOT
+from tests.helpers.sitl import ROOT
 
 M = mavlink
 T = mt.TIMEOUT_S

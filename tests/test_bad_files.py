@@ -23,8 +23,8 @@ from pathlib import Path
 import pytest
 
 from amgcs import missions as mf
-from tests.conftest import ROOT, SitlProcess, free_port, start_sitl, stop_sitl
-from tests.test_amgcs_cli import amgcs, ok
+from tests.helpers.amgcs_cli import amgcs, ok
+from tests.helpers.sitl import ROOT, SitlProcess, free_port, start_sitl, stop_sitl
 
 PLAN = ROOT / "missions" / "ground_hop.plan"
 WAYPOINTS = ROOT / "missions" / "ground_hop.waypoints"

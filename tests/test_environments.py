@@ -19,7 +19,7 @@ from amsim.mavlink.modes import Mode
 from amsim.params import Params
 from amsim.vehicle import LandedState, Result, Vehicle
 from amsim.world import default_world, load_world
-from tests.conftest import ROOT
+from tests.helpers.sitl import ROOT
 
 HOME = Home()
 LAKE_WEST_SHORE_E_M = 20.0  # on the n = 0 line
@@ -308,8 +308,8 @@ def test_headline_mission_over_mavlink_mav_type_and_landed_state_follow_each_leg
 
     from pymavlink import mavwp
 
-    from tests.conftest import start_sitl, stop_sitl
-    from tests.test_sitl import M, _upload, command, connect
+    from tests.helpers.mav import M, command, connect, upload_mission
+    from tests.helpers.sitl import start_sitl, stop_sitl
 
     sitl = start_sitl(speedup=50.0)
     try:
@@ -317,7 +317,7 @@ def test_headline_mission_over_mavlink_mav_type_and_landed_state_follow_each_leg
         types: list[int] = [conn.messages["HEARTBEAT"].type]  # before the mission: ground
         loader = mavwp.MAVWPLoader()
         loader.load(str(ROOT / "missions" / "fly_sail_drive.waypoints"))
-        assert _upload(conn, [loader.wp(i) for i in range(loader.count())]) == M.MAV_MISSION_ACCEPTED
+        assert upload_mission(conn, [loader.wp(i) for i in range(loader.count())]) == M.MAV_MISSION_ACCEPTED
         assert command(conn, M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
         assert command(conn, M.MAV_CMD_MISSION_START, 0, 0) == M.MAV_RESULT_ACCEPTED
         landed: list[int] = []

@@ -15,7 +15,7 @@ import pytest
 from pymavlink import mavwp
 
 from amsim.mavlink.modes import install_mavproxy_mode_map
-from tests.conftest import ROOT, SitlProcess, require_tool, start_sitl, stop_sitl
+from tests.helpers.sitl import ROOT, SitlProcess, require_tool, start_sitl, stop_sitl
 
 WAYPOINTS = ROOT / "missions" / "ground_hop.waypoints"
 PLAN = ROOT / "missions" / "ground_hop.plan"

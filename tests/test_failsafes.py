@@ -110,8 +110,8 @@ def test_altitude_ceiling_breach_and_fence_disabled():
 # ---------------------------------------------------------------- over MAVLink
 
 def test_fence_uploaded_over_mavlink_is_enforced_and_reported():
-    from tests.conftest import start_sitl, stop_sitl
-    from tests.test_sitl import M, command, connect, custom_mode, wait_for
+    from tests.helpers.mav import M, command, connect, custom_mode, wait_for
+    from tests.helpers.sitl import start_sitl, stop_sitl
 
     sitl = start_sitl(speedup=20.0)
     try:
@@ -145,8 +145,8 @@ def test_fence_uploaded_over_mavlink_is_enforced_and_reported():
 
 
 def test_gcs_heartbeat_loss_failsafe_scales_with_speedup_and_recovers(tmp_path):
-    from tests.conftest import start_sitl, stop_sitl
-    from tests.test_sitl import M, command, connect, custom_mode, wait_for
+    from tests.helpers.mav import M, command, connect, custom_mode, wait_for
+    from tests.helpers.sitl import start_sitl, stop_sitl
 
     params = tmp_path / "p.toml"
     params.write_text("[params]\nFS_GCS_TIMEOUT = 1.0\nFS_GCS_ACTION = 1.0\n")

@@ -28,7 +28,7 @@ from amsim.geo import Home
 from amsim.mavlink.dialect import Codec
 from amsim.mavlink.mission_items import MissionItem
 from amsim.sitl import Fleet, Sitl, SitlConfig, instance_config, instance_url
-from tests.conftest import ROOT
+from tests.helpers.sitl import ROOT
 
 mavutil.set_dialect("all")
 M = mavutil.mavlink

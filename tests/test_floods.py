@@ -22,7 +22,7 @@ import pytest
 from amsim.mavlink.dialect import Codec, mavlink
 from amsim.mavlink.sockets import raise_open_file_limit
 from amsim.sitl import CONTROL_PERIOD_S, READS_PER_PASS
-from tests.conftest import SitlProcess, free_port, start_sitl, stop_sitl
+from tests.helpers.sitl import SitlProcess, free_port, start_sitl, stop_sitl
 
 M = mavlink
 CONNECTION_ATTEMPTS = 2000

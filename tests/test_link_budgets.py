@@ -13,7 +13,7 @@ from amsim.mavlink.link_base import take_in_turns
 from amsim.mavlink.links import UDP_RECEIVE_BUFFER_BYTES, LinkSet, TcpServer, UdpIn
 from amsim.mavlink.sockets import SocketWatcher, raise_open_file_limit
 from amsim.sitl import MIN_READS_PER_PASS, READS_PER_PASS, RefusalNotice, reads_per_pass
-from tests.test_hostile_input import Bench
+from tests.helpers.bench import Bench
 
 M = mavlink
 

@@ -1,6 +1,6 @@
 """Links that lose, repeat and reorder: ``amsim run`` behind :class:`LossyProxy`.
 
-The ground station side is a small pymavlink client written here (:class:`Gcs`) that
+The ground station side is the test GCS (:meth:`tests.helpers.gcs.Gcs.udp`) that
 re-sends as the MAVLink mission microservice says: MISSION_COUNT until the first request
 arrives, the last item sent when no new request comes (the vehicle answers a repeated item
 with the request it is waiting for, or repeats its final MISSION_ACK), MISSION_REQUEST_LIST
@@ -14,19 +14,11 @@ Nothing here asserts on wall-clock durations.  Figures: docs/robustness.md.
 
 from __future__ import annotations
 
-import contextlib
-import dataclasses
 import itertools
 import math
-import random
-import select
 import socket
-import struct
-import subprocess
-import sys
 import time
-from collections import deque
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
@@ -36,239 +28,13 @@ from hypothesis import strategies as st
 from amsim.mavlink.dialect import mavlink
 from amsim.mavlink.mission_items import MissionItem
 from amsim.params import Params, flatten
-from tests.conftest import ROOT
-from tests.lossy_proxy import Impairment, LossyProxy
+from tests.helpers.gcs import MISSION_REPLIES
+from tests.helpers.lossy_proxy import Impairment, LossyProxy
+from tests.helpers.lossy_rig import ITEMS, LAT, LON, LOSS, RESEND_S, Rig, make_mission, start_rig, stop_rig
 
 M = mavlink
-LAT, LON = 473977420, 85455940  # degE7, the default home
-TIMEOUT_S = 0.01  # the GCS's re-send timer (wall); loopback answers come in ~1 ms
-GIVE_UP_S = 120.0
+TIMEOUT_S = RESEND_S  # the GCS's re-send timer (wall); loopback answers come in ~1 ms
 TRIALS = 20
-ITEMS = 200
-LOSS = 0.20
-MISSION_REPLIES = ("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK")
-
-
-def lossy(loss: float = LOSS) -> Impairment:
-    """The test link: ``loss`` lost, 5 % repeated, 10 % delayed up to 20 ms, 5 % reordered."""
-    return Impairment(drop=loss, duplicate=0.05, delay=0.10, delay_s=(0.001, 0.02), reorder=0.05)
-
-
-# ------------------------------------------------------------ the ground station
-class Gcs:
-    """A pymavlink ground station on a UDP socket (to the proxy's GCS port)."""
-
-    def __init__(self, port: int, sysid: int = 255, compid: int = 190) -> None:
-        self.sysid, self.compid = sysid, compid
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 21)
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.connect(("127.0.0.1", port))
-        self.sock.setblocking(False)
-        self.mav = M.MAVLink(self, srcSystem=sysid, srcComponent=compid)  # writes via self.write
-        self.mav.robust_parsing = True
-        self._rx = M.MAVLink(None)
-        self._rx.robust_parsing = True
-        self.inbox: deque = deque()
-        self.sent = 0
-
-    def write(self, data: bytes) -> None:
-        with contextlib.suppress(OSError):  # nobody there yet: a lost datagram
-            self.sock.send(data)
-        self.sent += 1
-
-    def send(self, msg) -> None:
-        self.mav.send(msg)  # stamps and advances the MAVLink sequence number
-
-    def _read(self, timeout_s: float) -> None:
-        ready, _, _ = select.select([self.sock], [], [], max(timeout_s, 0.0))
-        while ready:
-            try:
-                data = self.sock.recv(65535)
-            except (BlockingIOError, InterruptedError, ConnectionRefusedError):
-                return
-            for m in self._rx.parse_buffer(data) or []:
-                if m.get_type() != "BAD_DATA":
-                    self.inbox.append(m)
-
-    def wait(self, pred: Callable, timeout_s: float):
-        """The first message from the vehicle matching ``pred`` within ``timeout_s``."""
-        deadline = time.monotonic() + timeout_s
-        while True:
-            while self.inbox:
-                m = self.inbox.popleft()
-                if m.get_srcSystem() == 1 and pred(m):
-                    return m
-            left = deadline - time.monotonic()
-            if left <= 0:
-                return None
-            self._read(left)
-
-    def drain(self, for_s: float = 0.1) -> None:
-        """Drop what is in flight (late duplicates of an earlier transfer)."""
-        self.wait(lambda m: False, for_s)
-
-    def mine(self, m) -> bool:
-        return getattr(m, "target_system", self.sysid) in (0, self.sysid) and \
-            getattr(m, "target_component", self.compid) in (0, self.compid)
-
-    def close(self) -> None:
-        self.sock.close()
-
-    # ------------------------------------------------------------ mission upload
-    def upload(self, items: list[MissionItem], mission_type: int = 0,
-               stop_after: int | None = None) -> int | None:
-        """Upload; the final MISSION_ACK type (None when ``stop_after`` items went silent)."""
-        n = len(items)
-        last = M.MAVLink_mission_count_message(1, 1, n, mission_type)
-        self.send(last)
-        answered = 0
-        deadline = time.monotonic() + GIVE_UP_S
-        while time.monotonic() < deadline:
-            m = self.wait(lambda m: m.get_type() in MISSION_REPLIES and self.mine(m)
-                          and m.mission_type == mission_type, TIMEOUT_S)
-            if m is None:
-                if stop_after is not None and answered >= stop_after:
-                    return None
-                self.send(last)  # COUNT until the first request, then the last item
-                continue
-            if m.get_type() == "MISSION_ACK":
-                return m.type
-            if not 0 <= m.seq < n:
-                continue
-            if stop_after is not None and answered >= stop_after:
-                continue  # gone silent: the vehicle times out
-            answered += 1
-            item = dataclasses.replace(items[m.seq], seq=m.seq)
-            last = (item.to_mission_item(1, 1) if m.get_type() == "MISSION_REQUEST"
-                    else item.to_mission_item_int(1, 1))
-            self.send(last)
-        raise AssertionError("upload never finished")
-
-    # ---------------------------------------------------------- mission download
-    def _request(self, msg, pred: Callable):
-        deadline = time.monotonic() + GIVE_UP_S
-        while time.monotonic() < deadline:
-            self.send(msg)
-            m = self.wait(pred, TIMEOUT_S)
-            if m is not None:
-                return m
-        raise AssertionError(f"no answer to {msg.get_type()}")
-
-    def download(self, mission_type: int = 0) -> list[MissionItem]:
-        count = self._request(M.MAVLink_mission_request_list_message(1, 1, mission_type),
-                              lambda m: m.get_type() == "MISSION_COUNT" and self.mine(m)
-                              and m.mission_type == mission_type).count
-        items = []
-        for seq in range(count):
-            m = self._request(M.MAVLink_mission_request_int_message(1, 1, seq, mission_type),
-                              lambda m, s=seq: m.get_type() == "MISSION_ITEM_INT" and self.mine(m)
-                              and m.seq == s and m.mission_type == mission_type)
-            items.append(MissionItem.from_mission_item_int(m))
-        self.send(M.MAVLink_mission_ack_message(1, 1, M.MAV_MISSION_ACCEPTED, mission_type))
-        return items
-
-    # ---------------------------------------------------------------- parameters
-    def param_list(self) -> dict[str, float]:
-        """PARAM_REQUEST_LIST, then PARAM_REQUEST_READ by index for what was lost."""
-        seen: dict[int, tuple[str, float]] = {}
-        count = None
-        self.send(M.MAVLink_param_request_list_message(1, 1))
-        deadline = time.monotonic() + GIVE_UP_S
-        while time.monotonic() < deadline:
-            m = self.wait(lambda m: m.get_type() == "PARAM_VALUE", 0.2)
-            if m is not None:
-                count = m.param_count
-                seen[m.param_index] = (m.param_id, m.param_value)
-                continue
-            if count is None:
-                self.send(M.MAVLink_param_request_list_message(1, 1))
-                continue
-            missing = [i for i in range(count) if i not in seen]
-            if not missing:
-                return dict(seen.values())
-            for i in missing[:10]:  # the stream is over: read the holes, a few at a time
-                self.send(M.MAVLink_param_request_read_message(1, 1, b"", i))
-        raise AssertionError("parameter list never complete")
-
-    # ------------------------------------------------------------------ commands
-    def command(self, cmd: int, *params: float) -> int:
-        """COMMAND_LONG, re-sent with confirmation + 1 until its COMMAND_ACK arrives."""
-        p = [*params, *[0.0] * (7 - len(params))]
-        for confirmation in range(255):
-            self.send(M.MAVLink_command_long_message(1, 1, cmd, confirmation, *p))
-            ack = self.wait(lambda m: m.get_type() == "COMMAND_ACK" and m.command == cmd
-                            and self.mine(m), TIMEOUT_S)
-            if ack is not None:
-                return ack.result
-        raise AssertionError("command never acknowledged")
-
-
-class Monitor:
-    """A lossless listener on the vehicle's second udpout link."""
-
-    def __init__(self) -> None:
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 23)
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.setblocking(False)
-        self._rx = M.MAVLink(None)
-        self._rx.robust_parsing = True
-        self.port = self.sock.getsockname()[1]
-
-    def messages(self) -> list:
-        out = []
-        while True:
-            try:
-                data = self.sock.recv(65535)
-            except (BlockingIOError, InterruptedError, ConnectionRefusedError):
-                return out
-            out.extend(m for m in self._rx.parse_buffer(data) or [] if m.get_type() != "BAD_DATA")
-
-    def close(self) -> None:
-        self.sock.close()
-
-
-@dataclasses.dataclass
-class Rig:
-    proxy: LossyProxy
-    monitor: Monitor
-    proc: subprocess.Popen
-
-    def gcs(self, sysid: int = 255) -> Gcs:
-        g = Gcs(self.proxy.gcs_port, sysid)
-        # any datagram makes the proxy forward to this GCS; a non-GCS heartbeat type, so the
-        # vehicle's GCS-lost failsafe stays out of the way
-        for _ in range(100):
-            g.send(M.MAVLink_heartbeat_message(M.MAV_TYPE_ONBOARD_CONTROLLER, 8, 0, 0, 0, 3))
-            if g.wait(lambda m: m.get_type() == "HEARTBEAT", 0.5) is not None:
-                return g
-        raise AssertionError("no heartbeat through the proxy")
-
-
-def start_rig(speedup: float = 1.0, seed: int = 0, loss: float = LOSS) -> Rig:
-    """``amsim run`` whose only links are the proxy (lossy) and the monitor (lossless)."""
-    proxy = LossyProxy(lossy(loss), lossy(loss), seed=seed).start()
-    monitor = Monitor()
-    cmd = [sys.executable, "-m", "amsim.cli", "run", "--tcp", "off",
-           "--out", f"udpout:127.0.0.1:{proxy.vehicle_port}",
-           "--out", f"udpout:127.0.0.1:{monitor.port}", "--speedup", str(speedup), "--state", "off"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
-    if not proxy.wait_for_vehicle(60.0):
-        proc.kill()
-        proxy.stop()
-        raise RuntimeError(f"amsim sent nothing: {proc.stderr.read() if proc.poll() is not None else ''}")
-    return Rig(proxy, monitor, proc)
-
-
-def stop_rig(rig: Rig) -> None:
-    rig.proc.terminate()
-    try:
-        rig.proc.wait(timeout=5)
-    except subprocess.TimeoutExpired:
-        rig.proc.kill()
-    rig.proxy.stop()
-    rig.monitor.close()
 
 
 @pytest.fixture(scope="module")
@@ -277,39 +43,6 @@ def rig() -> Iterator[Rig]:
     yield r
     assert r.proc.poll() is None, r.proc.stderr.read()
     stop_rig(r)
-
-
-def f32(x: float) -> float:
-    return struct.unpack("<f", struct.pack("<f", x))[0]
-
-
-def make_mission(seed: int, n: int = ITEMS) -> list[MissionItem]:
-    """A valid mission of ``n`` items, every field exact in float32 (so it compares equal)."""
-    rng = random.Random(seed)
-    items = [MissionItem(0, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_CMD_NAV_TAKEOFF, z=3.0)]
-    while len(items) < n - 1:
-        i = len(items)
-        kind = rng.random()
-        if kind < 0.6:
-            items.append(MissionItem(i, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_CMD_NAV_WAYPOINT,
-                                     param1=f32(rng.uniform(0, 5)), x=LAT + rng.randint(-5000, 5000),
-                                     y=LON + rng.randint(-5000, 5000), z=f32(rng.uniform(1, 5))))
-        elif kind < 0.7:
-            items.append(MissionItem(i, M.MAV_FRAME_MISSION, M.MAV_CMD_DO_CHANGE_SPEED, param1=1,
-                                     param2=f32(rng.uniform(0.5, 3))))
-        elif kind < 0.8:
-            items.append(MissionItem(i, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_CMD_NAV_LOITER_TIME,
-                                     param1=f32(rng.uniform(0, 3)), x=LAT + rng.randint(-900, 900),
-                                     y=LON, z=3.0))
-        elif kind < 0.9:
-            items.append(MissionItem(i, M.MAV_FRAME_MISSION, M.MAV_CMD_NAV_DELAY,
-                                     param1=float(rng.randint(0, 3))))
-        elif i > 1:
-            target = rng.randrange(1, i)
-            items.append(MissionItem(i, M.MAV_FRAME_MISSION, M.MAV_CMD_DO_JUMP, param1=target,
-                                     param2=float(rng.randint(0, 2))))
-    items.append(MissionItem(n - 1, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_CMD_NAV_LAND, z=0.0))
-    return items
 
 
 def totals_seen(msgs) -> list[int]:
@@ -542,7 +275,7 @@ def test_vehicle_flies_the_old_mission_until_the_new_one_is_complete(seed=1):
 
 # ------------------------------------------------- in process: the vehicle's side
 def _bench():
-    from tests.test_hostile_input import Bench
+    from tests.helpers.bench import Bench
     wall = [0.0]
     return Bench(wall=lambda: wall[0]), wall
 

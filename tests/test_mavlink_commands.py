@@ -55,7 +55,7 @@ def test_other_messages_rejected():
         Command.from_message(roundtrip(M.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3)))
 
 
-class Gcs:
+class GcsFrames:
     """One ground-station process: its own codec, so its MAVLink sequence starts at 0."""
 
     def __init__(self, peer="udpout:127.0.0.1:14550@127.0.0.1:14550", src=(255, 190)):
@@ -87,7 +87,7 @@ class Receiver:
         self.state = "DRIVE"  # what a COMMAND_INT repeat must find unchanged
         self.executed: list[tuple[int, float]] = []  # (command, param2) of each execution
 
-    def receive(self, gcs: Gcs, frame: bytes, dt_s: float = 0.1):
+    def receive(self, gcs: GcsFrames, frame: bytes, dt_s: float = 0.1):
         """Deliver ``frame`` from ``gcs`` after ``dt_s``; the ACK result, or None for none."""
         self.now_s += dt_s
         (msg,) = Codec().parse(frame, datagram=True)
@@ -113,7 +113,7 @@ def test_dedup_two_processes_on_one_udp_address_each_run():
     command is byte for byte the first: it got the first one's cached ACK and never ran."""
     vehicle = Receiver()
     for main in (HOLD, DRIVE, HOLD):
-        gcs = Gcs()
+        gcs = GcsFrames()
         vehicle.receive(gcs, gcs.heartbeat(), dt_s=0.6)
         assert vehicle.receive(gcs, gcs.mode(main), dt_s=0.05) == M.MAV_RESULT_ACCEPTED
     assert [p for _, p in vehicle.executed] == [HOLD, DRIVE, HOLD]
@@ -124,13 +124,13 @@ def test_dedup_a_new_process_repeating_the_last_ones_frames_runs_again():
     address, same sequence numbers, same bytes), later than the repeat window."""
     vehicle = Receiver()
     for _ in range(2):
-        gcs = Gcs()
+        gcs = GcsFrames()
         vehicle.receive(gcs, gcs.heartbeat(), dt_s=1.0)
         vehicle.receive(gcs, gcs.mode(HOLD), dt_s=0.05)
     assert len(vehicle.executed) == 2
     # its first frame the command itself (no heartbeat first): a new process too
     for _ in range(2):
-        gcs = Gcs()
+        gcs = GcsFrames()
         vehicle.receive(gcs, gcs.mode(DRIVE), dt_s=1.0)
     assert len(vehicle.executed) == 4
 
@@ -141,11 +141,11 @@ def test_dedup_a_new_process_is_seen_at_its_first_frame_whatever_was_lost():
     re-send (COMMAND_INT) then ran again. A frame behind frames that came long ago is a new
     start at once."""
     vehicle = Receiver()
-    a = Gcs()
+    a = GcsFrames()
     a.heartbeat(), a.mode(HOLD)  # lost
     vehicle.receive(a, a.mode(HOLD, confirmation=1))  # seq 2
     vehicle.receive(a, a.heartbeat())  # seq 3
-    b = Gcs()
+    b = GcsFrames()
     b.heartbeat()  # lost
     vehicle.receive(b, b.goto(), dt_s=1.5)  # seq 1
     vehicle.receive(b, b.goto(), dt_s=0.01)  # seq 2, re-sent: a repeat
@@ -154,8 +154,8 @@ def test_dedup_a_new_process_is_seen_at_its_first_frame_whatever_was_lost():
 
 def test_dedup_new_tcp_connection_is_a_new_sender():
     vehicle = Receiver()
-    a = Gcs(peer="tcpin:127.0.0.1:5760@127.0.0.1:40001")
-    b = Gcs(peer="tcpin:127.0.0.1:5760@127.0.0.1:40002")
+    a = GcsFrames(peer="tcpin:127.0.0.1:5760@127.0.0.1:40001")
+    b = GcsFrames(peer="tcpin:127.0.0.1:5760@127.0.0.1:40002")
     frame_a, frame_b = a.mode(HOLD), b.mode(HOLD)
     assert frame_a == frame_b  # the same bytes, sequence 0 both
     vehicle.receive(a, frame_a, dt_s=0.01)
@@ -165,7 +165,7 @@ def test_dedup_new_tcp_connection_is_a_new_sender():
 
 def test_dedup_duplicated_datagram_is_answered_not_run():
     vehicle = Receiver()
-    gcs = Gcs()
+    gcs = GcsFrames()
     vehicle.receive(gcs, gcs.heartbeat())
     frame = gcs.mode(HOLD)
     assert vehicle.receive(gcs, frame) == M.MAV_RESULT_ACCEPTED
@@ -183,7 +183,7 @@ def test_dedup_duplicated_datagram_is_answered_not_run():
 
 def test_dedup_retransmission_with_higher_confirmation_is_answered():
     vehicle = Receiver()
-    gcs = Gcs()
+    gcs = GcsFrames()
     vehicle.receive(gcs, gcs.heartbeat())
     vehicle.receive(gcs, gcs.mode(HOLD))
     vehicle.receive(gcs, gcs.heartbeat(), dt_s=0.5)
@@ -193,7 +193,7 @@ def test_dedup_retransmission_with_higher_confirmation_is_answered():
     vehicle.receive(gcs, gcs.mode(HOLD), dt_s=1.0)  # a fresh send (confirmation 0) runs
     vehicle.receive(gcs, gcs.mode(DRIVE, confirmation=1))  # other params: not its repeat
     assert len(vehicle.executed) == 3
-    other = Gcs(src=(254, 190))  # same address, another source system: another sender
+    other = GcsFrames(src=(254, 190))  # same address, another source system: another sender
     vehicle.receive(other, other.mode(DRIVE, confirmation=2))
     assert len(vehicle.executed) == 4
     late = vehicle.dedup.retransmit_window_s + 0.1  # after the window: run again
@@ -205,7 +205,7 @@ def test_dedup_a_retransmission_of_an_earlier_command_does_not_answer_a_later_on
     """HOLD (answered), DRIVE, then HOLD whose first send was lost: its confirmation-1
     retransmission is the second HOLD, not the first one's repeat."""
     vehicle = Receiver()
-    gcs = Gcs()
+    gcs = GcsFrames()
     vehicle.receive(gcs, gcs.mode(HOLD))
     vehicle.receive(gcs, gcs.mode(DRIVE))
     gcs.mode(HOLD)  # lost on the way
@@ -215,7 +215,7 @@ def test_dedup_a_retransmission_of_an_earlier_command_does_not_answer_a_later_on
 
 def test_dedup_a_reordered_frame_does_not_end_the_retransmission_window():
     vehicle = Receiver()
-    gcs = Gcs()
+    gcs = GcsFrames()
     vehicle.receive(gcs, gcs.mode(HOLD))
     hb1, hb2 = gcs.heartbeat(), gcs.heartbeat()
     vehicle.receive(gcs, hb2)
@@ -237,7 +237,7 @@ def test_dedup_a_reordered_frame_does_not_end_the_retransmission_window():
 
 def test_dedup_orders_by_mavlink_sequence_across_the_wrap():
     vehicle = Receiver()
-    gcs = Gcs()
+    gcs = GcsFrames()
     for _ in range(250):
         gcs.heartbeat()  # sent, not heard: the stream starts at 250
     vehicle.receive(gcs, gcs.mode(HOLD, confirmation=1))  # 250
@@ -254,14 +254,14 @@ def test_dedup_identical_command_int_is_a_repeat_while_nothing_ran_since():
     ran twice: two "Going to" texts). Identical, from the same sender, with no command run
     since and the vehicle's state unchanged, it is a repeat."""
     vehicle = Receiver()
-    gcs = Gcs()
+    gcs = GcsFrames()
     vehicle.receive(gcs, gcs.goto())
     assert vehicle.receive(gcs, gcs.goto(), dt_s=1.0) == M.MAV_RESULT_ACCEPTED  # re-sent
     assert len(vehicle.executed) == 1
     vehicle.receive(gcs, gcs.goto(473977421))  # another target
     vehicle.receive(gcs, gcs.goto(473977420))
     assert len(vehicle.executed) == 3
-    other = Gcs(peer="tcpin:127.0.0.1:5760@127.0.0.1:40001")
+    other = GcsFrames(peer="tcpin:127.0.0.1:5760@127.0.0.1:40001")
     vehicle.receive(other, other.mode(HOLD))  # anyone else's command ran since
     vehicle.receive(gcs, gcs.goto(473977420))
     assert len(vehicle.executed) == 5
@@ -275,7 +275,7 @@ def test_dedup_identical_command_int_is_a_repeat_while_nothing_ran_since():
 
 def test_dedup_matches_nan_params():
     dedup = CommandDedup()
-    gcs = Gcs()
+    gcs = GcsFrames()
     frames = [gcs.frame(M.MAVLink_command_long_message(1, 1, M.MAV_CMD_NAV_TAKEOFF, c, 0, 0, 0, 0,
                                                        0, 0, math.nan)) for c in (0, 1)]
     sender = (gcs.peer, 255, 190)
@@ -288,10 +288,10 @@ def test_dedup_matches_nan_params():
 
 def test_dedup_remembers_a_bounded_number_of_senders():
     vehicle = Receiver(CommandDedup(max_senders=8))
-    first = Gcs(peer="udpin:0.0.0.0:14550@10.0.0.1:1")
+    first = GcsFrames(peer="udpin:0.0.0.0:14550@10.0.0.1:1")
     vehicle.receive(first, first.mode(HOLD))
     for port in range(2, 100):
-        spoof = Gcs(peer=f"udpin:0.0.0.0:14550@10.0.0.1:{port}")
+        spoof = GcsFrames(peer=f"udpin:0.0.0.0:14550@10.0.0.1:{port}")
         vehicle.receive(spoof, spoof.heartbeat(), dt_s=0.001)
     assert len(vehicle.dedup._senders) == 8
     # forgotten: its retransmission runs again (never an answer from someone else's command)

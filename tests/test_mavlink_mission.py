@@ -52,7 +52,7 @@ def sample_items(mission_type):
     ]
 
 
-class Gcs:
+class InProcessGcs:
     """A pretend ground station: builds messages and passes them through the wire."""
 
     def __init__(self, server, sysid=255, compid=190):
@@ -102,7 +102,7 @@ class Gcs:
 def test_upload_download_round_trip_each_type():
     changed = []
     server = MissionServer(on_changed=lambda t, items: changed.append((t, items)))
-    gcs = Gcs(server)
+    gcs = InProcessGcs(server)
     for mission_type in (MISSION, FENCE, RALLY):
         items = sample_items(mission_type)
         ack = gcs.upload(items, mission_type)
@@ -117,7 +117,7 @@ def test_upload_download_round_trip_each_type():
 
 def test_legacy_mission_item_upload_and_legacy_download():
     server = MissionServer()
-    gcs = Gcs(server)
+    gcs = InProcessGcs(server)
     items = sample_items(MISSION)
     ack = gcs.upload(items, legacy=True)
     assert ack.type == M.MAV_MISSION_ACCEPTED
@@ -135,7 +135,7 @@ def test_re_requests_every_interval_until_timeout_without_progress_then_cancels(
     item cancel the upload (ArduPilot's upload_timeout_ms), whatever the number of
     re-requests."""
     server = MissionServer(retry_interval_s=0.5, timeout_s=8.0)
-    gcs = Gcs(server)
+    gcs = InProcessGcs(server)
     (req,) = gcs.count(2, now_s=10.0)
     assert req.seq == 0
     assert server.tick(10.3) == []
@@ -162,7 +162,7 @@ def test_cancel_is_repeated_until_the_gcs_moves_on():
     """A ground station that never re-sends must still learn of the cancel: the vehicle
     sends it ack_repeats more times, one per re-request interval, then stops."""
     server = MissionServer(timeout_s=8.0, ack_repeats=5)
-    gcs = Gcs(server)
+    gcs = InProcessGcs(server)
     gcs.count(4, now_s=0.0)
     out = []
     for i in range(1, 60):
@@ -185,7 +185,7 @@ def test_items_of_a_cancelled_upload_get_the_cancel_at_once():
     item waited for, or that one): each copy fetches OPERATION_CANCELLED; an earlier item
     only from its second copy (one late duplicate is not answered)."""
     server = MissionServer(timeout_s=8.0, ack_repeats=0)
-    gcs = Gcs(server)
+    gcs = InProcessGcs(server)
     items = sample_items(MISSION)
     gcs.count(6)
     for it in items[:3]:
@@ -199,7 +199,7 @@ def test_items_of_a_cancelled_upload_get_the_cancel_at_once():
     (ack,) = gcs.item(items[0], now_s=9.3)
     assert ack.type == M.MAV_MISSION_OPERATION_CANCELLED
     assert gcs.item(items[4], now_s=9.4) == []  # never requested: not that upload
-    assert Gcs(server, 254).item(items[2], now_s=9.5) == []  # another GCS
+    assert InProcessGcs(server, 254).item(items[2], now_s=9.5) == []  # another GCS
 
 
 def test_final_ack_repeated_only_after_a_lossy_upload():
@@ -208,11 +208,11 @@ def test_final_ack_repeated_only_after_a_lossy_upload():
     on, so a GCS that never re-sends its last item learns the result."""
     items = sample_items(RALLY)
     clean = MissionServer(ack_repeats=5)
-    Gcs(clean).upload(items, RALLY)
+    InProcessGcs(clean).upload(items, RALLY)
     assert [m for i in range(1, 20) for m in clean.tick(i * 0.5)] == []
 
     lossy = MissionServer(ack_repeats=5)
-    gcs = Gcs(lossy)
+    gcs = InProcessGcs(lossy)
     gcs.count(3, RALLY, now_s=0.0)
     (again,) = lossy.tick(0.6)  # the first request went missing
     assert again.seq == 0
@@ -235,7 +235,7 @@ def test_final_ack_repeated_only_after_a_lossy_upload():
     lossy.tick(40.6)
     for it in items:
         gcs.item(it, now_s=40.7)
-    Gcs(lossy, 254).send(M.MAVLink_mission_request_list_message(1, 1, RALLY), now_s=40.8)
+    InProcessGcs(lossy, 254).send(M.MAVLink_mission_request_list_message(1, 1, RALLY), now_s=40.8)
     assert len([m for i in range(82, 100) for m in lossy.tick(i * 0.5)]) == 5
 
 
@@ -243,7 +243,7 @@ def test_accepted_ack_from_the_gcs_does_not_end_an_upload():
     """MISSION_ACK ACCEPTED from a ground station ends its download; a late copy arriving
     during its next upload must not cancel that upload (only an error ACK does)."""
     server = MissionServer()
-    gcs = Gcs(server)
+    gcs = InProcessGcs(server)
     items = sample_items(MISSION)
     gcs.upload(items)
     assert gcs.download() == items  # ends with MISSION_ACK ACCEPTED
@@ -256,7 +256,7 @@ def test_accepted_ack_from_the_gcs_does_not_end_an_upload():
 
 def test_out_of_sequence_item_is_re_requested():
     server = MissionServer()
-    gcs = Gcs(server)
+    gcs = InProcessGcs(server)
     items = sample_items(RALLY)
     gcs.count(3, RALLY)
     (r,) = gcs.item(items[1])
@@ -273,7 +273,7 @@ def test_out_of_sequence_item_is_re_requested():
 
 def test_invalid_item_keeps_old_mission_with_exact_result():
     server = MissionServer()
-    gcs = Gcs(server)
+    gcs = InProcessGcs(server)
     good = sample_items(MISSION)
     assert gcs.upload(good).type == M.MAV_MISSION_ACCEPTED
     cases = [
@@ -303,7 +303,7 @@ def test_items_without_a_position_accept_nan_in_unused_fields():
     """MAVSDK's Mission plugin sends DO_CHANGE_SPEED with x = y = 0, z = NaN in frame 2 (it
     was refused: "altitude not finite"); ArduPilot and PX4 ignore the unused fields."""
     server = MissionServer()
-    gcs = Gcs(server)
+    gcs = InProcessGcs(server)
     nan = math.nan
     positionless = [
         MissionItem(1, M.MAV_FRAME_MISSION, M.MAV_CMD_DO_CHANGE_SPEED, param1=1, param2=2.5,
@@ -325,7 +325,7 @@ def test_items_without_a_position_accept_nan_in_unused_fields():
 
 def test_legacy_nan_latitude_is_param5_error():
     server = MissionServer()
-    gcs = Gcs(server)
+    gcs = InProcessGcs(server)
     gcs.count(1)
     msg = M.MAVLink_mission_item_message(1, 1, 0, 3, 16, 0, 1, 0, 0, 0, 0, math.nan, 8.5, 10, 0)
     (ack,) = gcs.send(msg)
@@ -334,7 +334,7 @@ def test_legacy_nan_latitude_is_param5_error():
 
 def test_second_gcs_upload_is_denied_and_not_merged():
     server = MissionServer()
-    a, b = Gcs(server, 255, 190), Gcs(server, 254, 190)
+    a, b = InProcessGcs(server, 255, 190), InProcessGcs(server, 254, 190)
     items = sample_items(MISSION)
     a.count(len(items))
     a.item(items[0])
@@ -354,17 +354,17 @@ def test_second_gcs_upload_is_denied_and_not_merged():
 
 def test_no_space():
     server = MissionServer(max_items=5)
-    (ack,) = Gcs(server).count(6)
+    (ack,) = InProcessGcs(server).count(6)
     assert ack.type == M.MAV_MISSION_NO_SPACE
     assert server.state() is TransferState.IDLE
-    (ack,) = Gcs(MissionServer()).count(10001)
+    (ack,) = InProcessGcs(MissionServer()).count(10001)
     assert ack.type == M.MAV_MISSION_NO_SPACE
 
 
 def test_count_zero_and_clear_all():
     changed = []
     server = MissionServer(on_changed=lambda t, items: changed.append((t, items)))
-    gcs = Gcs(server)
+    gcs = InProcessGcs(server)
     for t in (MISSION, FENCE, RALLY):
         gcs.upload(sample_items(t), t)
     (ack,) = gcs.count(0, RALLY)
@@ -380,7 +380,7 @@ def test_count_zero_and_clear_all():
 
 def test_lost_final_ack_is_repeated():
     server = MissionServer()
-    gcs = Gcs(server)
+    gcs = InProcessGcs(server)
     items = sample_items(RALLY)
     gcs.upload(items, RALLY)
     (ack,) = gcs.item(items[-1])  # GCS did not get the ACK and resends the last item
@@ -389,7 +389,7 @@ def test_lost_final_ack_is_repeated():
 
 def test_gcs_can_cancel_upload_with_ack():
     server = MissionServer()
-    gcs = Gcs(server)
+    gcs = InProcessGcs(server)
     gcs.count(3)
     gcs.send(M.MAVLink_mission_ack_message(1, 1, M.MAV_MISSION_OPERATION_CANCELLED, MISSION))
     assert server.state() is TransferState.IDLE
@@ -398,7 +398,7 @@ def test_gcs_can_cancel_upload_with_ack():
 
 def test_download_out_of_range_and_other_target_ignored():
     server = MissionServer()
-    gcs = Gcs(server)
+    gcs = InProcessGcs(server)
     (ack,) = gcs.send(M.MAVLink_mission_request_int_message(1, 1, 0, MISSION))
     assert ack.type == M.MAV_MISSION_INVALID_SEQUENCE
     assert gcs.send(M.MAVLink_mission_count_message(7, 1, 3, MISSION)) == []
@@ -528,7 +528,7 @@ def test_random_messages_never_raise_nor_store_partial_lists(steps):
 @given(st.lists(st.lists(_message_strategy(), max_size=3), min_size=6, max_size=6))
 def test_other_gcs_noise_never_disturbs_an_upload(noise):
     server = MissionServer()
-    a, b = Gcs(server, 255, 190), Gcs(server, 250, 1)
+    a, b = InProcessGcs(server, 255, 190), InProcessGcs(server, 250, 1)
     items = sample_items(MISSION)
     replies = a.count(len(items))
     for seq, burst in enumerate(noise):

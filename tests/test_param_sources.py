@@ -19,7 +19,7 @@ from amsim.mavlink.modes import Mode
 from amsim.params import Params, with_values
 from amsim.vehicle import Vehicle
 from amsim.world import World, world_from_mapping
-from tests.conftest import ROOT
+from tests.helpers.sitl import ROOT
 
 HOME = Home()
 P = Params()
@@ -136,8 +136,8 @@ def test_an_absurd_load_saturates_the_reported_current():
 
 
 def test_param_set_of_the_mass_raises_the_current_over_mavlink():
-    from tests.conftest import start_sitl, stop_sitl
-    from tests.test_sitl import M, command, connect, wait_for
+    from tests.helpers.mav import M, command, connect, wait_for
+    from tests.helpers.sitl import start_sitl, stop_sitl
 
     def current_a(conn, n: int = 5) -> float:
         return statistics.median(wait_for(conn, "BATTERY_STATUS").current_battery / 100.0

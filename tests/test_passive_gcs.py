@@ -12,7 +12,7 @@ The vehicle alone must recover from loss. The ground station here is *passive*:
   each item re-sent every ``DOWNLOAD_RETRY_S`` until that item comes, and one MISSION_ACK
   at the end, never re-sent (the vehicle does not answer it).
 
-The proxy (tests/lossy_proxy.py, ``lossy()``: 20 % loss each way, 5 % duplicates, 10 %
+The proxy (tests/helpers/lossy_proxy.py, ``lossy()``: 20 % loss each way, 5 % duplicates, 10 %
 delayed, 5 % reordered) never sends a datagram in place of a lost one. It taps every
 datagram, so the test sees what reached the vehicle and what the vehicle sent.
 
@@ -40,9 +40,9 @@ import pytest
 
 from amsim.mavlink.dialect import Codec, mavlink
 from amsim.mavlink.mission_items import MissionItem
-from tests.conftest import ROOT
-from tests.lossy_proxy import TO_GCS, TO_VEHICLE, LossyProxy
-from tests.test_lossy_links import lossy, make_mission
+from tests.helpers.lossy_proxy import TO_GCS, TO_VEHICLE, LossyProxy
+from tests.helpers.lossy_rig import lossy, make_mission
+from tests.helpers.sitl import ROOT
 
 M = mavlink
 TRIALS = 20

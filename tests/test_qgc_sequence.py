@@ -12,7 +12,7 @@ import time
 from pymavlink import mavutil
 
 import amsim.mavlink.dialect  # noqa: F401  (registers PROTOCOL_VERSION with pymavlink)
-from tests.test_sitl import M, command, connect, wait_for
+from tests.helpers.mav import M, command, connect, wait_for
 
 
 def request_message(conn, msg_id: int, *params: float) -> int:
@@ -90,7 +90,8 @@ def test_several_ground_stations_at_once(sitl):
 def test_timesync_and_mission_set_current(sitl):
     from pymavlink import mavwp
 
-    from tests.test_sitl import ROOT, _upload
+    from tests.helpers.mav import upload_mission
+    from tests.helpers.sitl import ROOT
 
     conn = connect(sitl.tcp_url)
     conn.mav.timesync_send(0, 123456789)
@@ -98,7 +99,7 @@ def test_timesync_and_mission_set_current(sitl):
     assert ts.tc1 > 0
     loader = mavwp.MAVWPLoader()
     loader.load(str(ROOT / "missions" / "ground_hop.waypoints"))
-    assert _upload(conn, [loader.wp(i) for i in range(loader.count())]) == M.MAV_MISSION_ACCEPTED
+    assert upload_mission(conn, [loader.wp(i) for i in range(loader.count())]) == M.MAV_MISSION_ACCEPTED
     conn.mav.mission_set_current_send(1, 1, 3)
     assert wait_for(conn, "MISSION_CURRENT", lambda m: m.seq == 3).total == loader.count()
     assert command(conn, M.MAV_CMD_DO_SET_MISSION_CURRENT, 9) == M.MAV_RESULT_DENIED

@@ -16,7 +16,7 @@ from amsim import paper, recording
 from amsim import viz_blueprint as vb
 from amsim.params import Params
 from amsim.physics.frames import R_BE
-from tests.rrd_read import chunks_by_entity, static_rows, temporal_rows
+from tests.helpers.rrd_read import chunks_by_entity, static_rows, temporal_rows
 
 TIMELINE_NS = 1e9
 

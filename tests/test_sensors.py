@@ -24,7 +24,7 @@ from amsim.sensors import (
     specific_force_b,
 )
 from amsim.vehicle import Vehicle
-from tests.conftest import start_sitl, stop_sitl
+from tests.helpers.sitl import start_sitl, stop_sitl
 
 HOME = Home()
 P = Params()

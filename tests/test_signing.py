@@ -8,6 +8,7 @@ socket; SETUP_SIGNING is accepted only from a loopback TCP client.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import socket
 import subprocess
@@ -17,24 +18,18 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from pymavlink import mavutil
 
 from amsim.mavlink.dialect import Codec, mavlink
 from amsim.mavlink.signing import SigningKeyError, SigningState, read_key
-from tests.conftest import ROOT, SitlProcess, start_sitl, stop_sitl
-from tests.test_amgcs_cli import amgcs, fails, ok
+from tests.helpers import mav
+from tests.helpers.amgcs_cli import amgcs, fails, ok
+from tests.helpers.mav import M, connect, custom_mode
+from tests.helpers.sitl import ROOT, SitlProcess, start_sitl, stop_sitl
 
-mavutil.set_dialect("all")
-M = mavutil.mavlink
-TIMEOUT_S = 60.0
 PASSPHRASE = "correct horse battery staple"
 KEY = hashlib.sha256(PASSPHRASE.encode()).digest()
 OTHER_KEY = hashlib.sha256(b"not the key").digest()
 HOLD, DRIVE = (4, 3), (16, 0)
-
-
-def custom_mode(main: int, sub: int) -> int:
-    return (main << 16) | (sub << 24)
 
 
 @pytest.fixture
@@ -60,41 +55,9 @@ def summary(sitl: SitlProcess) -> str:
     return lines[-1]
 
 
-def connect(url: str, key: bytes | None = None, accept_all: bool = False) -> mavutil.mavfile:
-    """A pymavlink GCS; with ``key`` it signs (and drops what is not signed with it,
-    unless ``accept_all``)."""
-    conn = mavutil.mavlink_connection(url, source_system=250, source_component=190,
-                                      robust_parsing=True)
-    if key is not None:
-        conn.setup_signing(key, sign_outgoing=True,
-                           allow_unsigned_callback=(lambda *_: True) if accept_all else None)
-    if url.startswith("udpin:"):
-        wait_for(conn, "HEARTBEAT")  # the vehicle sends first; we answer to its address
-    else:
-        conn.wait_heartbeat(timeout=TIMEOUT_S)
-    return conn
-
-
-def wait_for(conn, kind, pred=lambda m: True, timeout: float = TIMEOUT_S, seen: list | None = None):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        m = conn.recv_match(blocking=True, timeout=0.5)
-        if m is None:
-            continue
-        if seen is not None:
-            seen.append(m)
-        if m.get_type() == "STATUSTEXT":
-            conn.texts = [*getattr(conn, "texts", []), m]
-        kinds = kind if isinstance(kind, list) else [kind]
-        if m.get_type() in kinds and m.get_srcSystem() == 1 and pred(m):
-            return m
-    raise AssertionError(f"no {kind} matching in {timeout} s")
-
-
-def command(conn, cmd: int, *params: float) -> int:
-    p = list(params) + [0.0] * (7 - len(params))
-    conn.mav.command_long_send(1, 1, cmd, 0, *p)
-    return wait_for(conn, "COMMAND_ACK", lambda m: m.command == cmd).result
+# the vehicle under test is system 1: answers from any other system do not count
+wait_for = functools.partial(mav.wait_for, sysid=1)
+command = functools.partial(mav.command, sysid=1)
 
 
 def read_param(conn, name: str, seen: list | None = None) -> float:

@@ -12,38 +12,8 @@ import time
 import pytest
 from pymavlink import mavutil, mavwp
 
-from tests.conftest import ROOT, free_port, start_sitl, stop_sitl
-
-mavutil.set_dialect("all")
-M = mavutil.mavlink
-TIMEOUT_S = 60.0
-
-
-def connect(url: str) -> mavutil.mavfile:
-    conn = mavutil.mavlink_connection(url, source_system=250, source_component=190)
-    hb = conn.wait_heartbeat(timeout=TIMEOUT_S)
-    assert hb is not None, "no heartbeat"
-    return conn
-
-
-def wait_for(conn, kind: str, pred=lambda m: True, timeout: float = TIMEOUT_S):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        m = conn.recv_match(type=kind, blocking=True, timeout=0.5)
-        if m is not None and pred(m):
-            return m
-    raise AssertionError(f"no {kind} matching in {timeout} s")
-
-
-def command(conn, cmd: int, *params: float, confirmation: int = 0) -> int:
-    p = list(params) + [0.0] * (7 - len(params))
-    conn.mav.command_long_send(1, 1, cmd, confirmation, *p)
-    ack = wait_for(conn, "COMMAND_ACK", lambda m: m.command == cmd)
-    return ack.result
-
-
-def custom_mode(main: int, sub: int) -> int:
-    return (main << 16) | (sub << 24)
+from tests.helpers.mav import TIMEOUT_S, M, command, connect, custom_mode, upload_mission, wait_for
+from tests.helpers.sitl import ROOT, free_port, start_sitl, stop_sitl
 
 
 def test_heartbeat_starts_on_ground_disarmed_in_drive(sitl):
@@ -154,25 +124,12 @@ def test_param_list_read_set_takes_effect(sitl):
     assert m.param_value == pytest.approx(3.0)  # refused: the value in force stays
 
 
-def _upload(conn, items) -> int:
-    conn.mav.mission_count_send(1, 1, len(items), M.MAV_MISSION_TYPE_MISSION)
-    while True:
-        m = wait_for(conn, ["MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"])
-        if m.get_type() == "MISSION_ACK":
-            return m.type
-        it = items[m.seq]
-        conn.mav.mission_item_int_send(1, 1, m.seq, it.frame, it.command, it.current,
-                                       it.autocontinue, it.param1, it.param2, it.param3,
-                                       it.param4, int(it.x * 1e7), int(it.y * 1e7), it.z,
-                                       M.MAV_MISSION_TYPE_MISSION)
-
-
 def test_mission_upload_download_and_fly_to_the_end(sitl):
     conn = connect(sitl.tcp_url)
     loader = mavwp.MAVWPLoader()
     loader.load(str(ROOT / "missions" / "ground_hop.waypoints"))
     items = [loader.wp(i) for i in range(loader.count())]
-    assert _upload(conn, items) == M.MAV_MISSION_ACCEPTED
+    assert upload_mission(conn, items) == M.MAV_MISSION_ACCEPTED
     conn.mav.mission_request_list_send(1, 1, M.MAV_MISSION_TYPE_MISSION)
     cnt = wait_for(conn, "MISSION_COUNT")
     assert cnt.count == len(items)
@@ -207,10 +164,10 @@ def test_bad_upload_keeps_old_mission(sitl):
     loader = mavwp.MAVWPLoader()
     loader.load(str(ROOT / "missions" / "ground_hop.waypoints"))
     items = [loader.wp(i) for i in range(loader.count())]
-    assert _upload(conn, items) == M.MAV_MISSION_ACCEPTED
+    assert upload_mission(conn, items) == M.MAV_MISSION_ACCEPTED
     bad = list(items)
     bad[2] = M.MAVLink_mission_item_message(1, 1, 2, 3, 31000, 0, 1, 0, 0, 0, 0, 47.0, 8.0, 3)
-    assert _upload(conn, bad) == M.MAV_MISSION_UNSUPPORTED
+    assert upload_mission(conn, bad) == M.MAV_MISSION_UNSUPPORTED
     conn.mav.mission_request_list_send(1, 1, M.MAV_MISSION_TYPE_MISSION)
     assert wait_for(conn, "MISSION_COUNT").count == len(items)
 

@@ -15,8 +15,8 @@ import pytest
 from pymavlink import mavwp
 
 from amsim.mavlink.dialect import Codec
-from tests.conftest import ROOT, start_sitl, stop_sitl
-from tests.test_sitl import M, _upload, command, connect
+from tests.helpers.mav import M, command, connect, upload_mission
+from tests.helpers.sitl import ROOT, start_sitl, stop_sitl
 
 SPEEDUP = 50.0
 STREAMED = {"HEARTBEAT", "SYS_STATUS", "ATTITUDE", "ATTITUDE_QUATERNION", "GLOBAL_POSITION_INT",
@@ -49,7 +49,7 @@ def _soak(sim_s: float) -> dict[str, float]:
     rx.settimeout(0.5)
     try:
         conn = connect(sitl.tcp_url)
-        assert _upload(conn, _looping_mission()) == M.MAV_MISSION_ACCEPTED
+        assert upload_mission(conn, _looping_mission()) == M.MAV_MISSION_ACCEPTED
         assert command(conn, M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
         assert command(conn, M.MAV_CMD_MISSION_START, 0, 0) == M.MAV_RESULT_ACCEPTED
         conn.close()  # telemetry from here on: the UDP stream only

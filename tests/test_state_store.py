@@ -1,7 +1,7 @@
 """The state store (DESIGN §7, docs/storage.md): mission, fence, rally points and changed
 parameters survive a restart, SIGTERM or SIGKILL, of a real ``amsim run``.
 
-The ground station is :class:`tests.raw_gcs.Gcs` (a raw TCP socket); the kill -9 test
+The ground station is :class:`tests.helpers.gcs.Gcs` on a raw TCP socket (``Gcs.tcp``); the kill -9 test
 during a stream of writes is in ``tests/test_state_store_kill.py``.
 """
 
@@ -35,8 +35,19 @@ from amsim.state_store import (
     parse_missions,
     parse_params,
 )
-from tests.conftest import ROOT, free_port, start_sitl, stop_sitl
-from tests.raw_gcs import FENCE, MISSION, RALLY, Gcs, M, check_all, same, sample_lists, upload_all, wp
+from tests.helpers.gcs import Gcs
+from tests.helpers.mission_lists import (
+    FENCE,
+    MISSION,
+    RALLY,
+    M,
+    check_all,
+    same,
+    sample_lists,
+    upload_all,
+    wp,
+)
+from tests.helpers.sitl import ROOT, free_port, start_sitl, stop_sitl
 
 DEFAULTS = flatten(Params())
 PLAN = ROOT / "missions" / "fly_sail_drive.plan"
@@ -227,7 +238,7 @@ def test_mission_fence_rally_and_params_survive_sigterm_and_sigkill(tmp_path, la
     lists = sample_lists()
     params = {"FLY_KP_Z": 3.25, "NAV_TKO_ALT": 4.0}
     s = launch(state=state)
-    gcs = Gcs(s.tcp_port)
+    gcs = Gcs.tcp(s.tcp_port)
     upload_all(gcs, lists)
     for name, value in params.items():
         assert gcs.param_set(name, value) == value
@@ -240,7 +251,7 @@ def test_mission_fence_rally_and_params_survive_sigterm_and_sigkill(tmp_path, la
     line = store_line(s)
     assert f"state store {state / 'sysid-1'}: loaded mission 5 items, fence 4 items, rally 2 items, " \
            "2 parameters (FLY_KP_Z=3.25, NAV_TKO_ALT=4)" in line
-    gcs = Gcs(s.tcp_port)
+    gcs = Gcs.tcp(s.tcp_port)
     check_all(gcs, lists, params)
     # a change, then SIGKILL right after its answer: still there
     lists[MISSION] = [wp(i, 100 * i) for i in range(7)]
@@ -260,7 +271,7 @@ def test_mission_fence_rally_and_params_survive_sigterm_and_sigkill(tmp_path, la
         line = store_line(s)
         assert "loaded mission 7 items, fence 4 items, rally none, 2 parameters " \
                "(DRV_KP_R=1.5, NAV_TKO_ALT=4)" in line
-        gcs = Gcs(s.tcp_port)
+        gcs = Gcs.tcp(s.tcp_port)
         check_all(gcs, lists, params)
         gcs.close()
     finally:
@@ -302,7 +313,7 @@ def test_the_headline_mission_uploaded_by_amgcs_is_there_after_a_kill(tmp_path, 
 def test_wipe_starts_from_defaults_and_clears_the_store(tmp_path, launch):
     state = tmp_path / "state"
     s = launch(state=state)
-    gcs = Gcs(s.tcp_port)
+    gcs = Gcs.tcp(s.tcp_port)
     upload_all(gcs, sample_lists())
     gcs.param_set("FLY_KP_Z", 7.0)
     gcs.close()
@@ -312,7 +323,7 @@ def test_wipe_starts_from_defaults_and_clears_the_store(tmp_path, launch):
     s = launch("--wipe", state=state)
     try:
         assert "wiped (--wipe), starting from the defaults" in store_line(s)
-        gcs = Gcs(s.tcp_port)
+        gcs = Gcs.tcp(s.tcp_port)
         for t in (MISSION, FENCE, RALLY):
             assert gcs.download(t) == []
         assert gcs.param_get("FLY_KP_Z") == pytest.approx(DEFAULTS["FLY_KP_Z"])
@@ -353,7 +364,7 @@ def test_the_default_store_is_under_xdg_state_home_and_state_off_keeps_nothing(t
     env = dict(os.environ, XDG_STATE_HOME=str(tmp_path / "xdg"))
     proc = _run(env=env)  # no --state: the default folder
     launch.track(proc)
-    gcs = Gcs(proc.tcp_port)
+    gcs = Gcs.tcp(proc.tcp_port)
     assert gcs.param_set("SAIL_KP_T", 2.75) == 2.75
     gcs.close()
     proc.terminate()
@@ -366,7 +377,7 @@ def test_the_default_store_is_under_xdg_state_home_and_state_off_keeps_nothing(t
     for _ in range(2):  # set, restart: the default again, and no folder was ever made
         proc = _run("--state", "off", env=env_off)
         launch.track(proc)
-        gcs = Gcs(proc.tcp_port)
+        gcs = Gcs.tcp(proc.tcp_port)
         assert gcs.param_get("SAIL_KP_T") == pytest.approx(DEFAULTS["SAIL_KP_T"])
         assert gcs.param_set("SAIL_KP_T", 3.0) == 3.0
         assert gcs.upload(sample_lists()[MISSION], MISSION) == M.MAV_MISSION_ACCEPTED
@@ -381,7 +392,7 @@ def test_the_store_wins_over_the_params_file_and_wipe_returns_to_it(tmp_path, la
     state, params = tmp_path / "state", tmp_path / "vehicle.toml"
     params.write_text("[params]\nFLY_KP_Z = 3.5\nDRV_KP_R = 1.25\n")
     s = launch("--params", str(params), state=state)
-    gcs = Gcs(s.tcp_port)
+    gcs = Gcs.tcp(s.tcp_port)
     assert gcs.param_get("FLY_KP_Z") == 3.5
     assert gcs.param_set("FLY_KP_Z", 4.5) == 4.5
     assert gcs.param_set("DRV_KP_R", 1.25) == 1.25  # the file's value: nothing to store
@@ -390,13 +401,13 @@ def test_the_store_wins_over_the_params_file_and_wipe_returns_to_it(tmp_path, la
     assert parse_params((state / "sysid-1" / PARAMS_FILE).read_text()) == {"FLY_KP_Z": 4.5}
 
     s = launch("--params", str(params), state=state)
-    gcs = Gcs(s.tcp_port)
+    gcs = Gcs.tcp(s.tcp_port)
     assert gcs.param_get("FLY_KP_Z") == 4.5 and gcs.param_get("DRV_KP_R") == 1.25
     gcs.close()
     stop_sitl(s)
     s = launch("--params", str(params), "--wipe", state=state)
     try:
-        gcs = Gcs(s.tcp_port)
+        gcs = Gcs.tcp(s.tcp_port)
         assert gcs.param_get("FLY_KP_Z") == 3.5
         # PREFLIGHT_STORAGE write: the file holds every live value, the store nothing more
         assert gcs.param_set("NAV_TKO_ALT", 3.75) == 3.75
@@ -411,7 +422,7 @@ def test_the_store_wins_over_the_params_file_and_wipe_returns_to_it(tmp_path, la
     # PREFLIGHT_STORAGE read: the file's new value in force, and after a restart too
     s = launch("--params", str(params), state=state)
     try:
-        gcs = Gcs(s.tcp_port)
+        gcs = Gcs.tcp(s.tcp_port)
         assert gcs.param_set("FLY_KP_Z", 4.5) == 4.5  # stored: differs from the file's 3.5
         params.write_text(params.read_text().replace("FLY_KP_Z = 3.5", "FLY_KP_Z = 5.0"))
         gcs.send(M.MAVLink_command_long_message(1, 1, M.MAV_CMD_PREFLIGHT_STORAGE, 0, 0, 0, 0, 0, 0, 0, 0))
@@ -423,7 +434,7 @@ def test_the_store_wins_over_the_params_file_and_wipe_returns_to_it(tmp_path, la
     assert parse_params((state / "sysid-1" / PARAMS_FILE).read_text()) == {}
     s = launch("--params", str(params), state=state)
     try:
-        gcs = Gcs(s.tcp_port)
+        gcs = Gcs.tcp(s.tcp_port)
         assert gcs.param_get("FLY_KP_Z") == 5.0
         gcs.close()
     finally:
@@ -452,7 +463,7 @@ def test_a_write_that_fails_is_not_acknowledged_and_the_old_content_stays(tmp_pa
         deadline = time.monotonic() + 60
         while True:
             try:
-                gcs = Gcs(tcp)
+                gcs = Gcs.tcp(tcp)
                 break
             except OSError:
                 assert time.monotonic() < deadline and proc.poll() is None
@@ -488,7 +499,7 @@ def test_a_write_that_fails_is_not_acknowledged_and_the_old_content_stays(tmp_pa
     assert "state store: 2 writes failed (not acknowledged)" in out
     s = launch(state=state)  # no limit now: what was acknowledged is there, nothing else
     try:
-        gcs = Gcs(s.tcp_port)
+        gcs = Gcs.tcp(s.tcp_port)
         assert same(gcs.download(MISSION), small)
         check_all(gcs, {}, {**acked, refused: DEFAULTS[refused]})
         gcs.close()
@@ -531,7 +542,7 @@ def test_each_vehicle_of_a_fleet_keeps_its_own_store(tmp_path, launch):
         deadline = time.monotonic() + 60
         while True:
             try:
-                return proc, Gcs(tcp), Gcs(tcp + 10)
+                return proc, Gcs.tcp(tcp), Gcs.tcp(tcp + 10)
             except OSError:
                 assert time.monotonic() < deadline and proc.poll() is None
                 time.sleep(0.1)

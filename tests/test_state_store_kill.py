@@ -17,8 +17,9 @@ import pytest
 from amsim.mavlink.mission_items import MissionItem
 from amsim.params import Params, flatten
 from amsim.state_store import MISSIONS_FILE, PARAMS_FILE, parse_missions, parse_params
-from tests.conftest import start_sitl, stop_sitl
-from tests.raw_gcs import MISSION, Gcs, M, VehicleGoneError, check_all, same, wp
+from tests.helpers.gcs import Gcs, VehicleGoneError
+from tests.helpers.mission_lists import MISSION, M, check_all, same, wp
+from tests.helpers.sitl import start_sitl, stop_sitl
 
 DEFAULTS = flatten(Params())
 
@@ -56,7 +57,7 @@ class Ledger:
 
 
 def _stream_until_killed(port: int, ledger: Ledger, rng: random.Random, counter: list[int]) -> None:
-    gcs = Gcs(port, timeout_s=20)
+    gcs = Gcs.tcp(port, timeout_s=20)
     try:
         while True:
             counter[0] += 1
@@ -115,7 +116,7 @@ def kill_9_torture(tmp_path: Path, kills: int, seed: int = 11) -> dict[str, int]
             ledger.in_flight = None
     s = start_sitl(state=state)  # the vehicle loads what the files say
     try:
-        gcs = Gcs(s.tcp_port)
+        gcs = Gcs.tcp(s.tcp_port)
         check_all(gcs, {MISSION: ledger.mission},
                   {n: ledger.params.get(n, DEFAULTS[n]) for n in TORTURE_PARAMS})
         gcs.close()

@@ -206,7 +206,7 @@ def _wait_until_down(conn, M, mav_type: int, mode: Mode, timeout_s: float = 60.0
 
 
 def _hover_over_mavlink(conn, M, east_m: float) -> None:
-    from tests.test_sitl import command, wait_for
+    from tests.helpers.mav import command, wait_for
 
     assert command(conn, M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
     assert command(conn, M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, 0, 0, 2.5) == \
@@ -225,8 +225,8 @@ def _hover_over_mavlink(conn, M, east_m: float) -> None:
 
 
 def test_param_set_of_a_mass_it_cannot_lift_lands_it_truthfully_over_mavlink():
-    from tests.conftest import start_sitl, stop_sitl
-    from tests.test_sitl import M, connect, wait_for
+    from tests.helpers.mav import M, connect, wait_for
+    from tests.helpers.sitl import start_sitl, stop_sitl
 
     sitl = start_sitl(speedup=20.0)
     try:
@@ -248,8 +248,8 @@ def test_param_set_of_a_mass_it_cannot_lift_lands_it_truthfully_over_mavlink():
 @pytest.mark.parametrize("east_m,mav_type,mode", [(0.0, "GROUND_ROVER", Mode.DRIVE),
                                                   (LAKE_EAST_M, "SURFACE_BOAT", Mode.SAIL)])
 def test_forced_disarm_in_the_air_lands_it_truthfully_over_mavlink(east_m, mav_type, mode):
-    from tests.conftest import start_sitl, stop_sitl
-    from tests.test_sitl import M, command, connect, wait_for
+    from tests.helpers.mav import M, command, connect, wait_for
+    from tests.helpers.sitl import start_sitl, stop_sitl
 
     sitl = start_sitl(speedup=20.0)
     try:

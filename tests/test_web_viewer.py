@@ -39,7 +39,7 @@ from amgcs.view import ViewerOptions, open_viewer
 from amsim import viz_blueprint as vb
 from amsim.geo import Home
 from amsim.world import default_world
-from tests.conftest import ROOT, require_tool, start_sitl, stop_sitl
+from tests.helpers.sitl import ROOT, require_tool, start_sitl, stop_sitl
 
 mavutil.set_dialect("all")
 M = mavutil.mavlink

@@ -25,7 +25,7 @@ from amsim.world import (
     dryden_low_altitude,
     load_world,
 )
-from tests.conftest import ROOT, free_port
+from tests.helpers.sitl import ROOT, free_port
 
 HOME = Home()
 P = Params()
