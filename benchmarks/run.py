@@ -79,6 +79,7 @@ def main() -> None:
         print(f"{name:6} {chunked:10.0f}x real time (8-step chunks, 50 Hz telemetry)  "
               f"{bulk:10.0f}x (10 s chunks)   goal {goals[name]:.0f}x: {ok}")
     bench_sitl()
+    bench_pacing()
     bench_mavlink()
     bench_issue7()
     bench_fleet()
@@ -136,6 +137,33 @@ def bench_sitl() -> None:
     ok = "ok" if rate >= 100 else "BELOW GOAL"
     print(f"sitl   {rate:10.0f}x real time flying, default telemetry to one UDP GCS "
           f"({sitl.messages_out / wall:.0f} msgs/s)   goal 100x: {ok}")
+
+
+def bench_pacing(speedup: float = 10.0, duration_s: float = 30.0) -> None:
+    """How closely ``Sitl.run`` keeps ``--speedup``: the ground-hop mission of tests/test_fleet.py
+    (whose lockstep test runs it at 10x and, since issue 12, no longer asserts the wall time)."""
+    import socket
+    from pathlib import Path
+
+    from amgcs import missions
+    from amsim.sitl import Sitl, SitlConfig
+
+    plan = Path(__file__).resolve().parent.parent / "missions" / "ground_hop.plan"
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as gcs:
+        gcs.bind(("127.0.0.1", 0))
+        port = gcs.getsockname()[1]
+        sitl = Sitl(SitlConfig(urls=[f"udpout:127.0.0.1:{port}"], speedup=speedup, seed=4,
+                               duration_s=duration_s))
+        sitl.vehicle.set_mission(missions.load(plan).items)
+        sitl.vehicle.arm()
+        sitl.vehicle.start_mission()
+        t0 = time.perf_counter()
+        sitl.run()
+        wall = time.perf_counter() - t0
+    want = duration_s / speedup
+    ok = "ok" if wall >= 0.9 * want else "NOT PACED"
+    print(f"pacing {duration_s:.0f} s sim at --speedup {speedup:g}: {wall:.2f} s wall "
+          f"(paced: {want:.2f} s; {duration_s / wall:.1f}x)   goal >= 90 % of paced: {ok}")
 
 
 def bench_mavlink() -> None:

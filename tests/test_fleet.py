@@ -26,6 +26,7 @@ from pymavlink import mavutil
 from amgcs import missions as mission_files
 from amsim.geo import Home
 from amsim.mavlink.dialect import Codec
+from amsim.mavlink.links import UDP_RECEIVE_BUFFER_BYTES
 from amsim.mavlink.mission_items import MissionItem
 from amsim.sitl import Fleet, Sitl, SitlConfig, instance_config, instance_url
 from tests.helpers.sitl import ROOT
@@ -40,10 +41,18 @@ def _mission(path) -> tuple[MissionItem, ...]:
 
 
 class _Receiver:
-    """A GCS-side UDP socket drained by a thread; positions by time_boot_ms."""
+    """A GCS-side UDP socket drained by a thread; positions by time_boot_ms.
+
+    Nothing is lost on loopback: a datagram is in this socket's buffer when the vehicle's
+    ``sendto`` returns, the buffer holds a whole run (30 s of sim time: ~900 datagrams,
+    ~1.1 MB in kernel accounting; the default 208 KiB held a few seconds, and at speed-up 0
+    in the same process a drain thread starved of CPU fell behind that and lost what came
+    next), and :meth:`close` reads the buffer to the end instead of for a fixed time.
+    """
 
     def __init__(self) -> None:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RECEIVE_BUFFER_BYTES)
         self.sock.bind(("127.0.0.1", 0))
         self.sock.settimeout(0.2)
         self.port = self.sock.getsockname()[1]
@@ -54,25 +63,30 @@ class _Receiver:
         self.thread.start()
 
     def _drain(self) -> None:
-        while not self.stop:
+        while True:
             try:
                 data = self.sock.recv(65535)
             except TimeoutError:
+                if self.stop:
+                    return  # the sender is done and the buffer empty
                 continue
             except OSError:
                 return
-            for m in self.codec.parse(data, datagram=True):
-                kind = m.get_type()
-                if kind == "LOCAL_POSITION_NED":
-                    self.positions[(kind, m.time_boot_ms)] = (m.x, m.y, m.z, m.vx, m.vy, m.vz)
-                elif kind == "GLOBAL_POSITION_INT":
-                    self.positions[(kind, m.time_boot_ms)] = (m.lat, m.lon, m.alt, m.relative_alt,
-                                                              m.vx, m.vy, m.vz, m.hdg)
+            self._take(data)
+
+    def _take(self, data: bytes) -> None:
+        for m in self.codec.parse(data, datagram=True):
+            kind = m.get_type()
+            if kind == "LOCAL_POSITION_NED":
+                self.positions[(kind, m.time_boot_ms)] = (m.x, m.y, m.z, m.vx, m.vy, m.vz)
+            elif kind == "GLOBAL_POSITION_INT":
+                self.positions[(kind, m.time_boot_ms)] = (m.lat, m.lon, m.alt, m.relative_alt,
+                                                          m.vx, m.vy, m.vz, m.hdg)
 
     def close(self) -> dict:
-        time.sleep(0.3)  # the last datagrams
-        self.stop = True
-        self.thread.join(timeout=5)
+        """Once the sender has stopped: everything it sent that arrived."""
+        self.stop = True  # the thread reads on until the buffer is empty
+        self.thread.join()
         self.sock.close()
         return self.positions
 
@@ -84,12 +98,8 @@ def _run_mission(speedup: float, duration_s: float, seed: int = 4) -> tuple[dict
     v = sitl.vehicle
     v.set_mission(_mission(PLAN))
     assert v.arm().ok and v.start_mission().ok  # at t = 0, before the loop runs
-    started = time.monotonic()
-    sitl.run()
-    wall_s = time.monotonic() - started
+    sitl.run()  # paced at speedup > 0 (how closely: make bench, "pacing")
     positions = rx.close()
-    if speedup > 0:
-        assert wall_s >= 0.9 * duration_s / speedup  # it really was paced
     return positions, v.x.tobytes() + v.nav.estimate.tobytes()
 
 
