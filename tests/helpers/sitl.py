@@ -36,6 +36,13 @@ def require_tool(name: str) -> str:
     return path
 
 
+def need_external(reason: str) -> None:
+    """Skip for a missing external tool -- but fail in CI, where everything must run."""
+    if os.environ.get("CI"):
+        pytest.fail(f"{reason} (CI is set: external tools must be present)")
+    pytest.skip(reason)
+
+
 @dataclass
 class SitlProcess:
     """A running ``amsim run`` and where to reach it."""
