@@ -10,6 +10,7 @@ from collections.abc import Iterator
 
 import pytest
 
+from tests.helpers.amgcs_cli import SPEEDUP
 from tests.helpers.sitl import SitlProcess, start_sitl, stop_sitl
 
 
@@ -61,5 +62,22 @@ def pytest_sessionstart(session: pytest.Session) -> None:
 @pytest.fixture
 def sitl() -> Iterator[SitlProcess]:
     s = start_sitl()
+    yield s
+    stop_sitl(s)
+
+
+@pytest.fixture(scope="module")
+def ground() -> Iterator[SitlProcess]:
+    """A vehicle that stays disarmed on the ground (shared by a module's tests that do not
+    move it)."""
+    s = start_sitl(speedup=SPEEDUP)
+    yield s
+    stop_sitl(s)
+
+
+@pytest.fixture
+def fresh() -> Iterator[SitlProcess]:
+    """A vehicle of one test's own, at the amgcs tests' speed-up."""
+    s = start_sitl(speedup=SPEEDUP)
     yield s
     stop_sitl(s)

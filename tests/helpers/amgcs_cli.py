@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
+import time
 
 from tests.helpers.sitl import ROOT, SitlProcess
+
+SPEEDUP = 20.0  # the vehicles the amgcs tests talk to
+POLL_LIMIT_S = 60.0  # generous bound on polling loops, never an assertion on speed
 
 
 def amgcs(*args: str, sitl: SitlProcess | None = None, tcp: bool = False, url: str | None = None,
@@ -36,3 +41,18 @@ def fails(result: subprocess.CompletedProcess[str]) -> str:
     errors = [line for line in result.stderr.splitlines() if line.startswith("Error: ")]
     assert errors, result.stderr
     return errors[-1]
+
+
+def state(sitl: SitlProcess, **kw) -> dict:
+    """``amgcs status --json`` of ``sitl``."""
+    return json.loads(ok(amgcs("status", "--json", sitl=sitl, **kw)))
+
+
+def poll_state(sitl: SitlProcess, predicate) -> dict:
+    """:func:`state` until ``predicate`` accepts it (or :data:`POLL_LIMIT_S` has passed)."""
+    deadline = time.monotonic() + POLL_LIMIT_S
+    while True:
+        s = state(sitl)
+        if predicate(s) or time.monotonic() > deadline:
+            return s
+        time.sleep(0.2)
