@@ -1,8 +1,9 @@
 """Following a mission (``amgcs fly``): its legs, and when it is over.
 
 No I/O: both take the vehicle's :class:`~amgcs.telemetry.VehicleState` after each of its
-messages, with the message's type. :class:`LegTracker` cuts the flight into legs (a leg
-ends when the environment changes) and measures each on the vehicle's clock
+messages, with the message's type. :class:`LegTracker` cuts the flight into legs
+(:mod:`amsim.legs`, the leg vocabulary the Python API shares; a leg ends when the
+environment changes) and measures each on the vehicle's clock
 (``time_boot_ms``): duration, distance travelled (GLOBAL_POSITION_INT, the one geodesy of
 :func:`amsim.geo.distance_m`) and energy used (BATTERY_STATUS). :class:`Flight` decides the
 end: what the vehicle reports of its mission, never its wording.
@@ -10,13 +11,11 @@ end: what the vehicle reports of its mission, never its wording.
 
 from __future__ import annotations
 
-import dataclasses
-from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
-from typing import Any
+from collections.abc import Callable, Sequence
 
 from amgcs.telemetry import VehicleState
 from amsim.geo import distance_m
+from amsim.legs import Leg, LegLog, format_legs
 from amsim.mavlink.dialect import mavlink
 from amsim.mavlink.mission_items import MissionItem
 
@@ -27,42 +26,8 @@ LEFT_AUTO_GRACE_S = 3.0
 _COMPLETE = "complete"  # VehicleState.mission_state of MISSION_STATE_COMPLETE
 
 
-@dataclass(frozen=True)
-class Leg:
-    """One leg of a flight: a stretch in one environment.
-
-    ``end_s`` is None while the leg goes on. Times are vehicle seconds.
-    """
-
-    number: int
-    environment: str
-    mode: str
-    start_s: float
-    end_s: float | None = None
-    distance_m: float = 0.0
-    energy_wh: float = 0.0
-
-    @property
-    def duration_s(self) -> float:
-        """Length of the leg (up to its last update while it goes on)."""
-        return 0.0 if self.end_s is None else self.end_s - self.start_s
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain data for ``--json``."""
-        return {
-            "leg": self.number,
-            "environment": self.environment,
-            "mode": self.mode,
-            "start_s": self.start_s,
-            "end_s": self.end_s,
-            "duration_s": self.duration_s,
-            "distance_m": self.distance_m,
-            "energy_wh": self.energy_wh,
-        }
-
-
 class LegTracker:
-    """Cuts the flight into legs and measures them from the vehicle's states.
+    """Cuts the flight into legs (:class:`amsim.legs.LegLog`) from the vehicle's states.
 
     Feed the state after every message of the vehicle with :meth:`feed`; it returns the leg
     that started with that message, if any (to print a progress line). A leg starts with
@@ -74,52 +39,45 @@ class LegTracker:
     """
 
     def __init__(self) -> None:
-        self.legs: list[Leg] = []
-        self._time_s: float | None = None
+        self._log = LegLog()
         self._pos: tuple[float, float] | None = None
         self._used_mah: float | None = None
         self._power_at: tuple[float, float] | None = None  # (time s, watts)
         self._mode = "-"
-        self._start_unknown = False
+
+    @property
+    def legs(self) -> list[Leg]:
+        """The legs so far (the last one goes on)."""
+        return self._log.legs
 
     @property
     def current(self) -> Leg | None:
         """The leg going on (None before the first heartbeat)."""
-        return self.legs[-1] if self.legs else None
-
-    def _add(self, distance_m: float = 0.0, energy_wh: float = 0.0) -> None:
-        leg = self.legs[-1]
-        self.legs[-1] = dataclasses.replace(
-            leg, distance_m=leg.distance_m + distance_m, energy_wh=leg.energy_wh + energy_wh,
-            end_s=self._time_s if self._time_s is not None else leg.end_s)
+        return self._log.current
 
     def feed(self, state: VehicleState, kind: str) -> Leg | None:
         """Account for the message of type ``kind`` that made ``state``; return the leg it
         started, if it started one."""
-        if state.time_s is not None and state.time_s != self._time_s:
-            self._time_s = state.time_s
-            if self._start_unknown and self.legs:
-                self._start_unknown = False
-                self.legs[-1] = dataclasses.replace(self.legs[-1], start_s=self._time_s, end_s=self._time_s)
+        self._log.clock(state.time_s)
         if kind == "HEARTBEAT" and state.environment is not None:
             self._mode = state.mode or "-"
             if self.current is None or self.current.environment != state.environment:
-                return self._start(state.environment)
+                return self._log.start(state.environment, self._mode)
         if self.current is None:
             return None
         if kind == "GLOBAL_POSITION_INT" and state.lat_deg is not None:
             pos = (state.lat_deg, state.lon_deg)
             step = distance_m(*self._pos, *pos) if self._pos is not None else 0.0
             self._pos = pos
-            self._add(distance_m=step)
+            self._log.add(distance_m=step)
         elif kind == "BATTERY_STATUS":
             self._battery(state)
-        elif self._time_s is not None:
-            self._add()
+        elif self._log.time_s is not None:
+            self._log.add()
         return None
 
     def _battery(self, state: VehicleState) -> None:
-        volts = state.battery_v
+        volts, now_s = state.battery_v, self._log.time_s
         if volts is None:
             return
         energy = 0.0
@@ -128,57 +86,26 @@ class LegTracker:
             if self._used_mah is not None and used >= self._used_mah:
                 energy = (used - self._used_mah) / 1000.0 * volts
             self._used_mah = used
-        elif state.battery_a is not None and self._time_s is not None:
+        elif state.battery_a is not None and now_s is not None:
             watts = volts * state.battery_a
-            if self._power_at is not None and self._time_s > self._power_at[0]:
-                energy = 0.5 * (watts + self._power_at[1]) * (self._time_s - self._power_at[0]) / 3600
-            self._power_at = (self._time_s, watts)
-        self._add(energy_wh=energy)
+            if self._power_at is not None and now_s > self._power_at[0]:
+                energy = 0.5 * (watts + self._power_at[1]) * (now_s - self._power_at[0]) / 3600
+            self._power_at = (now_s, watts)
+        self._log.add(energy_wh=energy)
 
     def begin(self, environment: str, mode: str, time_s: float | None) -> Leg:
         """Start the first leg from what is already known (e.g. at MISSION_START)."""
-        if time_s is not None:
-            self._time_s = time_s
+        self._log.clock(time_s)
         self._mode = mode
-        return self._start(environment)
+        return self._log.start(environment, mode)
 
     def finish(self) -> None:
         """End the leg going on at the last vehicle time seen."""
-        if self.legs and self._time_s is not None:
-            self.legs[-1] = dataclasses.replace(self.legs[-1], end_s=self._time_s)
-
-    def _start(self, env: str) -> Leg:
-        start = self._time_s if self._time_s is not None else 0.0
-        self._start_unknown = self._time_s is None
-        if self.legs:
-            self.legs[-1] = dataclasses.replace(self.legs[-1], end_s=start)
-        leg = Leg(len(self.legs) + 1, env, self._mode, start, start)
-        self.legs.append(leg)
-        return leg
+        self._log.finish()
 
     def totals(self) -> tuple[float, float, float]:
         """(duration s, distance m, energy Wh) over all legs."""
-        return (
-            sum(leg.duration_s for leg in self.legs),
-            sum(leg.distance_m for leg in self.legs),
-            sum(leg.energy_wh for leg in self.legs),
-        )
-
-
-def format_legs(legs: Iterable[Leg]) -> list[str]:
-    """The summary table: leg, environment, duration, distance, energy, and a total."""
-    legs = list(legs)
-    lines = [f"{'leg':>3}  {'environment':<11}  {'duration s':>10}  {'distance m':>10}  {'energy Wh':>9}"]
-    for leg in legs:
-        lines.append(
-            f"{leg.number:>3}  {leg.environment:<11}  {leg.duration_s:>10.1f}  "
-            f"{leg.distance_m:>10.1f}  {leg.energy_wh:>9.3f}"
-        )
-    dur = sum(leg.duration_s for leg in legs)
-    dist = sum(leg.distance_m for leg in legs)
-    energy = sum(leg.energy_wh for leg in legs)
-    lines.append(f"{'all':>3}  {'':<11}  {dur:>10.1f}  {dist:>10.1f}  {energy:>9.3f}")
-    return lines
+        return self._log.totals()
 
 
 class Flight:

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from amsim.disturbance import Disturbances
 from amsim.geo import EvenOddRegion, Home
 from amsim.params import Params
 
@@ -171,6 +172,8 @@ class World:
         self.seed = int(seed)
         self.name = name
         self.note = note
+        #: gusts and pushes added for a while (``amsim.disturbance``; the Python API sets them)
+        self.extra = Disturbances()
         if grid is not None:
             sw_n, sw_e, _ = origin.ned_from_lla(grid.sw_lat_deg, grid.sw_lon_deg, origin.alt_m)
             self._grid_sw_ne = (sw_n, sw_e)
@@ -268,11 +271,13 @@ class World:
             self._gust_phase[axis] = rng.uniform(0.0, 2.0 * math.pi, k)
 
     def wind_ned(self, time_s: float) -> np.ndarray:
-        """Air velocity (m/s, NED) at sim time ``time_s``: mean wind plus gusts."""
+        """Air velocity (m/s, NED) at sim time ``time_s``: mean wind plus gusts (and the
+        :attr:`extra` gusts blowing then)."""
         steady = self._wind_steady
-        if steady is not None:
-            return steady.copy()
-        return self._wind_gusty(time_s)
+        w = steady.copy() if steady is not None else self._wind_gusty(time_s)
+        if self.extra.gusts:
+            w += self.extra.wind_ned_m_s(time_s)
+        return w
 
     def _wind_gusty(self, time_s: float) -> np.ndarray:
         g = np.sum(self._gust_amp * np.cos(self._gust_omega * time_s + self._gust_phase), axis=1)
@@ -335,7 +340,8 @@ class World:
 
     def water_disturbance(self, time_s: float, psi_rad: float = 0.0, n_m: float | None = None,
                           e_m: float | None = None, *, params: Params) -> np.ndarray:
-        """``[current_n, current_e, tau_x, tau_y, tau_n]`` on the hull (eq. 33).
+        """``[current_n, current_e, tau_x, tau_y, tau_n]`` on the hull (eq. 33), with the
+        :attr:`extra` pushes acting then.
 
         The current (m/s, NED) at (n, e); the wind and first-order wave force (N) in the
         body frame of a hull heading ``psi_rad`` (at ``psi_rad = 0`` body = NED); the yaw
@@ -355,6 +361,9 @@ class World:
         m = params.air.mass_kg
         fx += (m - params.water.X_udot_kg) * (c * a[0] + s * a[1])
         fy += (m - params.water.Y_vdot_kg) * (-s * a[0] + c * a[1])
+        if self.extra.pushes:  # an extra force on the hull (N, NED) into the body frame
+            push = self.extra.force_ne_N(time_s)
+            fx, fy = fx + c * push[0] + s * push[1], fy - s * push[0] + c * push[1]
         return np.array([cur[0], cur[1], fx, fy, 0.0])
 
     # ------------------------------------------------------------------ banner

@@ -2,7 +2,7 @@
 live Rerun view costs.
 
 Missions: a 1000-item mission (a take-off and 999 waypoints, written with
-:mod:`amgcs.missions` as ``.plan`` and ``.waypoints`` into a temp dir) against one
+:mod:`amsim.mission_files` as ``.plan`` and ``.waypoints`` into a temp dir) against one
 ``amsim run --speedup 1`` process over TCP on loopback:
 
 * ``amgcs --connect tcp:... mission upload FILE`` / ``mission download -o OUT`` as
@@ -71,7 +71,7 @@ def _exe(name: str) -> str:
 
 def mission_plan(n: int = N_ITEMS):
     """A take-off and ``n - 1`` waypoints on a 1 m grid north-east of the default home."""
-    from amgcs import missions as mf
+    from amsim import mission_files as mf
 
     items = [mf.MissionItem.from_params(22, 3, (0.0, 0.0, 0.0, math.nan, LAT0, LON0, 3.0), current=True)]
     for i in range(1, n):
@@ -97,7 +97,7 @@ def same_items(a, b) -> str:
 
 def _wpl_items(path: Path):
     """MAVProxy's saved file as MissionItems (our WPL reader; line 0 is the first item)."""
-    from amgcs import missions as mf
+    from amsim import mission_files as mf
 
     return mf.load(path).items
 
@@ -181,8 +181,8 @@ def _rng(values: list[float], fmt: str = ".0f") -> str:
 
 def bench_missions(repeats: int = REPEATS) -> dict[str, list[float]]:
     """Items/s of each way of moving the 1000-item mission; prints one line per way."""
-    from amgcs import missions as mf
     from amgcs.link import Client
+    from amsim import mission_files as mf
 
     plan = mission_plan()
     res: dict[str, list[float]] = {}

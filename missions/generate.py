@@ -15,9 +15,9 @@ import dataclasses
 import math
 from pathlib import Path
 
-from amgcs.missions import DEFAULT_HOME, MissionItem, MissionPlan, save
 from amsim.geo import Home
 from amsim.mavlink.dialect import mavlink
+from amsim.mission_files import DEFAULT_HOME, MissionItem, MissionPlan, save
 
 HERE = Path(__file__).resolve().parent
 NAV_WAYPOINT, NAV_LAND, NAV_TAKEOFF = (mavlink.MAV_CMD_NAV_WAYPOINT, mavlink.MAV_CMD_NAV_LAND,

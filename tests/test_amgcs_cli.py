@@ -18,10 +18,10 @@ import pytest
 
 from amgcs.flight import LegTracker
 from amgcs.link import iter_tlog
-from amgcs.missions import load
 from amgcs.telemetry import VehicleState, format_status, update
 from amsim.geo import Home, distance_m
 from amsim.mavlink.dialect import mavlink
+from amsim.mission_files import load
 from tests.conftest import ROOT, SitlProcess, free_port, start_sitl, stop_sitl
 
 PLAN = ROOT / "missions" / "ground_hop.plan"

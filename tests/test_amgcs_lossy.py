@@ -23,9 +23,9 @@ from pathlib import Path
 
 import pytest
 
-from amgcs import missions as mf
-from amgcs.missions import MissionItem
+from amsim import mission_files as mf
 from amsim.mavlink.dialect import mavlink
+from amsim.mission_files import MissionItem
 from amsim.params import Params, flatten
 from tests.conftest import ROOT
 from tests.test_lossy_links import LOSS, Rig, start_rig, stop_rig

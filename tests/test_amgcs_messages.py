@@ -9,9 +9,9 @@ import pytest
 
 from amgcs.flight import Flight
 from amgcs.link import Client
-from amgcs.missions import MissionItem
 from amgcs.telemetry import StatusTextJoiner, whole_texts
 from amsim.mavlink.dialect import STATUSTEXT_LEN, mavlink, roundtrip, statustext_messages
+from amsim.mission_files import MissionItem
 
 M = mavlink
 TOUCHDOWN = "Touchdown on water at 0.50 m/s (impact 0.62 J), now SAIL"

@@ -7,8 +7,8 @@ import math
 import pytest
 
 from amgcs.link import mission_transfer as mt
-from amgcs.missions import MissionItem, load, set_mode_item
 from amsim.mavlink.dialect import encode_text, mavlink, roundtrip
+from amsim.mission_files import MissionItem, load, set_mode_item
 from tests.conftest import ROOT
 
 M = mavlink

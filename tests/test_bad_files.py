@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pytest
 
-from amgcs import missions as mf
+from amsim import mission_files as mf
 from tests.conftest import ROOT, SitlProcess, free_port, start_sitl, stop_sitl
 from tests.test_amgcs_cli import amgcs, ok
 

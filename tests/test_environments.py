@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from amgcs import missions as mission_files
+from amsim import mission_files as mission_files
 from amsim.actuators import ACTIVE, Environment
 from amsim.geo import Home
 from amsim.mavlink.mission_items import MissionItem

@@ -23,7 +23,7 @@ import time
 import pytest
 from pymavlink import mavutil
 
-from amgcs import missions as mission_files
+from amsim import mission_files as mission_files
 from amsim.geo import Home
 from amsim.mavlink.dialect import Codec
 from amsim.mavlink.mission_items import MissionItem

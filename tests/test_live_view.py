@@ -20,10 +20,10 @@ import pyarrow as pa
 import pytest
 from rerun.chunk import Chunk, RrdReader
 
-from amgcs import missions as mf
 from amgcs import view as lv
 from amgcs.telemetry import Fleet
 from amgcs.view import ViewerError, ViewerOptions, open_viewer, server
+from amsim import mission_files as mf
 from amsim import viz_blueprint as vb
 from amsim.geo import Home
 from amsim.mavlink.dialect import mavlink, roundtrip

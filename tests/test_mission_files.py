@@ -1,4 +1,4 @@
-"""Mission files: QGC .plan and QGC WPL 110 readers/writers (amgcs.missions)."""
+"""Mission files: QGC .plan and QGC WPL 110 readers/writers (amsim.mission_files)."""
 
 from __future__ import annotations
 
@@ -13,8 +13,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from amgcs import missions as mf
-from amgcs.missions import (
+from amsim import mission_files as mf
+from amsim.geo import Home
+from amsim.mavlink.dialect import mavlink
+from amsim.mavlink.mission_items import LAT_LON_FRAMES
+from amsim.mavlink.modes import Mode
+from amsim.mission_files import (
     DEFAULT_HOME,
     FenceCircle,
     FencePolygon,
@@ -22,10 +26,6 @@ from amgcs.missions import (
     MissionItem,
     MissionPlan,
 )
-from amsim.geo import Home
-from amsim.mavlink.dialect import mavlink
-from amsim.mavlink.mission_items import LAT_LON_FRAMES
-from amsim.mavlink.modes import Mode
 
 MISSIONS_DIR = Path(__file__).resolve().parent.parent / "missions"
 SHIPPED = ("paper_fly", "paper_drive", "paper_sail", "ground_hop")

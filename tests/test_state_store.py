@@ -279,7 +279,7 @@ def _amgcs(sitl, *args: str) -> str:
 
 
 def test_the_headline_mission_uploaded_by_amgcs_is_there_after_a_kill(tmp_path, launch):
-    from amgcs import missions as mf
+    from amsim import mission_files as mf
 
     state = tmp_path / "state"
     s = launch(state=state)

@@ -186,7 +186,12 @@ def test_fence_from_bad_items(items, message):
 
 ALLOWED_FROM_AMSIM = {"amsim.mavlink.dialect", "amsim.mavlink.modes", "amsim.mavlink.mission_items",
                       "amsim.geofence", "amsim.geo", "amsim.mavlink.signing", "amsim.world",
-                      "amsim.viz_blueprint", "amsim.params"}
+                      "amsim.viz_blueprint", "amsim.params", "amsim.legs", "amsim.mission_files"}
+
+
+def _allowed(name: str) -> bool:
+    """A vocabulary module, or a module of the mission files package."""
+    return name in ALLOWED_FROM_AMSIM or name.startswith("amsim.mission_files.")
 
 
 def _imports(path):
@@ -209,7 +214,7 @@ def test_amgcs_imports_only_the_shared_vocabulary_of_amsim_and_pymavlink_in_one_
     for path in sorted((root / "amgcs").rglob("*.py")):
         for name in _imports(path):
             if name.startswith("amsim"):
-                assert name in ALLOWED_FROM_AMSIM, (path.name, name)
+                assert _allowed(name), (path.name, name)
             if name.startswith("pymavlink"):
                 assert path == root / "amgcs" / "link" / "mav.py", (path, name)
     for path in sorted((root / "amsim").rglob("*.py")):

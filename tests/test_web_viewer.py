@@ -32,10 +32,10 @@ from PIL import Image
 from pymavlink import mavutil
 from rerun.chunk import RrdReader
 
-from amgcs import missions
 from amgcs import view as lv
 from amgcs.telemetry import Fleet
 from amgcs.view import ViewerOptions, open_viewer
+from amsim import mission_files as missions
 from amsim import viz_blueprint as vb
 from amsim.geo import Home
 from amsim.world import default_world

@@ -25,8 +25,8 @@ from amgcs.link import (
     GcsError,
 )
 from amgcs.link import mission_transfer as mt
-from amgcs.missions import MissionFileError
 from amsim.mavlink.signing import SigningKeyError, read_key
+from amsim.mission_files import MissionFileError
 
 __all__ = ["SILENCE_S", "Group", "clean", "echo_json", "main", "settle", "vehicle"]
 

@@ -7,9 +7,9 @@ from typing import Any
 
 import click
 
-from amgcs import missions as mf
 from amgcs.cli.app import Group, clean, echo_json, main, settle, vehicle
 from amgcs.link import Client, MissionRejected
+from amsim import mission_files as mf
 from amsim.mavlink.mission_items import MissionItem
 
 __all__ = ["load_checked", "mission", "upload"]

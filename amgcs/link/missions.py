@@ -9,10 +9,10 @@ from typing import Any
 
 from amgcs.link import mission_transfer as mt
 from amgcs.link.errors import MissionRejected, MissionTimeout
-from amgcs.missions.model import MissionPlan
 from amsim.geofence import fence_from_items
 from amsim.mavlink.dialect import mavlink
 from amsim.mavlink.mission_items import MissionItem
+from amsim.mission_files.model import MissionPlan
 
 __all__ = ["MissionsMixin"]
 

@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from amgcs.missions import MissionPlan, item_label
 from amsim.geo import Home
 from amsim.mavlink.dialect import mavlink
 from amsim.mavlink.mission_items import LAT_LON_FRAMES, MissionItem
+from amsim.mission_files import MissionPlan, item_label
 
 __all__ = ["MissionGeometry", "mission_geometry", "triangulate_polygon"]
 

@@ -47,7 +47,6 @@ from typing import Any
 import numpy as np
 import rerun as rr
 
-from amgcs.missions import MissionPlan, describe_item
 from amgcs.telemetry import VehicleState
 from amgcs.view.geometry import mission_geometry, triangulate_polygon
 from amgcs.view.track import FLUSH_S, FLUSH_WALL_S, Track, times
@@ -55,6 +54,7 @@ from amsim import viz_blueprint as vb
 from amsim.geo import Home
 from amsim.mavlink.dialect import mavlink
 from amsim.mavlink.modes import ENVIRONMENT_OF_MAV_TYPE
+from amsim.mission_files import MissionPlan, describe_item
 from amsim.params import Params
 
 __all__ = ["APPLICATION_ID", "FLUSH_S", "MESSAGE_TYPES", "PLOT_WINDOW_S", "LiveViewer", "vehicle_prefix"]

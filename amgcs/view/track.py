@@ -10,9 +10,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import rerun as rr
 
-from amgcs.missions import MissionPlan
 from amgcs.view.geometry import MissionGeometry
 from amsim import viz_blueprint as vb
+from amsim.mission_files import MissionPlan
 
 __all__ = ["FLUSH_S", "FLUSH_WALL_S", "SOURCE_TIMEOUT_S", "TRAIL_DT_S", "Track", "times"]
 

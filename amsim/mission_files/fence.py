@@ -8,9 +8,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from amgcs.missions import json_checks as js
-from amgcs.missions.model import MissionFileError
 from amsim.geofence import FenceCircle, FenceItem, FencePolygon
+from amsim.mission_files import json_checks as js
+from amsim.mission_files.model import MissionFileError
 
 __all__ = ["GEOFENCE_VERSION", "SHAPE_VERSION", "format_geofence", "parse_geofence"]
 

@@ -8,11 +8,11 @@ import dataclasses
 import re
 from pathlib import Path
 
-from amgcs.missions.files import WPL_SUFFIXES, read_text
-from amgcs.missions.model import MissionFileError, MissionPlan
-from amgcs.missions.wpl import item_lines
 from amsim.mavlink.dialect import enum_name, mavlink
 from amsim.mavlink.mission_items import MissionItem, validate_items
+from amsim.mission_files.files import WPL_SUFFIXES, read_text
+from amsim.mission_files.model import MissionFileError, MissionPlan
+from amsim.mission_files.wpl import item_lines
 
 __all__ = ["check_plan"]
 

@@ -7,9 +7,9 @@ import os
 import tempfile
 from pathlib import Path
 
-from amgcs.missions.model import MissionFileError, MissionPlan
-from amgcs.missions.plan import format_plan, parse_plan
-from amgcs.missions.wpl import format_wpl, parse_wpl
+from amsim.mission_files.model import MissionFileError, MissionPlan
+from amsim.mission_files.plan import format_plan, parse_plan
+from amsim.mission_files.wpl import format_wpl, parse_wpl
 
 __all__ = ["PLAN_SUFFIXES", "WPL_SUFFIXES", "format_of", "load", "read_text", "save"]
 

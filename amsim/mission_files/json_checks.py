@@ -1,5 +1,5 @@
 """Checked reading of JSON values for the ``.plan`` reader: each helper returns the value or
-raises :class:`~amgcs.missions.model.MissionFileError` naming where it is and what is wrong."""
+raises :class:`~amsim.mission_files.model.MissionFileError` naming where it is and what is wrong."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import json
 import math
 from typing import Any
 
-from amgcs.missions.model import MissionFileError
+from amsim.mission_files.model import MissionFileError
 
 __all__ = ["array", "boolean", "finite", "integer", "is_number", "json_param", "lat_lon", "number", "obj",
            "version"]

@@ -3,7 +3,7 @@
 Tab-separated on write, any whitespace on read; lines starting with ``#`` and blank lines
 are skipped. A WPL file holds mission items only: no planned home, speeds, fence or rally
 points. Line (index) 0 is the first mission item, not a home position (see
-:mod:`amgcs.missions`).
+:mod:`amsim.mission_files`).
 """
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ from __future__ import annotations
 import math
 import re
 
-from amgcs.missions.model import MissionFileError, MissionPlan, check_position, checked_item
 from amsim.mavlink.mission_items import MissionItem
+from amsim.mission_files.model import MissionFileError, MissionPlan, check_position, checked_item
 
 __all__ = ["WPL_HEADER", "format_wpl", "parse_wpl"]
 

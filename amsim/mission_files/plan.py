@@ -5,9 +5,9 @@ home being 0), and a ``DO_JUMP``'s ``param1`` in the file is the ``doJumpId`` of
 the reader maps it back to the seq. (MAVSDK's importer copies ``param1`` as it is, so a
 mission with ``DO_JUMP`` imported through MAVSDK jumps one item later than QGC would make it.)
 A ``.plan`` has no "current" flag: on reading, the first item is current, as MAVSDK marks it.
-A plan without ``planned_home`` is written with :data:`~amgcs.missions.model.DEFAULT_HOME`.
+A plan without ``planned_home`` is written with :data:`~amsim.mission_files.model.DEFAULT_HOME`.
 Complex items (survey, corridor scan, ...) are refused. The ``geoFence`` section:
-:mod:`amgcs.missions.fence`.
+:mod:`amsim.mission_files.fence`.
 """
 
 from __future__ import annotations
@@ -17,9 +17,11 @@ import json
 import math
 from typing import Any
 
-from amgcs.missions import json_checks as js
-from amgcs.missions.fence import format_geofence, parse_geofence
-from amgcs.missions.model import (
+from amsim.mavlink.dialect import mavlink
+from amsim.mavlink.mission_items import MissionItem
+from amsim.mission_files import json_checks as js
+from amsim.mission_files.fence import format_geofence, parse_geofence
+from amsim.mission_files.model import (
     DEFAULT_CRUISE_SPEED_M_S,
     DEFAULT_HOME,
     DEFAULT_HOVER_SPEED_M_S,
@@ -28,8 +30,6 @@ from amgcs.missions.model import (
     check_position,
     checked_item,
 )
-from amsim.mavlink.dialect import mavlink
-from amsim.mavlink.mission_items import MissionItem
 
 __all__ = ["format_plan", "parse_plan"]
 

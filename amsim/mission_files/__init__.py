@@ -5,10 +5,10 @@ through pymavlink's ``mavwp.MAVWPLoader``) and MAVSDK
 (``mission_raw.import_qgroundcontrol_mission``) accept our files, and so that files
 written by those tools load here.
 
-Modules: :mod:`~amgcs.missions.model` (:class:`MissionPlan`), :mod:`~amgcs.missions.plan`
-(``.plan``), :mod:`~amgcs.missions.fence` (its ``geoFence``), :mod:`~amgcs.missions.wpl`,
-:mod:`~amgcs.missions.files` (load/save by extension), :mod:`~amgcs.missions.describe`
-(items in words), :mod:`~amgcs.missions.check` (the vehicle's own check, offline). No I/O
+Modules: :mod:`~amsim.mission_files.model` (:class:`MissionPlan`), :mod:`~amsim.mission_files.plan`
+(``.plan``), :mod:`~amsim.mission_files.fence` (its ``geoFence``), :mod:`~amsim.mission_files.wpl`,
+:mod:`~amsim.mission_files.files` (load/save by extension), :mod:`~amsim.mission_files.describe`
+(items in words), :mod:`~amsim.mission_files.check` (the vehicle's own check, offline). No I/O
 but files, no pymavlink import, no click: the vocabulary comes from amsim (items
 :class:`~amsim.mavlink.mission_items.MissionItem`, fence shapes :mod:`amsim.geofence`,
 modes :class:`~amsim.mavlink.modes.Mode`, positions :class:`amsim.geo.Home`).
@@ -36,7 +36,7 @@ Conventions
   cannot carry is refused with its place. A ``DO_JUMP`` item's ``param1`` is the seq of its
   target. Build items with :meth:`MissionItem.from_params` (the seven parameters as files
   hold them); :attr:`MissionItem.params` gives them back.
-* **.plan specifics**: :mod:`amgcs.missions.plan`. **WPL specifics**: :mod:`amgcs.missions.wpl`.
+* **.plan specifics**: :mod:`amsim.mission_files.plan`. **WPL specifics**: :mod:`amsim.mission_files.wpl`.
 * **DO_SET_MODE.** ``param1`` = 1 (``MAV_MODE_FLAG_CUSTOM_MODE_ENABLED``), ``param2`` =
   main mode, ``param3`` = sub mode, in the PX4 layout the vehicle uses
   (``custom_mode = main << 16 | sub << 24``; see :class:`~amsim.mavlink.modes.Mode`). A
@@ -49,10 +49,12 @@ whose message names the file, the line (WPL) or item (``.plan``, counted from 1 
 
 from __future__ import annotations
 
-from amgcs.missions.check import check_plan
-from amgcs.missions.describe import describe_item, item_label
-from amgcs.missions.files import PLAN_SUFFIXES, WPL_SUFFIXES, format_of, load, save
-from amgcs.missions.model import (
+from amsim.geofence import FenceCircle, FenceItem, FencePolygon
+from amsim.mavlink.mission_items import MissionItem
+from amsim.mission_files.check import check_plan
+from amsim.mission_files.describe import describe_item, item_label
+from amsim.mission_files.files import PLAN_SUFFIXES, WPL_SUFFIXES, format_of, load, save
+from amsim.mission_files.model import (
     DEFAULT_CRUISE_SPEED_M_S,
     DEFAULT_HOME,
     DEFAULT_HOVER_SPEED_M_S,
@@ -60,10 +62,8 @@ from amgcs.missions.model import (
     MissionPlan,
     set_mode_item,
 )
-from amgcs.missions.plan import format_plan, parse_plan
-from amgcs.missions.wpl import WPL_HEADER, format_wpl, parse_wpl
-from amsim.geofence import FenceCircle, FenceItem, FencePolygon
-from amsim.mavlink.mission_items import MissionItem
+from amsim.mission_files.plan import format_plan, parse_plan
+from amsim.mission_files.wpl import WPL_HEADER, format_wpl, parse_wpl
 
 __all__ = [
     "DEFAULT_CRUISE_SPEED_M_S",
