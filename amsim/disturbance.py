@@ -18,11 +18,20 @@ import numpy as np
 
 __all__ = ["Disturbances", "Gust", "Push"]
 
+#: Sim times closer than this are the same time: sim time is a sum of 2.5 ms steps, so after
+#: a while it is off by ~1e-11 s from the round number a person wrote.
+TIME_TOLERANCE_S = 1e-6
+
 
 def _check_window(start_s: float, duration_s: float) -> None:
     if not (math.isfinite(start_s) and math.isfinite(duration_s)) or duration_s <= 0.0:
         raise ValueError(f"a disturbance needs a finite start and a positive duration, "
                          f"got start {start_s} s, duration {duration_s} s")
+
+
+def _within(time_s: float, start_s: float, duration_s: float) -> bool:
+    """``start_s <= time_s < start_s + duration_s``, to :data:`TIME_TOLERANCE_S`."""
+    return start_s - TIME_TOLERANCE_S <= time_s < start_s + duration_s - TIME_TOLERANCE_S
 
 
 def _check_vector(values: tuple[float, ...], what: str) -> None:
@@ -33,7 +42,7 @@ def _check_vector(values: tuple[float, ...], what: str) -> None:
 @dataclass(frozen=True)
 class Gust:
     """An extra wind ``wind_ned_m_s`` (the air's velocity, m/s, NED) during
-    ``start_s <= t < start_s + duration_s`` (sim seconds)."""
+    ``start_s <= t < start_s + duration_s`` (sim seconds, to :data:`TIME_TOLERANCE_S`)."""
 
     wind_ned_m_s: tuple[float, float, float]
     start_s: float
@@ -48,13 +57,13 @@ class Gust:
 
     def active(self, time_s: float) -> bool:
         """Whether the gust blows at sim time ``time_s``."""
-        return self.start_s <= time_s < self.start_s + self.duration_s
+        return _within(time_s, self.start_s, self.duration_s)
 
 
 @dataclass(frozen=True)
 class Push:
     """An extra horizontal force ``force_ne_N`` (N, north and east) on the hull during
-    ``start_s <= t < start_s + duration_s`` (sim seconds)."""
+    ``start_s <= t < start_s + duration_s`` (sim seconds, to :data:`TIME_TOLERANCE_S`)."""
 
     force_ne_N: tuple[float, float]
     start_s: float
@@ -69,7 +78,7 @@ class Push:
 
     def active(self, time_s: float) -> bool:
         """Whether the push acts at sim time ``time_s``."""
-        return self.start_s <= time_s < self.start_s + self.duration_s
+        return _within(time_s, self.start_s, self.duration_s)
 
 
 @dataclass(frozen=True)
@@ -90,8 +99,11 @@ class Disturbances:
 
     def after(self, time_s: float) -> Disturbances:
         """Without those over by sim time ``time_s`` (they can no longer act)."""
-        return Disturbances(tuple(g for g in self.gusts if g.start_s + g.duration_s > time_s),
-                            tuple(p for p in self.pushes if p.start_s + p.duration_s > time_s))
+        def going_on(d: Gust | Push) -> bool:
+            return d.start_s + d.duration_s - TIME_TOLERANCE_S > time_s
+
+        return Disturbances(tuple(g for g in self.gusts if going_on(g)),
+                            tuple(p for p in self.pushes if going_on(p)))
 
     def wind_ned_m_s(self, time_s: float) -> np.ndarray:
         """The extra wind at ``time_s`` (m/s, NED): the sum of the gusts blowing then."""
