@@ -65,6 +65,15 @@ def test_every_python_block_of_docs_api_runs(index, monkeypatch):
         assert printed == shown.group(1)
 
 
+def test_the_readme_shows_the_pages_example():
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    block = re.search(r"## Python API.*?```python\n(.*?)```", readme, re.S)
+    assert block is not None and "docs/api.md" in readme
+    example = BLOCKS[0].splitlines()
+    for line in filter(None, block.group(1).splitlines()):
+        assert any(line in shown for shown in example), line
+
+
 # --- determinism and reset --------------------------------------------------------------------
 
 
