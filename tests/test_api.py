@@ -29,6 +29,7 @@ from amsim.api import (
     Stop,
     World,
 )
+from amsim.geofence import FenceCircle
 from amsim.legs import Leg
 from amsim.mavlink.dialect import mavlink
 from amsim.mission_files import MissionItem
@@ -270,6 +271,21 @@ def test_mission_outcomes_complete_interrupted_failsafe_timeout():
     progress = sim.mission_progress
     assert (progress.current, progress.total, progress.finished) == (1, 9, False)
     assert progress.reached == (0,) and slow.legs == sim.legs
+
+
+def test_a_plans_fence_is_the_vehicles_and_its_breach_ends_the_mission():
+    home = Home()
+    far = home.lla_from_ned(0.0, 12.0, 0.0)
+    plan = MissionPlan(items=(_item(mavlink.MAV_CMD_NAV_WAYPOINT, far[0], far[1], 0.0),),
+                       fence=(FenceCircle(True, (home.lat_deg, home.lon_deg), 6.0),))
+    sim = Simulation(perfect_sensors=True, plan=plan)
+    assert sim.vehicle.fence.breach(0.0, 0.0) == "" and sim.vehicle.fence.breach(0.0, 8.0)
+    sim.arm()
+    sim.start_mission()
+    outcome = sim.run_mission(timeout_s=60)
+    assert outcome.result is MissionResult.FAILSAFE
+    assert outcome.reason.startswith("Failsafe: geofence breach")
+    assert 5.5 < sim.truth.position.east_m < 7.0
 
 
 def test_take_events_hands_each_text_out_once():

@@ -86,6 +86,14 @@ class Simulation:
     plan : str, Path or MissionPlan, optional
         A mission plan loaded at once (:meth:`load_plan`).
 
+    Attributes
+    ----------
+    vehicle : Vehicle
+        The vehicle driven (``amsim.vehicle.Vehicle``), for what this API does not cover;
+        a new one at each :meth:`reset`.
+    seed : int
+        The seed in force.
+
     Notes
     -----
     :meth:`reset` comes back to the start: time 0, the parameters given here, the plan
@@ -112,7 +120,6 @@ class Simulation:
         world = build_world(self._world_source, self._home, self.seed)
         self.vehicle = Vehicle(self._base_params, self._home, world,
                                sensors=SensorConfig(seed=self.seed, perfect=self._perfect))
-        """The vehicle driven (``amsim.vehicle.Vehicle``), for what this API does not cover."""
         self._events: list[StatusText] = []
         self._taken = 0  # events handed out by take_events
         self._reached: list[int] = []
