@@ -245,7 +245,7 @@ def _item(command: int, lat: float, lon: float, alt: float) -> MissionItem:
     return MissionItem.from_params(command, 3, (0, 0, 0, math.nan, lat, lon, alt))
 
 
-def test_mission_outcomes_complete_interrupted_failsafe_timeout():
+def test_mission_outcomes_complete_interrupted_failsafe_disarmed_timeout():
     home = Home()
     takeoff = _item(mavlink.MAV_CMD_NAV_TAKEOFF, home.lat_deg, home.lon_deg, 2.0)
     land = _item(mavlink.MAV_CMD_NAV_LAND, home.lat_deg, home.lon_deg, 0.0)
@@ -263,6 +263,15 @@ def test_mission_outcomes_complete_interrupted_failsafe_timeout():
         assert (outcome.result, outcome.ok) == (result, result is MissionResult.COMPLETE), outcome
         assert outcome.reason.startswith(reason) and outcome.time_s < 120
         assert outcome.events and outcome.events[0].time_s >= 0.0
+    sim = Simulation(perfect_sensors=True, plan=_plan(_item(mavlink.MAV_CMD_NAV_WAYPOINT,
+                                                             *home.lla_from_ned(0.0, 8.0, 0.0)[:2], 0.0)))
+    sim.arm()
+    sim.start_mission()
+    sim.step()
+    sim.disarm()  # on the ground: allowed; AUTO stays
+    assert sim.mode is Mode.AUTO
+    stopped = sim.run_mission(timeout_s=60)
+    assert stopped.result is MissionResult.DISARMED and stopped.elapsed_s == 0.0
     sim = Simulation(plan=HEADLINE)
     sim.arm()
     sim.start_mission()
