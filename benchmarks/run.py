@@ -145,7 +145,7 @@ def bench_pacing(speedup: float = 10.0, duration_s: float = 30.0) -> None:
     import socket
     from pathlib import Path
 
-    from amgcs import missions
+    from amsim import mission_files as missions
     from amsim.sitl import Sitl, SitlConfig
 
     plan = Path(__file__).resolve().parent.parent / "missions" / "ground_hop.plan"

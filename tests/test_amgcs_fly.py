@@ -13,7 +13,7 @@ from collections.abc import Iterator
 import pytest
 
 from amgcs.link import iter_tlog
-from amgcs.missions import load
+from amsim.mission_files import load
 from tests.helpers.amgcs_cli import amgcs, fails, ok
 from tests.helpers.sitl import ROOT, SitlProcess, start_sitl, stop_sitl
 

@@ -21,9 +21,9 @@ from pathlib import Path
 
 import pytest
 
-from amgcs import missions as mf
-from amgcs.missions import MissionItem
+from amsim import mission_files as mf
 from amsim.mavlink.dialect import mavlink
+from amsim.mission_files import MissionItem
 from amsim.params import Params, flatten
 from tests.helpers.amgcs_cli import amgcs as run_amgcs
 from tests.helpers.amgcs_cli import ok

@@ -18,10 +18,10 @@ import pyarrow as pa
 import pytest
 from rerun.chunk import Chunk, RrdReader
 
-from amgcs import missions as mf
 from amgcs import view as lv
 from amgcs.telemetry import Fleet
 from amgcs.view import ViewerError, ViewerOptions, open_viewer, server
+from amsim import mission_files as mf
 from amsim import viz_blueprint as vb
 from amsim.mavlink.dialect import mavlink
 from amsim.world import default_world

@@ -1,5 +1,5 @@
 """Mission files that are wrong: every error names the file and the line or item, and bad
-input never escapes as anything but MissionFileError (amgcs.missions)."""
+input never escapes as anything but MissionFileError (amsim.mission_files)."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from amgcs import missions as mf
-from amgcs.missions import (
+from amsim import mission_files as mf
+from amsim.mission_files import (
     FenceCircle,
     FencePolygon,
     MissionFileError,

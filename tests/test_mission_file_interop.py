@@ -1,5 +1,5 @@
 """Our mission files read by others: pymavlink's (MAVProxy's) WPL loader and MAVSDK's
-plan import (amgcs.missions)."""
+plan import (amsim.mission_files)."""
 
 from __future__ import annotations
 
@@ -8,12 +8,12 @@ from pathlib import Path
 
 import pytest
 
-from amgcs import missions as mf
-from amgcs.missions import (
+from amsim import mission_files as mf
+from amsim.mavlink.dialect import mavlink
+from amsim.mission_files import (
     MissionItem,
     MissionPlan,
 )
-from amsim.mavlink.dialect import mavlink
 from tests.helpers.mission_samples import MISSIONS_DIR, SHIPPED, f32, rich_plan, same_float
 from tests.helpers.sitl import need_external
 

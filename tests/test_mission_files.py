@@ -1,4 +1,4 @@
-"""Mission files: QGC .plan and QGC WPL 110 readers/writers (amgcs.missions): round trips,
+"""Mission files: QGC .plan and QGC WPL 110 readers/writers (amsim.mission_files): round trips,
 the shipped missions, items in words. Errors: test_mission_file_errors.py; pymavlink,
 MAVProxy and MAVSDK reading our files: test_mission_file_interop.py."""
 
@@ -13,18 +13,18 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from amgcs import missions as mf
-from amgcs.missions import (
+from amsim import mission_files as mf
+from amsim.geo import Home
+from amsim.mavlink.dialect import mavlink
+from amsim.mavlink.mission_items import LAT_LON_FRAMES
+from amsim.mavlink.modes import Mode
+from amsim.mission_files import (
     DEFAULT_HOME,
     FenceCircle,
     FencePolygon,
     MissionItem,
     MissionPlan,
 )
-from amsim.geo import Home
-from amsim.mavlink.dialect import mavlink
-from amsim.mavlink.mission_items import LAT_LON_FRAMES
-from amsim.mavlink.modes import Mode
 from tests.helpers.mission_samples import MISSIONS_DIR, NAN, SHIPPED, item_of, rich_plan
 
 

@@ -7,9 +7,9 @@ import math
 import struct
 from pathlib import Path
 
-from amgcs import missions as mf
-from amgcs.missions import DEFAULT_HOME, FenceCircle, FencePolygon, MissionItem, MissionPlan
+from amsim import mission_files as mf
 from amsim.geo import Home
+from amsim.mission_files import DEFAULT_HOME, FenceCircle, FencePolygon, MissionItem, MissionPlan
 
 MISSIONS_DIR = Path(__file__).resolve().parent.parent.parent / "missions"
 SHIPPED = ("paper_fly", "paper_drive", "paper_sail", "ground_hop")
