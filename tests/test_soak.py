@@ -1,7 +1,7 @@
 """Endurance (issue 6): a looping mission at high speed-up with the full default telemetry
-stream; memory stays flat, sim time keeps in step with the speed-up, the vehicle side
-drops nothing. ``make soak`` runs an hour of sim time (``-m soak``); the suite runs the
-short version (``AMSIM_SOAK_SIM_S`` sets the long one's length)."""
+stream; memory stays flat, sim time never runs ahead of the speed-up (and, in ``make
+soak``, keeps up with it), the vehicle side drops nothing. ``make soak`` runs an hour of
+sim time (``-m soak``); the suite runs the short version (``AMSIM_SOAK_SIM_S`` sets the long one's length)."""
 
 from __future__ import annotations
 
@@ -41,7 +41,7 @@ def _looping_mission() -> list:
     return [*items, jump]
 
 
-def _soak(sim_s: float) -> dict[str, float]:
+def _soak(sim_s: float, keep_pace: bool) -> dict[str, float]:
     sitl = start_sitl(speedup=SPEEDUP)
     rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     rx.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
@@ -90,14 +90,17 @@ def _soak(sim_s: float) -> dict[str, float]:
     assert loops >= sim_s / 120.0, figures  # ground_hop takes about a minute
     assert figures["dropped_udp"] == 0 and figures["dropped_tcp"] == 0, figures
     assert rss_end <= rss_start * 1.05 + 4096, figures  # flat: at most 5 % + 4 MiB
-    assert 0.9 * SPEEDUP <= figures["speedup"] <= 1.05 * SPEEDUP, figures
+    # Pacing never runs ahead of the speed-up, however busy the machine (load only slows it).
+    assert figures["speedup"] <= 1.05 * SPEEDUP, figures
+    if keep_pace:  # keeping up is a wall-clock figure: only in `make soak` on a quiet machine
+        assert figures["speedup"] >= 0.9 * SPEEDUP, figures
     return figures
 
 
 def test_soak_short():
-    _soak(600.0)
+    _soak(600.0, keep_pace=False)
 
 
 @pytest.mark.soak
 def test_soak_hour():
-    _soak(float(os.environ.get("AMSIM_SOAK_SIM_S", "3600")))
+    _soak(float(os.environ.get("AMSIM_SOAK_SIM_S", "3600")), keep_pace=True)
