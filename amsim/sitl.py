@@ -26,7 +26,7 @@ from amsim.mavlink.links import MAX_TCP_CLIENTS, LinkSet, PeerId, is_trusted_pee
 from amsim.mavlink.signing import SigningState
 from amsim.mavlink.sockets import SocketWatcher
 from amsim.mavlink.streams import StreamScheduler
-from amsim.mavlink_vehicle import MavlinkVehicle, default_intervals
+from amsim.mavlink.vehicle import MavlinkVehicle, default_intervals
 from amsim.params import Params, with_values
 from amsim.sensors import SensorConfig
 from amsim.state_store import StateStore, StoredState

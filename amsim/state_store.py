@@ -18,7 +18,7 @@ one line saying so, and that part starts from the base. While a vehicle runs it 
 exclusive lock (``flock``) on its folder, so two processes never write one store.
 
 No MAVLink I/O here; :class:`amsim.sitl.Sitl` opens and loads the store,
-:class:`amsim.mavlink_vehicle.MavlinkVehicle` writes it before it answers.
+:class:`amsim.mavlink.vehicle.MavlinkVehicle` writes it before it answers.
 """
 
 from __future__ import annotations

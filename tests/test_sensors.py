@@ -268,7 +268,7 @@ def test_sitl_streams_sensor_messages(perfect):
 
 def test_sys_status_clears_the_bit_of_a_silent_sensor():
     """Health is truthful: a sensor that stops delivering loses its bit."""
-    from amsim.mavlink_vehicle import MavlinkVehicle
+    from amsim.mavlink.vehicle import MavlinkVehicle
 
     v = Vehicle(P, HOME, sensors=SensorConfig(seed=1))
     mav = MavlinkVehicle(v, 1)
