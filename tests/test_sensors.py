@@ -268,13 +268,12 @@ def test_sitl_streams_sensor_messages(perfect):
 
 def test_sys_status_clears_the_bit_of_a_silent_sensor():
     """Health is truthful: a sensor that stops delivering loses its bit."""
-    from amsim.mavlink.vehicle import MavlinkVehicle
+    from amsim.mavlink import telemetry
 
     v = Vehicle(P, HOME, sensors=SensorConfig(seed=1))
-    mav = MavlinkVehicle(v, 1)
     v.advance()
     M = mavutil.mavlink
-    assert mav._sys_status().onboard_control_sensors_health & M.MAV_SYS_STATUS_SENSOR_GPS
+    assert telemetry.sys_status(v).onboard_control_sensors_health & M.MAV_SYS_STATUS_SENSOR_GPS
     v.nav._last_s[list(Sensor).index(Sensor.GPS)] = -10.0  # no fix for 10 s
-    assert not mav._sys_status().onboard_control_sensors_health & M.MAV_SYS_STATUS_SENSOR_GPS
-    assert mav._sys_status().onboard_control_sensors_health & M.MAV_SYS_STATUS_SENSOR_3D_GYRO
+    assert not telemetry.sys_status(v).onboard_control_sensors_health & M.MAV_SYS_STATUS_SENSOR_GPS
+    assert telemetry.sys_status(v).onboard_control_sensors_health & M.MAV_SYS_STATUS_SENSOR_3D_GYRO

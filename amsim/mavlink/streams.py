@@ -14,7 +14,7 @@ from types import MappingProxyType
 
 from amsim.mavlink.dialect import mavlink
 
-__all__ = ["DATA_STREAM_GROUPS", "DEFAULT_INTERVALS_S", "StreamScheduler"]
+__all__ = ["DATA_STREAM_GROUPS", "DEFAULT_INTERVALS_S", "StreamScheduler", "default_intervals"]
 
 
 def _hz(rate_hz: float) -> float:
@@ -82,6 +82,30 @@ DATA_STREAM_GROUPS: Mapping[int, tuple[int, ...]] = MappingProxyType(
 MAV_DATA_STREAM_ALL (0) means every group.  HEARTBEAT, HOME_POSITION and
 CURRENT_MODE belong to no group, as in ArduPilot.
 """
+
+
+def default_intervals(params) -> dict[int, float]:
+    """Default stream intervals (s) from the SR_* parameters (0 Hz = not streamed)."""
+    sr = params.streams
+    M = mavlink
+    groups = (
+        (sr.position_hz, (M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED)),
+        (sr.attitude_hz, (M.MAVLINK_MSG_ID_ATTITUDE, M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION)),
+        (sr.status_hz, (M.MAVLINK_MSG_ID_SYS_STATUS, M.MAVLINK_MSG_ID_BATTERY_STATUS,
+                        M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, M.MAVLINK_MSG_ID_MISSION_CURRENT,
+                        M.MAVLINK_MSG_ID_CURRENT_MODE, M.MAVLINK_MSG_ID_SYSTEM_TIME)),
+        (sr.sensors_hz, (M.MAVLINK_MSG_ID_SCALED_IMU, M.MAVLINK_MSG_ID_SCALED_PRESSURE,
+                         M.MAVLINK_MSG_ID_VFR_HUD, M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW)),
+        (sr.gps_hz, (M.MAVLINK_MSG_ID_GPS_RAW_INT,)),
+    )
+    # AVAILABLE_MODES_MONITOR at a low rate, as the standard-modes protocol asks: its seq
+    # tells a GCS when to re-read AVAILABLE_MODES
+    out = {M.MAVLINK_MSG_ID_HEARTBEAT: 1.0, M.MAVLINK_MSG_ID_HOME_POSITION: 2.0,
+           M.MAVLINK_MSG_ID_AVAILABLE_MODES_MONITOR: 5.0}
+    for rate_hz, ids in groups:
+        if rate_hz > 0:
+            out.update(dict.fromkeys(ids, 1.0 / rate_hz))
+    return out
 
 
 class StreamScheduler:
