@@ -28,10 +28,12 @@ import operator
 import re
 import struct
 from collections.abc import Callable, Iterable
+from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import all as mavlink
 
-from amsim.mavlink.signing import SigningState
+if TYPE_CHECKING:  # the signing module imports this one
+    from amsim.mavlink.signing import SigningState
 
 __all__ = ["ARM_FORCE_MAGIC", "FAST_PACKER", "MAV_RESULT_CANCELLED", "STATUSTEXT_LEN", "Codec",
            "MAVLinkMessage", "ProtocolVersionMessage", "encode_text", "enum_name", "mavlink",
@@ -384,7 +386,7 @@ class Codec:
             return msg.pack(mav)
         payload = msg.unpacker.pack(*values(msg)).rstrip(b"\x00") or b"\x00"  # MAVLink 2 trims
         msg_id = msg._header.msgId  # (a field may be called "id", as in STATUSTEXT)
-        header = _HEADER_V2.pack(253, len(payload), 0, 0, mav.seq, mav.srcSystem,
+        header = _HEADER_V2.pack(_STX_V2, len(payload), 0, 0, mav.seq, mav.srcSystem,
                                  mav.srcComponent, msg_id & 0xFFFF, msg_id >> 16)
         body = header + payload
         crc = _mcrf4xx(body[1:] + bytes((msg.crc_extra,)), 0xFFFF)
@@ -466,12 +468,13 @@ class Codec:
         return msg
 
 
-_STX_V1, _STX_V2 = 0xFE, 0xFD
-_SIGNED = 0x01  # MAVLINK_IFLAG_SIGNED
-_SIGNATURE_LEN = 13
+_STX_V1, _STX_V2 = mavlink.PROTOCOL_MARKER_V1, mavlink.PROTOCOL_MARKER_V2
+_SIGNED = mavlink.MAVLINK_IFLAG_SIGNED
+_SIGNATURE_LEN = mavlink.MAVLINK_SIGNATURE_BLOCK_LEN
+_CRC_LEN = 2
 
 
-_START = re.compile(b"[\xfd\xfe]")
+_START = re.compile(b"[" + re.escape(bytes((_STX_V2, _STX_V1))) + b"]")
 
 
 def _next_start(buf: bytes, i: int) -> int:
@@ -488,9 +491,9 @@ def _frame_length(buf: bytes, i: int) -> int | None:
         return None
     payload = buf[i + 1]
     if buf[i] == _STX_V1:
-        return 6 + payload + 2
+        return mavlink.HEADER_LEN_V1 + payload + _CRC_LEN
     signed = buf[i + 2] & _SIGNED
-    return 10 + payload + 2 + (_SIGNATURE_LEN if signed else 0)
+    return mavlink.HEADER_LEN_V2 + payload + _CRC_LEN + (_SIGNATURE_LEN if signed else 0)
 
 
 def roundtrip(msg: MAVLinkMessage, src_system: int = 255, src_component: int = 190) -> MAVLinkMessage:

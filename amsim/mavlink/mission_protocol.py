@@ -117,7 +117,7 @@ class _LastAck:
 
 
 def mission_current_message(
-    seq: int, total: int, mission_state: int = 0, mission_mode: int = 0
+    seq: int, total: int, mission_state: int = mavlink.MISSION_STATE_UNKNOWN, mission_mode: int = 0
 ) -> MAVLinkMessage:
     """MISSION_CURRENT (42).
 
@@ -256,7 +256,7 @@ class MissionServer:
             return []
         if sender is None:
             sender = (msg.get_srcSystem(), msg.get_srcComponent())
-        mission_type = int(getattr(msg, "mission_type", 0))
+        mission_type = int(getattr(msg, "mission_type", mavlink.MAV_MISSION_TYPE_MISSION))
         reply_to = (msg.get_srcSystem(), msg.get_srcComponent())
         self._forget_finished(sender, None if kind not in ("MISSION_ITEM_INT", "MISSION_ITEM")
                               else mission_type)

@@ -28,6 +28,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from amsim.mavlink.dialect import mavlink
+
 __all__ = [
     "EPOCH_UNIX_S",
     "REPLAY_WINDOW",
@@ -43,7 +45,8 @@ EPOCH_UNIX_S = 1420070400
 TICKS_PER_S = 100_000
 REPLAY_WINDOW = 60 * TICKS_PER_S
 """A signed frame more than one minute older than our timestamp is rejected (the spec's 6,000,000)."""
-SIGNATURE_BLOCK_LEN = 13
+SIGNATURE_BLOCK_LEN = mavlink.MAVLINK_SIGNATURE_BLOCK_LEN
+_HEADER_AND_CRC_LEN = mavlink.HEADER_LEN_V2 + 2
 WARNING_INTERVAL_S = 10.0
 
 # read-only requests an unsigned peer may still make while signing is on: they change
@@ -54,10 +57,11 @@ UNSIGNED_MESSAGES = frozenset({
     "PARAM_REQUEST_LIST", "PARAM_REQUEST_READ",
     "MISSION_REQUEST_LIST", "MISSION_REQUEST_INT", "MISSION_REQUEST",
 })
-# read-only commands (COMMAND_LONG / COMMAND_INT): MAV_CMD_GET_MESSAGE_INTERVAL (510),
-# MAV_CMD_REQUEST_MESSAGE (512), MAV_CMD_REQUEST_PROTOCOL_VERSION (519),
-# MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES (520)
-UNSIGNED_COMMANDS = frozenset({510, 512, 519, 520})
+# read-only commands (COMMAND_LONG / COMMAND_INT)
+UNSIGNED_COMMANDS = frozenset({
+    mavlink.MAV_CMD_GET_MESSAGE_INTERVAL, mavlink.MAV_CMD_REQUEST_MESSAGE,
+    mavlink.MAV_CMD_REQUEST_PROTOCOL_VERSION, mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
+})
 
 
 class SigningKeyError(Exception):
@@ -227,7 +231,7 @@ class SigningState:
         """
         if self.key is None:
             return None
-        if len(frame) < SIGNATURE_BLOCK_LEN + 12 or self.sign(frame[:-6]) != frame[-6:]:
+        if len(frame) < SIGNATURE_BLOCK_LEN + _HEADER_AND_CRC_LEN or self.sign(frame[:-6]) != frame[-6:]:
             self.bad_signatures += 1
             return "bad signature"
         link_id = frame[-13]
