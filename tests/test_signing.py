@@ -193,6 +193,20 @@ def test_codec_drops_bad_signatures_and_replays_on_any_socket() -> None:
     assert len(Codec(signing=vehicle).parse(later, datagram=True)) == 1
 
 
+def test_a_badly_signed_frame_does_not_hold_back_the_next_on_a_stream() -> None:
+    """A badly signed frame passed its CRC (the signature block is outside it): skipped whole,
+    not rescanned, so a start byte in its signature cannot swallow the frames after it while
+    it waits for a length that never comes (the wrongly-keyed GCS test lost frames so)."""
+    forged = bytearray(Codec(255, 190, signing=SigningState(OTHER_KEY)).encode(
+        mavlink.MAVLink_command_long_message(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)))
+    forged[-6:-4] = bytes((mavlink.PROTOCOL_MARKER_V2, 255))  # a header asking for 255 more bytes
+    honest = Codec(255, 190).encode(mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3))
+    vehicle = SigningState(KEY)
+    got = Codec(signing=vehicle).parse(bytes(forged) + honest)  # one TCP chunk, not a datagram
+    assert [m.get_type() for m in got] == ["HEARTBEAT"]
+    assert vehicle.bad_signatures == 1
+
+
 # ------------------------------------------------------------------ against amsim run
 
 

@@ -428,7 +428,9 @@ class Codec:
 
         Framing is ours (start byte, length from the header), so a rejected frame is
         rescanned from the byte after its start marker: a frame with a bad CRC, a bad
-        signature length or an unknown message id may hide the start of a real one."""
+        signature length or an unknown message id may hide the start of a real one. A badly
+        signed or replayed frame passed its CRC: it is a real frame, skipped whole (rescanned,
+        a start byte inside its signature could hold back the frames after it)."""
         out: list[MAVLinkMessage] = []
         i, n = 0, len(buf)
         while i < n:
@@ -446,13 +448,17 @@ class Codec:
             if msg is None:
                 i += 1  # rescan from the byte after the rejected frame's start
                 continue
+            if msg is _REFUSED:
+                i += length
+                continue
             out.append(msg)
             self.frames_in += 1
             i += length
         return out, b""
 
     def _decode(self, frame: bytes) -> MAVLinkMessage | None:
-        """One frame decoded by pymavlink, or None (counted) when it is rejected."""
+        """One frame decoded by pymavlink, None (counted) when it is rejected, :data:`_REFUSED`
+        when it is a real frame that signing refuses."""
         try:
             msg = self._mav.decode(bytearray(frame))
         except _PARSE_ERRORS:
@@ -464,10 +470,11 @@ class Codec:
             self.unknown_frames += 1
             return None
         if getattr(msg, "_sig_verdict", None) is not None:
-            return None  # badly signed or replayed: dropped, counted by the signing state
+            return _REFUSED  # badly signed or replayed: dropped, counted by the signing state
         return msg
 
 
+_REFUSED = mavlink.MAVLink_bad_data(b"", "refused by signing")  # a frame with a good CRC
 _STX_V1, _STX_V2 = mavlink.PROTOCOL_MARKER_V1, mavlink.PROTOCOL_MARKER_V2
 _SIGNED = mavlink.MAVLINK_IFLAG_SIGNED
 _SIGNATURE_LEN = mavlink.MAVLINK_SIGNATURE_BLOCK_LEN
