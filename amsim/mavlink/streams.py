@@ -14,7 +14,7 @@ from types import MappingProxyType
 
 from amsim.mavlink.dialect import mavlink
 
-__all__ = ["DATA_STREAM_GROUPS", "DEFAULT_INTERVALS_S", "StreamScheduler", "default_intervals"]
+__all__ = ["DATA_STREAM_GROUPS", "DEFAULT_INTERVALS_S", "ON_REQUEST", "StreamScheduler", "default_intervals"]
 
 
 def _hz(rate_hz: float) -> float:
@@ -83,6 +83,12 @@ MAV_DATA_STREAM_ALL (0) means every group.  HEARTBEAT, HOME_POSITION and
 CURRENT_MODE belong to no group, as in ArduPilot.
 """
 
+ON_REQUEST: frozenset[int] = frozenset({
+    mavlink.MAVLINK_MSG_ID_SIM_STATE,
+    mavlink.MAVLINK_MSG_ID_HIL_STATE_QUATERNION,
+})
+"""Messages streamed only when asked for (SET_MESSAGE_INTERVAL): the truth (DESIGN §9)."""
+
 
 def default_intervals(params) -> dict[int, float]:
     """Default stream intervals (s) from the SR_* parameters (0 Hz = not streamed)."""
@@ -117,8 +123,8 @@ class StreamScheduler:
         Message id -> default interval in seconds (default
         :data:`DEFAULT_INTERVALS_S`).
     supported : iterable of int, optional
-        Message ids the vehicle can stream; default: those of ``defaults_s`` and
-        of :data:`DATA_STREAM_GROUPS`.  Messages in a group but absent from
+        Message ids the vehicle can stream; default: those of ``defaults_s``, of
+        :data:`DATA_STREAM_GROUPS` and :data:`ON_REQUEST`.  Messages in a group but absent from
         ``supported`` are skipped.
     min_interval_s : float
         Shortest interval accepted (faster requests are clamped).
@@ -132,7 +138,7 @@ class StreamScheduler:
     ) -> None:
         self._defaults_s = dict(DEFAULT_INTERVALS_S if defaults_s is None else defaults_s)
         if supported is None:
-            ids = set(self._defaults_s)
+            ids = set(self._defaults_s) | ON_REQUEST
             for group in DATA_STREAM_GROUPS.values():
                 ids.update(group)
             supported = ids

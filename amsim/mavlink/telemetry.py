@@ -1,7 +1,8 @@
 """The vehicle's telemetry messages, each a pure function of the vehicle's public state.
 
 Attitude, position and velocity are what the estimator believes (``vehicle.nav.estimate``,
-``nav.velocity_ned_m_s``), never the truth; the sensor messages carry the sensors' last
+``nav.velocity_ned_m_s``), never the truth, except in SIM_STATE and HIL_STATE_QUATERNION, which
+carry nothing but the truth (``vehicle.x``, DESIGN §9); the sensor messages carry the sensors' last
 samples (``nav.gps``, ``nav.imu``, ``nav.baro``). What a builder needs beyond the vehicle
 (whether the GCS is lost, the system id, the time of day) is an argument.
 :data:`VEHICLE_BUILDERS` maps the message ids that need nothing else to their builder; the
@@ -22,7 +23,7 @@ from amsim.actuators import Environment, pwm_us
 from amsim.mavlink import modes
 from amsim.mavlink.dialect import MAVLinkMessage, ProtocolVersionMessage, mavlink
 from amsim.mavlink.modes import Mode
-from amsim.physics.frames import quaternion_from_euler
+from amsim.physics.frames import R_BE, quaternion_from_euler
 from amsim.sensors import G0_M_S2, Sensor
 
 if TYPE_CHECKING:
@@ -30,9 +31,9 @@ if TYPE_CHECKING:
 
 __all__ = ["CAPABILITIES", "SENSORS", "VEHICLE_BUILDERS", "attitude", "attitude_quaternion",
            "autopilot_version", "battery_status", "boot_ms", "current_mode", "extended_sys_state",
-           "global_position_int", "gps_raw_int", "heartbeat",
+           "global_position_int", "gps_raw_int", "heartbeat", "hil_state_quaternion",
            "home_position", "local_position_ned", "mission_current", "protocol_version",
-           "scaled_imu", "scaled_pressure", "servo_output_raw", "sys_status", "system_time",
+           "scaled_imu", "scaled_pressure", "servo_output_raw", "sim_state", "sys_status", "system_time",
            "vfr_hud"]
 
 M = mavlink
@@ -261,6 +262,41 @@ def autopilot_version(system_id: int) -> MAVLinkMessage:
         _UID_PREFIX | system_id, [0] * 18)
 
 
+# --------------------------------------------------------------- the truth (DESIGN §9)
+def _truth(v: Vehicle) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The plant's state ``vehicle.x`` (never the estimate), its NED velocity and the body
+    specific force of the last update (zeros before the first)."""
+    x = v.x
+    v_ned = R_BE(x[3], x[4], x[5]) @ x[6:9]
+    truth = v.nav.truth
+    f_b = truth.accel_b_m_s2 if truth is not None else np.zeros(3)
+    return x, v_ned, f_b
+
+
+def sim_state(v: Vehicle) -> MAVLinkMessage:
+    """SIM_STATE: the truth (attitude, body rates and specific force, position, NED velocity)."""
+    x, v_ned, f_b = _truth(v)
+    lat, lon, alt = v.origin.lla_from_ned(float(x[0]), float(x[1]), float(x[2]))
+    q = quaternion_from_euler(x[3], x[4], x[5])
+    return M.MAVLink_sim_state_message(
+        *q, x[3], x[4], x[5], f_b[0], f_b[1], f_b[2], x[9], x[10], x[11], lat, lon, alt,
+        0.0, 0.0, v_ned[0], v_ned[1], v_ned[2], round(lat * 1e7), round(lon * 1e7))
+
+
+def hil_state_quaternion(v: Vehicle) -> MAVLinkMessage:
+    """HIL_STATE_QUATERNION: the truth, as MAVSDK's ``telemetry.ground_truth`` reads it; the
+    airspeeds are the speed over ground (the plant's air-relative speed is not kept)."""
+    x, v_ned, f_b = _truth(v)
+    lat, lon, alt = v.origin.lla_from_ned(float(x[0]), float(x[1]), float(x[2]))
+    speed_cm_s = min(round(float(np.linalg.norm(v_ned)) * 100), _UINT16_UNKNOWN - 1)
+    return M.MAVLink_hil_state_quaternion_message(
+        int(v.time_s * 1e6), quaternion_from_euler(x[3], x[4], x[5]), x[9], x[10], x[11],
+        round(lat * 1e7), round(lon * 1e7), round(alt * 1000),
+        round(v_ned[0] * 100), round(v_ned[1] * 100), round(v_ned[2] * 100),
+        speed_cm_s, speed_cm_s, round(f_b[0] / G0_M_S2 * 1000), round(f_b[1] / G0_M_S2 * 1000),
+        round(f_b[2] / G0_M_S2 * 1000))
+
+
 VEHICLE_BUILDERS: Mapping[int, Callable[[Vehicle], MAVLinkMessage]] = MappingProxyType({
     M.MAVLINK_MSG_ID_SYS_STATUS: sys_status,
     M.MAVLINK_MSG_ID_ATTITUDE: attitude,
@@ -277,5 +313,7 @@ VEHICLE_BUILDERS: Mapping[int, Callable[[Vehicle], MAVLinkMessage]] = MappingPro
     M.MAVLINK_MSG_ID_SCALED_IMU: scaled_imu,
     M.MAVLINK_MSG_ID_SCALED_PRESSURE: scaled_pressure,
     M.MAVLINK_MSG_ID_CURRENT_MODE: current_mode,
+    M.MAVLINK_MSG_ID_SIM_STATE: sim_state,
+    M.MAVLINK_MSG_ID_HIL_STATE_QUATERNION: hil_state_quaternion,
 })
 """Message id → builder, for the messages that are a function of the vehicle alone."""
