@@ -28,10 +28,12 @@ import operator
 import re
 import struct
 from collections.abc import Callable, Iterable
+from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import all as mavlink
 
-from amsim.mavlink.signing import SigningState
+if TYPE_CHECKING:  # the signing module imports this one
+    from amsim.mavlink.signing import SigningState
 
 __all__ = ["ARM_FORCE_MAGIC", "FAST_PACKER", "MAV_RESULT_CANCELLED", "STATUSTEXT_LEN", "Codec",
            "MAVLinkMessage", "ProtocolVersionMessage", "encode_text", "enum_name", "mavlink",
@@ -384,7 +386,7 @@ class Codec:
             return msg.pack(mav)
         payload = msg.unpacker.pack(*values(msg)).rstrip(b"\x00") or b"\x00"  # MAVLink 2 trims
         msg_id = msg._header.msgId  # (a field may be called "id", as in STATUSTEXT)
-        header = _HEADER_V2.pack(253, len(payload), 0, 0, mav.seq, mav.srcSystem,
+        header = _HEADER_V2.pack(_STX_V2, len(payload), 0, 0, mav.seq, mav.srcSystem,
                                  mav.srcComponent, msg_id & 0xFFFF, msg_id >> 16)
         body = header + payload
         crc = _mcrf4xx(body[1:] + bytes((msg.crc_extra,)), 0xFFFF)
@@ -426,7 +428,9 @@ class Codec:
 
         Framing is ours (start byte, length from the header), so a rejected frame is
         rescanned from the byte after its start marker: a frame with a bad CRC, a bad
-        signature length or an unknown message id may hide the start of a real one."""
+        signature length or an unknown message id may hide the start of a real one. A badly
+        signed or replayed frame passed its CRC: it is a real frame, skipped whole (rescanned,
+        a start byte inside its signature could hold back the frames after it)."""
         out: list[MAVLinkMessage] = []
         i, n = 0, len(buf)
         while i < n:
@@ -444,13 +448,17 @@ class Codec:
             if msg is None:
                 i += 1  # rescan from the byte after the rejected frame's start
                 continue
+            if msg is _REFUSED:
+                i += length
+                continue
             out.append(msg)
             self.frames_in += 1
             i += length
         return out, b""
 
     def _decode(self, frame: bytes) -> MAVLinkMessage | None:
-        """One frame decoded by pymavlink, or None (counted) when it is rejected."""
+        """One frame decoded by pymavlink, None (counted) when it is rejected, :data:`_REFUSED`
+        when it is a real frame that signing refuses."""
         try:
             msg = self._mav.decode(bytearray(frame))
         except _PARSE_ERRORS:
@@ -462,16 +470,18 @@ class Codec:
             self.unknown_frames += 1
             return None
         if getattr(msg, "_sig_verdict", None) is not None:
-            return None  # badly signed or replayed: dropped, counted by the signing state
+            return _REFUSED  # badly signed or replayed: dropped, counted by the signing state
         return msg
 
 
-_STX_V1, _STX_V2 = 0xFE, 0xFD
-_SIGNED = 0x01  # MAVLINK_IFLAG_SIGNED
-_SIGNATURE_LEN = 13
+_REFUSED = mavlink.MAVLink_bad_data(b"", "refused by signing")  # a frame with a good CRC
+_STX_V1, _STX_V2 = mavlink.PROTOCOL_MARKER_V1, mavlink.PROTOCOL_MARKER_V2
+_SIGNED = mavlink.MAVLINK_IFLAG_SIGNED
+_SIGNATURE_LEN = mavlink.MAVLINK_SIGNATURE_BLOCK_LEN
+_CRC_LEN = 2
 
 
-_START = re.compile(b"[\xfd\xfe]")
+_START = re.compile(b"[" + re.escape(bytes((_STX_V2, _STX_V1))) + b"]")
 
 
 def _next_start(buf: bytes, i: int) -> int:
@@ -488,9 +498,9 @@ def _frame_length(buf: bytes, i: int) -> int | None:
         return None
     payload = buf[i + 1]
     if buf[i] == _STX_V1:
-        return 6 + payload + 2
+        return mavlink.HEADER_LEN_V1 + payload + _CRC_LEN
     signed = buf[i + 2] & _SIGNED
-    return 10 + payload + 2 + (_SIGNATURE_LEN if signed else 0)
+    return mavlink.HEADER_LEN_V2 + payload + _CRC_LEN + (_SIGNATURE_LEN if signed else 0)
 
 
 def roundtrip(msg: MAVLinkMessage, src_system: int = 255, src_component: int = 190) -> MAVLinkMessage:
