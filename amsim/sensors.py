@@ -3,9 +3,10 @@
 The paper names the parts: ADXL345 accelerometer, L3G4200D gyroscope, HMC5883L compass,
 u-blox NEO-6M GPS, BMP085 barometer and a SparkFun water detector. Each has a frozen spec
 below with the figures of its data sheet and where they come from; ``docs/sensors.md``
-collects them. :class:`Navigation` samples every sensor from the truth the physics
-knows (:class:`Truth`), at that sensor's own rate, and steps the estimator
-(:mod:`amsim.estimator`) that the controllers and the telemetry use.
+collects them, with the samples (:class:`Truth` in, :class:`ImuSample`, :class:`BaroSample`,
+:class:`GpsSample` out) and the compiled sampling helpers. :class:`amsim.navigation.Navigation`
+samples every sensor from the plant's truth, at that sensor's own rate, and steps the
+estimator (:mod:`amsim.estimator`) that the controllers and the telemetry use.
 
 All noise comes from one ``numpy.random.Generator`` seeded by :class:`SensorConfig`, so a
 seed gives the same readings every run. With ``perfect=True`` every reading is the truth
@@ -24,10 +25,9 @@ from enum import Enum
 import numpy as np
 from numba import njit
 
-from amsim.estimator import ComplementaryEstimator, EstimatorGains
+from amsim.estimator import EstimatorGains
 from amsim.geo import Home
-from amsim.params import Params
-from amsim.physics import air
+from amsim.physics import state as ix
 from amsim.physics.frames import R_BE
 
 BOOT_CALIBRATION_S = 2.0  # the autopilot averages this long at rest before the run starts
@@ -236,23 +236,27 @@ class Truth:
     v_ned_m_s: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     @classmethod
-    def of_vehicle(cls, vehicle, dt_s: float) -> Truth:
-        """The truth of an :class:`amsim.vehicle.Vehicle` after an update of ``dt_s``
-        (the body accelerations are differenced against the last truth its navigation saw)."""
-        x = vehicle.x.copy()
-        prev = vehicle.nav.truth
-        kind, surf_d = vehicle.surface_under(float(x[0]), float(x[1]))
-        R = R_BE(x[3], x[4], x[5])
-        v_ned = R @ x[6:9]
+    def of_plant(cls, plant, prev: Truth | None, dt_s: float) -> Truth:
+        """The truth of an :class:`amsim.plant.Plant` after an update of ``dt_s`` (the body
+        accelerations are differenced against ``prev``, the last truth navigation saw)."""
+        x = plant.x.copy()
+        kind, surf_d = plant.surface_under(float(x[ix.N]), float(x[ix.E]))
+        R = R_BE(x[ix.ROLL], x[ix.PITCH], x[ix.YAW])
+        v_ned = R @ x[ix.VEL_B]
         if prev is None:
             v_prev = v_ned
         elif prev.v_ned_m_s is not None:
             v_prev = prev.v_ned_m_s
         else:
-            v_prev = R_BE(prev.x[3], prev.x[4], prev.x[5]) @ prev.x[6:9]
-        f = _specific_force(R, v_ned, v_prev, dt_s, vehicle.params.air.g_m_s2)
-        return cls(vehicle.time_s, x, f, kind.value == "water", float(surf_d), vehicle.origin,
+            v_prev = R_BE(prev.x[ix.ROLL], prev.x[ix.PITCH], prev.x[ix.YAW]) @ prev.x[ix.VEL_B]
+        f = _specific_force(R, v_ned, v_prev, dt_s, plant.params.air.g_m_s2)
+        return cls(plant.time_s, x, f, kind.value == "water", float(surf_d), plant.origin,
                    R, v_ned)
+
+    @classmethod
+    def of_vehicle(cls, vehicle, dt_s: float) -> Truth:
+        """:meth:`of_plant` of an :class:`amsim.vehicle.Vehicle`'s plant."""
+        return cls.of_plant(vehicle.plant, vehicle.nav.truth, dt_s)
 
 
 @dataclass(frozen=True)
@@ -328,8 +332,9 @@ def specific_force_b(x: np.ndarray, x_prev: np.ndarray, dt_s: float, g_m_s2: flo
     g_m_s2 : float
         Gravity (``params.air.g_m_s2``).
     """
-    R = R_BE(x[3], x[4], x[5])
-    return _specific_force(R, R @ x[6:9], R_BE(x_prev[3], x_prev[4], x_prev[5]) @ x_prev[6:9],
+    R = R_BE(x[ix.ROLL], x[ix.PITCH], x[ix.YAW])
+    prev = R_BE(x_prev[ix.ROLL], x_prev[ix.PITCH], x_prev[ix.YAW]) @ x_prev[ix.VEL_B]
+    return _specific_force(R, R @ x[ix.VEL_B], prev,
                            dt_s, g_m_s2)
 
 
@@ -391,240 +396,10 @@ def _ticks(t0_s: float, t1_s: float, rate_hz: float) -> tuple[int, int]:
     return math.floor(t0_s * rate_hz + 1e-6) + 1, k1
 
 
-# ----------------------------------------------------------------------------- navigation
-class Navigation:
-    """The robot's sensors and its estimator, stepped once per vehicle update.
+def __getattr__(name: str):
+    """``amsim.sensors.Navigation``: moved to :mod:`amsim.navigation` (kept importable)."""
+    if name == "Navigation":
+        from amsim.navigation import Navigation
 
-    Parameters
-    ----------
-    config : SensorConfig
-        Seed, perfect or not, the specs and the estimator gains.
-    params : Params
-        The robot's parameters (gravity for the estimator).
-
-    Attributes
-    ----------
-    estimate : ndarray
-        The estimator's 16-vector (the truth's layout; ``== truth.x`` when perfect).
-    imu, baro, gps : ImuSample, BaroSample, GpsSample
-        The latest readings.
-    water_detected : bool
-        The water detector's latest reading.
-    healthy : dict[Sensor, bool]
-        Per sensor: delivering fresh samples (and, for the GPS, a 3D fix).
-    samples : dict[Sensor, int]
-        How many samples each sensor has produced (rates are checked with it).
-    """
-
-    def __init__(self, config: SensorConfig, params: Params) -> None:
-        self.config = config
-        self.specs = config.specs
-        self.perfect = config.perfect
-        self._rng = np.random.default_rng([int(config.seed), 0x5E45])
-        s, rng = self.specs, self._rng
-        g = params.air.g_m_s2
-        sig, vr, sv = s.gps.sigma_h_m, s.gps.vertical_ratio, s.gps.velocity_sigma_m_s
-        self._gps_sigma_m = np.array([sig, sig, sig * vr])
-        self._gps_vel_sigma_m_s = np.array([sv, sv, sv * vr])
-        self._rates_hz = {Sensor.GYRO: s.gyro.rate_hz, Sensor.ACCEL: s.accel.rate_hz,
-                          Sensor.MAG: s.mag.rate_hz, Sensor.BARO: s.baro.rate_hz,
-                          Sensor.GPS: s.gps.rate_hz, Sensor.WATER: s.water.rate_hz}
-        if self.perfect:
-            zero3 = np.zeros(3)
-            self._accel_bias, gyro_bias, self._mag_offset = zero3, zero3.copy(), zero3.copy()
-            self._gps_err = zero3.copy()
-            self._baro_offset, self._baro_drift, self._temp_offset = 0.0, 0.0, 0.0
-        else:
-            self._accel_bias = s.accel.bias_sigma_m_s2 * rng.standard_normal(3)
-            gyro_bias = s.gyro.bias_sigma_rad_s * rng.standard_normal(3)
-            self._mag_offset = s.mag.offset_sigma_gauss * rng.standard_normal(3)
-            self._gps_err = rng.standard_normal(3)  # in units of the per-axis sigma
-            lo, hi = s.baro.offset_range_hpa
-            self._baro_offset = float(np.clip(s.baro.offset_mean_hpa + s.baro.offset_sigma_hpa
-                                              * rng.standard_normal(), lo, hi))
-            self._baro_drift = s.baro.drift_sigma_hpa * float(rng.standard_normal())
-            self._temp_offset = s.baro.temperature_sigma_degC * float(rng.standard_normal())
-        self._imu_noise = np.array([s.gyro.noise_rad_s] * 3 + list(s.accel.noise_m_s2))
-        self._imu_lsb = np.array([s.gyro.lsb_rad_s] * 3 + [s.accel.lsb_m_s2] * 3)
-        self._imu_range = np.array([s.gyro.range_rad_s] * 3 + [s.accel.range_m_s2] * 3)
-        self._bias_row = np.concatenate((gyro_bias, self._accel_bias))  # gyro bias: [0:3]
-        self._gm_cache: dict[int, tuple[float, float]] = {}
-        self._no_noise = np.zeros(6)
-        self._gps_acc = ((0.0, 0.0, 0.0) if self.perfect else
-                         (math.sqrt(2.0) * sig, sig * vr, sv))
-        self._field_ned = np.array(s.mag.field_ned_gauss)
-        self._imu_prev: np.ndarray | None = None  # gyro p q r, accel fx fy fz of the last update
-        self.truth: Truth | None = None
-        self.time_s = -math.inf
-        self.estimator = ComplementaryEstimator(config.gains, g, self._field_ned)
-        self.estimate = np.zeros(air.N_STATE)
-        self.imu = ImuSample(0.0, np.array([0.0, 0.0, -g]), np.zeros(3), self._field_ned.copy())
-        self.baro = BaroSample(0.0, isa_pressure_hpa(0.0), isa_temperature_degC(0.0))
-        self.gps = GpsSample(0.0, 0.0, 0.0, 0.0, np.zeros(3), GpsFix.NO_FIX, 0, 65535, 65535,
-                             math.inf, math.inf, math.inf)
-        self.water_detected = False
-        self._n = [0] * len(_SENSORS)  # samples produced, per sensor (index in _SENSORS)
-        self._last_s = [-math.inf] * len(_SENSORS)  # time of the last sample
-
-    def set_params(self, params: Params) -> None:
-        """Use ``params`` from the next update on: the estimator's gravity is ``AIR_G``."""
-        self.estimator.set_gravity(params.air.g_m_s2)
-
-    # ------------------------------------------------------------------ update
-    def update(self, truth: Truth, contact_d_m: float | None = None) -> None:
-        """Emit every sensor sample due in ``(last update, truth.time_s]`` and step the
-        estimator. The first call samples every sensor once at ``truth.time_s``.
-
-        The gyro samples of one update are interpolated linearly between the last truth and
-        this one (the specific force is already the update's mean); the slower sensors
-        sample this update's truth (a zero-order hold of at most one 20 ms update).
-        ``contact_d_m``: the surface the vehicle rests on (NED down, m), see ``estimator.step``."""
-        t0, t1 = self.time_s, truth.time_s
-        first = self.truth is None
-        s, rng, perfect = self.specs, self._rng, self.perfect
-        x = truth.x
-        R = R_BE(x[3], x[4], x[5]) if truth.R_be is None else truth.R_be
-        imu_now = np.concatenate((x[9:12], truth.accel_b_m_s2))
-        # --- accelerometer + gyro (same ODR, one compiled pass over this update's samples)
-        # and compass; one draw of random numbers for both
-        rate = s.gyro.rate_hz
-        k0, k1 = _ticks(t0, t1, rate)
-        n_imu = k1 - k0
-        m0, m1 = _ticks(t0, t1, s.mag.rate_hz)
-        imu_mean = mag_b = None
-        imu = self.imu
-        acc, gyro, mag, t_imu = imu.accel_b_m_s2, imu.gyro_b_rad_s, imu.mag_b_gauss, imu.time_s
-        z = self._no_noise if perfect else rng.standard_normal(6 * n_imu + 6)
-        if n_imu > 0:
-            if not perfect:
-                a_gm, b_gm = self._gm_coefficients(n_imu)
-                self._bias_row[0:3] = a_gm * self._bias_row[0:3] + b_gm * z[-6:-3]
-            imu_mean, last = np.empty(6), np.empty(6)
-            _imu_samples(self._imu_prev if self._imu_prev is not None else imu_now, imu_now,
-                         t0, t1, k0, k1, rate, first, not perfect, self._bias_row,
-                         self._imu_noise, self._imu_lsb, self._imu_range, z, imu_mean, last)
-            t_imu = self._count(_GYRO, k0, k1, rate)
-            self._count(_ACCEL, k0, k1, rate)
-            acc, gyro = last[3:6], last[0:3]
-        self._imu_prev = imu_now
-        if m1 > m0:
-            mag_b = np.empty(3)
-            _mag_sample(R, self._field_ned, self._mag_offset, s.mag.noise_gauss, s.mag.lsb_gauss,
-                        s.mag.range_gauss, z[-3:], not perfect, mag_b)
-            self._count(_MAG, m0, m1, s.mag.rate_hz)
-            mag = mag_b
-        if n_imu > 0 or mag_b is not None:
-            self.imu = ImuSample(t_imu, acc, gyro, mag)
-        # --- barometer
-        b = s.baro
-        k0, k1 = _ticks(t0, t1, b.rate_hz)
-        baro_alt_m = None
-        if k1 > k0:
-            alt = truth.origin.alt_m - x[2]
-            press = isa_pressure_hpa(alt)
-            temp = isa_temperature_degC(alt)
-            if not perfect:
-                z = rng.standard_normal(2)
-                self._baro_drift = _gauss_markov(self._baro_drift, b.drift_sigma_hpa, b.drift_tau_s,
-                                                 (k1 - k0) / b.rate_hz, float(z[0]))
-                press += self._baro_offset + self._baro_drift + b.noise_hpa * float(z[1])
-                press = round(press / b.lsb_hpa) * b.lsb_hpa
-                temp = round((temp + self._temp_offset) / b.temperature_lsb_degC) \
-                    * b.temperature_lsb_degC
-            t_b = self._count(_BARO, k0, k1, b.rate_hz)
-            self.baro = BaroSample(t_b, float(press), float(temp))
-            baro_alt_m = isa_altitude_m(press)
-        baro_interval_s = (k1 - k0) / b.rate_hz
-        # --- GPS
-        g_s = s.gps
-        k0, k1 = _ticks(t0, t1, g_s.rate_hz)
-        gps_ned = gps_vel = None
-        if k1 > k0:
-            gps_vel = R @ x[6:9] if truth.v_ned_m_s is None else truth.v_ned_m_s.copy()
-            gps_ned = x[0:3].copy()
-            if not perfect:
-                z = rng.standard_normal(6)
-                self._gps_err = _gauss_markov(self._gps_err, 1.0, g_s.tau_s,
-                                              (k1 - k0) / g_s.rate_hz, z[0:3])
-                gps_ned += self._gps_sigma_m * self._gps_err
-                gps_vel += self._gps_vel_sigma_m_s * z[3:6]
-            lat, lon, alt = truth.origin.lla_from_ned(float(gps_ned[0]), float(gps_ned[1]),
-                                                      float(gps_ned[2]))
-            t_g = self._count(_GPS, k0, k1, g_s.rate_hz)
-            self.gps = GpsSample(t_g, lat, lon, alt, gps_vel, GpsFix.FIX_3D,
-                                 g_s.satellites, round(g_s.hdop * 100), round(g_s.vdop * 100),
-                                 *self._gps_acc)
-        gps_interval_s = (k1 - k0) / g_s.rate_hz
-        # --- water detector
-        k0, k1 = _ticks(t0, t1, s.water.rate_hz)
-        if k1 > k0:
-            self.water_detected = bool(truth.surface_is_water
-                                       and truth.surface_d_m - x[2] <= s.water.immersion_m)
-            self._count(_WATER, k0, k1, s.water.rate_hz)
-        # --- estimator
-        if perfect:
-            self.estimate = x.copy()
-        else:
-            est = self.estimator
-            if first:
-                est.initialise(truth, *self._boot_calibration(truth, mag_b, gps_ned))
-                self.estimate = est.state(x[12:16])
-            else:
-                self.estimate = est.step(t1 - t0, imu_mean, mag_b, gps_ned, gps_vel, baro_alt_m,
-                                         gps_interval_s, baro_interval_s, x[12:16], contact_d_m)
-        self.truth = truth
-        self.time_s = t1
-
-    def _boot_calibration(self, truth: Truth, mag_b: np.ndarray, gps_ned: np.ndarray
-                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-        """What the autopilot averaged at rest before t = 0 (``BOOT_CALIBRATION_S``): the
-        accelerometer (its bias stays, the noise averages down) and the ground pressure."""
-        s, rng = self.specs, self._rng
-        n_imu = BOOT_CALIBRATION_S * s.accel.rate_hz
-        accel = (truth.accel_b_m_s2 + self._accel_bias
-                 + self._imu_noise[3:6] / math.sqrt(n_imu) * rng.standard_normal(3))
-        alt = truth.origin.alt_m - truth.x[2]
-        n_baro = BOOT_CALIBRATION_S * s.baro.rate_hz
-        press = (isa_pressure_hpa(alt) + self._baro_offset + self._baro_drift
-                 + s.baro.noise_hpa / math.sqrt(n_baro) * float(rng.standard_normal()))
-        return accel, mag_b, gps_ned, isa_altitude_m(press)
-
-    def _gm_coefficients(self, n: int) -> tuple[float, float]:
-        """Gauss–Markov step of the gyro bias over ``n`` IMU samples (cached per ``n``)."""
-        c = self._gm_cache.get(n)
-        if c is None:
-            g = self.specs.gyro
-            a = math.exp(-n / g.rate_hz / g.bias_tau_s)
-            c = self._gm_cache[n] = (a, g.bias_sigma_rad_s * math.sqrt(1.0 - a * a))
-        return c
-
-    def _count(self, i: int, k0: int, k1: int, rate_hz: float) -> float:
-        """Book samples ``k0..k1-1`` of sensor ``i``; the time of the last one."""
-        self._n[i] += k1 - k0
-        self._last_s[i] = (k1 - 1) / rate_hz
-        return self._last_s[i]
-
-    @property
-    def samples(self) -> dict[Sensor, int]:
-        """How many samples each sensor has produced."""
-        return dict(zip(_SENSORS, self._n, strict=True))
-
-    @property
-    def healthy(self) -> dict[Sensor, bool]:
-        """Per sensor: a sample within its last five periods (GPS: and a 3D fix)."""
-        rates = self._rates_hz
-        out = {s: self.time_s - self._last_s[i] <= 5.0 / rates[s] for i, s in enumerate(_SENSORS)}
-        out[Sensor.GPS] = out[Sensor.GPS] and self.gps.fix_type is GpsFix.FIX_3D
-        return out
-
-    @property
-    def velocity_ned_m_s(self) -> np.ndarray:
-        """The estimated velocity in NED (m/s); computed once per estimate (each update makes
-        a new one), so several telemetry messages of a tick share it (do not modify it)."""
-        e = self.estimate
-        memo = self.__dict__.get("_v_ned_memo")
-        if memo is not None and memo[0] is e:
-            return memo[1]
-        v = R_BE(e[3], e[4], e[5]) @ e[6:9]
-        self._v_ned_memo = (e, v)
-        return v
+        return Navigation
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

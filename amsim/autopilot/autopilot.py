@@ -1,0 +1,374 @@
+"""The autopilot: modes (DESIGN §2) and their transitions, arming, the commands, the
+mission, the failsafes — seeing the estimate, never the truth.
+
+:class:`Autopilot` decides, each control period, what the plant steers to
+(:meth:`setpoint`, from :class:`amsim.autopilot.guidance.Guidance`), and, from what the
+plant reports (:class:`amsim.plant.PlantStep`: contact, shoreline) and the navigation's
+estimate, when a mode or a mission item is done. What it knows of the plant comes through
+named signals only (docs/architecture.md): the environment the plant is in, its contact
+with the surface, the surface below as a range-finder sees it, the battery monitor. No
+I/O: commands are method calls that return an :class:`Outcome`, events go out as
+:class:`StatusText` entries in :attr:`events` (bounded, the oldest drop first).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import replace
+
+import numpy as np
+
+from amsim.actuators import Environment
+from amsim.autopilot.failsafes import Failsafes
+from amsim.autopilot.guidance import Guidance
+from amsim.autopilot.land_detector import LandDetector, Touchdown, lift_shortfall, touchdown_text
+from amsim.autopilot.mission import MissionExecutor
+from amsim.autopilot.types import (
+    ACCEPTED,
+    ItemPhase,
+    LandedState,
+    MissionEvent,
+    Outcome,
+    Result,
+    Severity,
+    StatusText,
+)
+from amsim.geo import Home
+from amsim.geofence import Geofence
+from amsim.mavlink.mission_items import MissionItem
+from amsim.mavlink.modes import Mode
+from amsim.params import Params
+from amsim.physics import state as ix
+from amsim.plant import Contact, Plant, PlantStep
+from amsim.world import SurfaceKind, World
+
+
+class Autopilot(Guidance, Failsafes):
+    """Modes, commands, mission and failsafes of one robot.
+
+    Parameters
+    ----------
+    params : Params
+        Every parameter (replace with :meth:`set_params`).
+    origin, home : Home
+        The local frame's origin (fixed) and where RTL returns (DO_SET_HOME moves it).
+    world : World
+        The map (what is reachable on the surface).
+    plant : Plant
+        The robot it commands (its signals: environment, contact, battery).
+    nav : Navigation
+        Its estimate of the state (:attr:`xe`).
+    """
+
+    def __init__(self, params: Params, origin: Home, home: Home, world: World, plant: Plant,
+                 nav) -> None:
+        self.params = params
+        self.origin, self.home, self.world = origin, home, world
+        self.plant, self.nav = plant, nav
+        self.armed = False
+        self.mode = Mode.SAIL if plant.env is Environment.WATER else Mode.DRIVE
+        self.landed_state = LandedState.ON_GROUND
+        self.events: deque[StatusText] = deque(maxlen=200)
+        self.reached: deque[MissionEvent] = deque(maxlen=200)
+        self.executor = MissionExecutor()
+        self.fence = Geofence()
+        self.fence_breach = ""  # why the fence is breached now ('' when it is not)
+        self.speed_cap_m_s = math.inf
+        self._land_detector = LandDetector()
+        self._parked_goal: tuple[float, float] | None = None  # see _surface_goal
+        self._target = np.zeros(4)  # n, e, d, psi of the current goal
+        self._return_home = False
+        self._battery_level = 0  # 0 ok, 1 low, 2 critical (failsafes fire once per level)
+        self._wet = nav.water_detected
+        self._hold_here()
+
+    # ----------------------------------------------------------------- signals
+    @property
+    def xe(self) -> np.ndarray:
+        """The estimate (16-vector): what every decision here uses."""
+        return self.nav.estimate
+
+    @property
+    def time_s(self) -> float:
+        return self.plant.time_s
+
+    @property
+    def env(self) -> Environment:
+        """The environment the plant moves in (a plant signal)."""
+        return self.plant.env
+
+    @property
+    def airborne(self) -> bool:
+        return self.plant.env is Environment.AIR
+
+    @property
+    def battery(self):
+        """The battery monitor (the plant's pack)."""
+        return self.plant.battery
+
+    @property
+    def mission(self) -> tuple[MissionItem, ...]:
+        return self.executor.items
+
+    def say(self, text: str, severity: Severity = Severity.INFO) -> None:
+        """Queue a STATUSTEXT."""
+        self.events.append(StatusText(self.time_s, severity, text))
+
+    def _set_mode(self, mode: Mode) -> None:
+        if mode not in (Mode.RTL, Mode.AUTO):
+            self._return_home = False  # a return (RTL mode or mission item) ends here
+        if mode is not self.mode:
+            self.mode = mode
+            self.say(f"Mode {mode.name}")
+
+    def _surface_mode(self) -> Mode:
+        return Mode.SAIL if self.env is Environment.WATER else Mode.DRIVE
+
+    # ----------------------------------------------------------------- each update
+    def on_plant_step(self, step: PlantStep) -> None:
+        """What the plant's step means for the modes: takeoff done, touchdown (flying);
+        a shoreline crossed or stopped at, home reached (on the surface)."""
+        if step.contact is not None:
+            self._air_update(step.contact)
+            return
+        shore = step.shoreline
+        if step.stopped:
+            if shore is not None and shore.first:
+                what = "water" if shore.new_env is Environment.WATER else "dry land"
+                self.say(f"Stopped at the shoreline: {what} ahead (NAV_SHORE = 0)",
+                         Severity.WARNING)
+                self._set_mode(Mode.HOLD)
+                self._hold_here()
+            return
+        if shore is not None:
+            if shore.new_env is Environment.WATER:
+                self.say("Shoreline: entered the water, sailing")
+            else:
+                self.say("Shoreline: beached, driving")
+            if self.mode in (Mode.DRIVE, Mode.SAIL):
+                self._set_mode(self._surface_mode())
+        self._surface_update()
+
+    def after_navigation(self) -> None:
+        """After the estimate was updated: the water sensor, the failsafes, the mission."""
+        if self.nav.water_detected is not self._wet:  # the paper's water sensor (SparkFun H2O)
+            self._wet = self.nav.water_detected
+            self.say("Water sensor: wet" if self._wet else "Water sensor: dry")
+        self._battery_failsafe()
+        self._fence_failsafe()
+        if self.mode is Mode.AUTO:
+            self.executor.step(self)
+
+    # ----------------------------------------------------------------- commands
+    def arm(self, force: bool = False) -> Outcome:
+        """Arm after the pre-arm checks (``force`` skips them, like MAV_CMD 400 p2 21196)."""
+        if self.armed:
+            return ACCEPTED
+        if not force:
+            reason = self.prearm_failure()
+            if reason:
+                self.say(f"Arming refused: {reason}", Severity.WARNING)
+                return Outcome(Result.DENIED, reason)
+        self.armed = True
+        self._hold_here()
+        self.say("Armed")
+        return ACCEPTED
+
+    def prearm_failure(self) -> str:
+        """Why the vehicle may not arm now ('' if it may)."""
+        if self.battery.remaining_pct <= self.params.failsafe.batt_crit_pct:
+            return f"battery {self.battery.remaining_pct:.0f}% is at or below critical"
+        if self.mode in (Mode.AUTO,) and not self.mission:
+            return "AUTO without a mission"
+        return ""
+
+    def disarm(self, force: bool = False) -> Outcome:
+        """Disarm; refused in the air unless ``force`` (the motors stop, it falls)."""
+        if not self.armed:
+            return ACCEPTED
+        if self.airborne and not force:
+            self.say("Disarm refused: airborne", Severity.WARNING)
+            return Outcome(Result.DENIED, "airborne: land first or force")
+        self.armed = False
+        self.say("Disarmed")
+        return ACCEPTED
+
+    def set_mode(self, mode: Mode) -> Outcome:
+        """Change mode, refused with a reason when it does not fit the environment."""
+        reason = self._mode_refusal(mode)
+        if reason:
+            self.say(f"{mode.name} refused: {reason}", Severity.WARNING)
+            return Outcome(Result.DENIED, reason)
+        if mode is Mode.TAKEOFF:
+            return self.takeoff(self.params.nav.takeoff_alt_m)
+        if mode is Mode.LAND:
+            return self.land()
+        if mode is Mode.RTL:
+            return self.return_to_launch()
+        if mode is Mode.AUTO:
+            return self.start_mission()
+        self._set_mode(mode)
+        self._hold_here()
+        return ACCEPTED
+
+    def _mode_refusal(self, mode: Mode) -> str:
+        if mode is Mode.DRIVE and self.env is not Environment.GROUND:
+            return "not on ground: " + ("airborne, LAND first" if self.airborne else "on water")
+        if mode is Mode.SAIL and self.env is not Environment.WATER:
+            return "not on water: " + ("airborne, LAND first" if self.airborne else "on dry land")
+        if mode is Mode.FLY and not self.airborne:
+            return "not airborne: use TAKEOFF"
+        if mode is Mode.LAND and not self.airborne:
+            return "not airborne"
+        if mode is Mode.TAKEOFF and not self.armed:
+            return "disarmed: arm first"
+        if mode is Mode.AUTO and not self.mission:
+            return "no mission uploaded"
+        return ""
+
+    def takeoff(self, alt_m: float | None = None) -> Outcome:
+        """Climb to ``alt_m`` above the surface (default NAV_TKO_ALT), then FLY."""
+        if not self.armed:
+            self.say("Takeoff refused: disarmed", Severity.WARNING)
+            return Outcome(Result.DENIED, "disarmed: arm first")
+        alt = self.params.nav.takeoff_alt_m if alt_m is None or not math.isfinite(alt_m) else alt_m
+        ceiling = self.params.limits.altitude_max_m
+        reason = lift_shortfall(self.params)
+        if reason:
+            reason = f"no lift: {reason}"
+        elif alt <= 0.0 or alt > ceiling:
+            reason = f"takeoff altitude {alt:g} m outside 0..{ceiling:g} m (LIM_ALT_MAX)"
+        if reason:
+            self.say(f"Takeoff refused: {reason}", Severity.WARNING)
+            return Outcome(Result.DENIED, reason)
+        self._begin_takeoff(alt)
+        self._set_mode(Mode.TAKEOFF)
+        return ACCEPTED
+
+    def land(self) -> Outcome:
+        """Descend onto what is below; on touchdown switch to DRIVE or SAIL."""
+        if not self.airborne:
+            return Outcome(Result.DENIED, "not airborne")
+        self._begin_land(self.xe[ix.N], self.xe[ix.E])
+        self._set_mode(Mode.LAND)
+        return ACCEPTED
+
+    def return_to_launch(self) -> Outcome:
+        """Return home: on the surface if home is reachable there, else by air, and land."""
+        if not self.armed:
+            return Outcome(Result.DENIED, "disarmed")
+        self._return_home = True
+        self._set_mode(Mode.RTL)
+        self._rtl_begin()
+        return ACCEPTED
+
+    def goto(self, n_m: float, e_m: float, d_m: float | None = None) -> Outcome:
+        """Guided go-to (DO_REPOSITION, SET_POSITION_TARGET_*) in FLY, DRIVE or SAIL."""
+        if not all(math.isfinite(v) for v in (n_m, e_m)):
+            return Outcome(Result.DENIED, "target is not finite")
+        if self.mode in (Mode.HOLD, Mode.AUTO, Mode.RTL):
+            self._set_mode(Mode.FLY if self.airborne else self._surface_mode())
+        if self.mode not in (Mode.FLY, Mode.DRIVE, Mode.SAIL):
+            return Outcome(Result.TEMPORARILY_REJECTED, f"busy in {self.mode.name}")
+        xe = self.xe
+        d = xe[ix.D] if d_m is None or not math.isfinite(d_m) or not self.airborne else d_m
+        self._target = np.array([n_m, e_m, d, xe[ix.YAW]])
+        self.say(f"Going to {n_m:.1f} N {e_m:.1f} E")
+        return ACCEPTED
+
+    def set_speed(self, speed_m_s: float) -> Outcome:
+        """DO_CHANGE_SPEED: cap the horizontal speed (m/s; -1 or 0 resets)."""
+        if not math.isfinite(speed_m_s) or speed_m_s < -1.0:
+            return Outcome(Result.DENIED, f"speed {speed_m_s} is not valid")
+        self.speed_cap_m_s = math.inf if speed_m_s <= 0.0 else speed_m_s
+        return ACCEPTED
+
+    def set_home(self, home: Home) -> None:
+        """Move home (DO_SET_HOME); the local frame stays where it is."""
+        self.home = replace(home)
+        self.say(f"Home set to {home.lat_deg:.7f}, {home.lon_deg:.7f}, {home.alt_m:.1f} m")
+
+    def set_mission(self, items: tuple[MissionItem, ...]) -> None:
+        """Replace the mission (already validated and complete)."""
+        self.executor.load(items)
+        if self.mode is Mode.AUTO and not self.mission:
+            self._set_mode(Mode.FLY if self.airborne else self._surface_mode())
+            self._hold_here()
+
+    def set_mission_current(self, seq: int) -> Outcome:
+        if not 0 <= seq < max(len(self.mission), 1):
+            return Outcome(Result.DENIED, f"no mission item {seq}")
+        ex = self.executor
+        ex.seq, ex.done, ex.phase = seq, False, ItemPhase.START
+        return ACCEPTED
+
+    def start_mission(self, first: int | None = None) -> Outcome:
+        """MISSION_START / AUTO: run the mission from ``first`` (or the current item)."""
+        if not self.mission:
+            self.say("Mission start refused: no mission", Severity.WARNING)
+            return Outcome(Result.DENIED, "no mission uploaded")
+        if not self.armed:
+            self.say("Mission start refused: disarmed", Severity.WARNING)
+            return Outcome(Result.DENIED, "disarmed: arm first")
+        if first is not None:
+            out = self.set_mission_current(first)
+            if not out.ok:
+                return out
+        ex = self.executor
+        if ex.done:
+            ex.seq, ex.done = 0, False
+        ex.phase, ex.jumps_left = ItemPhase.START, {}
+        self._set_mode(Mode.AUTO)
+        return ACCEPTED
+
+    def _air_update(self, contact: Contact) -> None:
+        """After a flying step: takeoff done, the end of a return by air, and whether the
+        robot is down (the plant's contact signal and the land detector)."""
+        nav = self.params.nav
+        on_surface = contact.on_surface
+        if self.landed_state is LandedState.TAKEOFF and contact.agl_m > 0.5 * nav.takeoff_alt_m:
+            self.landed_state = LandedState.IN_AIR
+        if self.mode is Mode.TAKEOFF and abs(self.xe[ix.D] - self._target[2]) < nav.arrive_alt_m:
+            self.landed_state = LandedState.IN_AIR
+            self.say("Takeoff complete")
+            self._set_mode(Mode.FLY)
+        if (self._return_home and self.landed_state is not LandedState.LANDING
+                and self._home_dist_m() < nav.wp_radius_m):
+            hn, he, _ = self.home_ned
+            self._begin_land(hn, he)
+        cause = (Touchdown.FALL if not self.armed else Touchdown.LANDING
+                 if self.landed_state is LandedState.LANDING else Touchdown.DETECTED)
+        rested = self._land_detector.update(self.time_s, on_surface, contact.climb_m_s,
+                                            nav.land_detect_s)
+        if on_surface and (cause is not Touchdown.DETECTED or rested):
+            self._touchdown(contact.kind, cause)
+
+    def _touchdown(self, kind: SurfaceKind, cause: Touchdown) -> None:
+        """On the surface: the environment below takes over (its mode, or AUTO goes on after
+        a landing); ``cause`` words the report (:mod:`amsim.autopilot.land_detector`)."""
+        speed = self.plant.touch_down(kind)
+        self.landed_state = LandedState.ON_GROUND
+        where = "water" if kind is SurfaceKind.WATER else "ground"
+        energy_J = 0.5 * self.params.air.mass_kg * speed ** 2
+        hard = speed > self.params.nav.hard_landing_m_s
+        self._return_home = False
+        self._land_detector.reset()
+        planned, shortfall = cause is Touchdown.LANDING, lift_shortfall(self.params)
+        if cause is Touchdown.DETECTED and shortfall:
+            self.say(f"No lift: {shortfall}", Severity.WARNING)
+        if self.mode is not Mode.AUTO or not planned:  # an unplanned touchdown ends AUTO
+            self._set_mode(self._surface_mode())
+        self.say(touchdown_text(cause, where, speed, energy_J, hard, self._surface_mode().name),
+                 Severity.CRITICAL if hard and not planned else
+                 Severity.WARNING if hard or not planned else Severity.INFO)
+        self._hold_here()
+
+    def _surface_update(self) -> None:
+        if self._return_home and self._home_dist_m() < self.params.nav.wp_radius_m:
+            self._return_home = False
+            self.say("Home reached")
+            if self.mode is Mode.RTL:
+                self._set_mode(Mode.HOLD)
+            self._hold_here()
+

@@ -1,0 +1,68 @@
+"""Failsafes (DESIGN §6, docs/environments.md): the battery's low and critical levels and the
+geofence with its altitude ceiling, each announced once and acted on by its action.
+
+A mixin of :class:`amsim.autopilot.Autopilot`; the fence is tested on the estimate, the
+battery read from its monitor (the plant's pack, as a power module reports it).
+"""
+
+from __future__ import annotations
+
+from amsim.autopilot.types import Severity
+from amsim.geofence import Geofence
+from amsim.mavlink.mission_items import MissionItem
+from amsim.mavlink.modes import Mode
+from amsim.physics import state as ix
+
+
+class Failsafes:
+    """Battery and fence failsafes (mixed into :class:`amsim.autopilot.Autopilot`)."""
+
+    def failsafe_action(self, action: int) -> None:
+        """Run a failsafe action: 1 HOLD, 2 RTL, 3 LAND (0 does nothing)."""
+        if action == 1:
+            self.set_mode(Mode.HOLD)
+        elif action == 2:
+            self.return_to_launch()
+        elif action == 3:
+            if self.airborne:
+                self.land()
+            else:
+                self.set_mode(Mode.HOLD)
+
+    def set_fence(self, items: tuple[MissionItem, ...]) -> None:
+        """Replace the geofence with a (validated, complete) FENCE mission."""
+        self.fence = Geofence.from_items(items, self.origin)
+
+    @property
+    def failsafe_active(self) -> bool:
+        """A battery or fence failsafe is in force (HEARTBEAT reports MAV_STATE_CRITICAL)."""
+        return self._battery_level > 0 or bool(self.fence_breach)
+
+    def _fence_failsafe(self) -> None:
+        fs = self.params.failsafe
+        reason = ""
+        if fs.fence_enable >= 0.5 and self.armed:
+            xe = self.xe
+            reason = self.fence.breach(float(xe[ix.N]), float(xe[ix.E]))
+            ceiling_m = self.params.limits.altitude_max_m + fs.fence_alt_margin_m
+            if not reason and self.home_ned[2] - xe[ix.D] > ceiling_m:
+                reason = f"above the {ceiling_m:g} m ceiling"
+        if reason and not self.fence_breach:
+            self.fence_breach = reason
+            self.say(f"Failsafe: geofence breach: {reason}", Severity.CRITICAL)
+            if self.mode not in (Mode.RTL, Mode.LAND):
+                self.failsafe_action(int(fs.fence_action))
+        elif not reason and self.fence_breach:
+            self.fence_breach = ""
+            self.say("Geofence breach cleared", Severity.NOTICE)
+
+    def _battery_failsafe(self) -> None:
+        fs, pct = self.params.failsafe, self.battery.remaining_pct
+        level = 2 if pct <= fs.batt_crit_pct else 1 if pct <= fs.batt_low_pct else 0
+        if level > self._battery_level:
+            self._battery_level = level
+            name, action = (("critical", fs.batt_crit_action) if level == 2
+                            else ("low", fs.batt_low_action))
+            self.say(f"Failsafe: battery {name} {pct:.0f}%", Severity.CRITICAL)
+            if self.armed:
+                self.failsafe_action(int(action))

@@ -1,0 +1,192 @@
+"""The mission executor (DESIGN §4): a table from MAV_CMD to the handler that runs the item.
+
+Each handler takes the autopilot, the item and whether the item just started, and says
+whether the item is complete; ``DO_`` items complete at once, so one update may run several.
+The executor's state (current item, phase, jump counters) lives in :class:`MissionExecutor`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from amsim.autopilot.types import ItemPhase, MissionEvent, Severity
+from amsim.mavlink.mission_items import MissionItem
+from amsim.mavlink.modes import Mode
+from amsim.physics import state as ix
+
+# MAV_CMD numbers of the mission items the vehicle flies (DESIGN §4)
+NAV_WAYPOINT, NAV_LOITER_TIME, NAV_RETURN_TO_LAUNCH, NAV_LAND, NAV_TAKEOFF = 16, 19, 20, 21, 22
+NAV_DELAY, DO_SET_MODE, DO_JUMP, DO_CHANGE_SPEED = 93, 176, 177, 178
+FRAME_GLOBAL, FRAME_MISSION, FRAME_GLOBAL_REL, FRAME_GLOBAL_INT, FRAME_GLOBAL_REL_INT = 0, 2, 3, 5, 6
+_GLOBAL_FRAMES = (FRAME_GLOBAL, FRAME_GLOBAL_INT, FRAME_GLOBAL_REL, FRAME_GLOBAL_REL_INT)
+#: the items whose completion is announced ("Reached item #n")
+NAV_ITEMS = (NAV_WAYPOINT, NAV_TAKEOFF, NAV_LAND, NAV_LOITER_TIME, NAV_DELAY, NAV_RETURN_TO_LAUNCH)
+
+
+class MissionExecutor:
+    """Where the mission is: its items, the current one and its phase."""
+
+    def __init__(self) -> None:
+        self.items: tuple[MissionItem, ...] = ()
+        self.seq = 0
+        self.done = False
+        self.phase = ItemPhase.START
+        self.phase_until_s = 0.0
+        self.jumps_left: dict[int, int] = {}
+
+    def load(self, items: tuple[MissionItem, ...]) -> None:
+        """Replace the mission (already validated and complete), from its first item."""
+        self.items = tuple(items)
+        self.seq = 0
+        self.done = False
+        self.phase = ItemPhase.START
+        self.jumps_left = {}
+
+    def step(self, ap) -> None:
+        """Run the current item (every autopilot update in AUTO)."""
+        for _ in range(len(self.items) + 1):  # DO_ items complete at once
+            if self.seq >= len(self.items):
+                if not self.done:
+                    self.done = True
+                    ap.say("Mission complete")
+                    ap._set_mode(Mode.HOLD)
+                    ap._hold_here()
+                return
+            item = self.items[self.seq]
+            start = self.phase is ItemPhase.START
+            if start:
+                self.phase = ItemPhase.RUNNING
+            if not HANDLERS.get(item.command, _unknown)(ap, item, start):
+                return
+            ap.reached.append(MissionEvent(ap.time_s, item.seq))
+            if item.command in NAV_ITEMS:
+                ap.say(f"Reached item #{item.seq}")
+            self.seq += 1
+            self.phase = ItemPhase.START
+
+
+def item_ned(ap, item: MissionItem) -> tuple[float, float, float | None]:
+    """North, east (m) and down (m, or None when the item has no altitude)."""
+    if item.frame in _GLOBAL_FRAMES:
+        if item.x == 0 and item.y == 0:
+            n, e = float(ap.xe[ix.N]), float(ap.xe[ix.E])
+        else:
+            n, e, _ = ap.origin.ned_from_lla(item.x / 1e7, item.y / 1e7, ap.origin.alt_m)
+        if item.frame in (FRAME_GLOBAL, FRAME_GLOBAL_INT):
+            d = ap.origin.alt_m - item.z
+        else:
+            d = ap.home_ned[2] - item.z
+        return n, e, d
+    return float(ap.xe[ix.N]), float(ap.xe[ix.E]), None
+
+
+def _takeoff(ap, item: MissionItem, start: bool) -> bool:
+    nav = ap.params.nav
+    _, _, d = item_ned(ap, item)
+    alt = -d if d is not None and -d > 0 else nav.takeoff_alt_m
+    if start:
+        ap._begin_takeoff(min(alt, ap.params.limits.altitude_max_m))
+    return ap.airborne and abs(ap.xe[ix.D] - ap._target[2]) < nav.arrive_alt_m
+
+
+def _waypoint(ap, item: MissionItem, start: bool) -> bool:
+    nav, ex = ap.params.nav, ap.executor
+    n, e, d = item_ned(ap, item)
+    xe = ap.xe
+    if start:
+        keep_d = xe[ix.D] if (d is None or not ap.airborne) else d
+        ap._target = np.array([n, e, keep_d, xe[ix.YAW]])
+    if ex.phase is ItemPhase.HOLDING:
+        return ap.time_s >= ex.phase_until_s
+    radius = item.param2 if item.param2 > 0 else nav.wp_radius_m
+    dist = math.hypot(xe[ix.N] - n, xe[ix.E] - e)
+    alt_ok = (not ap.airborne) or abs(xe[ix.D] - ap._target[2]) < nav.arrive_alt_m
+    if dist <= radius and alt_ok:
+        if item.param1 > 0:
+            ex.phase = ItemPhase.HOLDING
+            ex.phase_until_s = ap.time_s + item.param1
+            return False
+        return True
+    return False
+
+
+def _land(ap, item: MissionItem, start: bool) -> bool:
+    if start:
+        if not ap.airborne:
+            return True
+        n, e, _ = item_ned(ap, item)
+        ap._begin_land(n, e)
+    return not ap.airborne
+
+
+def _wait(ap, item: MissionItem, start: bool) -> bool:
+    """NAV_LOITER_TIME and NAV_DELAY: hold here ``param1`` seconds."""
+    ex = ap.executor
+    if start:
+        ap._hold_here()
+        ex.phase_until_s = ap.time_s + max(item.param1, 0.0)
+    return ap.time_s >= ex.phase_until_s
+
+
+def _return(ap, item: MissionItem, start: bool) -> bool:
+    if start:
+        ap._return_home = True
+        ap._rtl_begin()
+    return not ap._return_home
+
+
+def _change_speed(ap, item: MissionItem, start: bool) -> bool:
+    ap.set_speed(item.param2)
+    return True
+
+
+def _jump(ap, item: MissionItem, start: bool) -> bool:
+    ex = ap.executor
+    target, repeat = int(item.param1), int(item.param2)
+    left = ex.jumps_left.setdefault(item.seq, repeat)
+    if left != 0:
+        if left > 0:
+            ex.jumps_left[item.seq] = left - 1
+        ex.seq = target - 1  # +1 when this item completes
+    return True
+
+
+def _set_mode(ap, item: MissionItem, start: bool) -> bool:
+    """DO_SET_MODE inside AUTO: DRIVE/SAIL/FLY choose locomotion and AUTO goes on;
+    any other mode is switched to and leaves AUTO (as ArduPilot does)."""
+    try:
+        mode = Mode.from_do_set_mode(item.param2, item.param3)
+    except ValueError:
+        ap.say(f"Item #{item.seq}: unknown mode", Severity.WARNING)
+        return True
+    if mode in (Mode.DRIVE, Mode.SAIL, Mode.FLY):
+        reason = ap._mode_refusal(mode)
+        if reason:
+            ap.say(f"Item #{item.seq}: {mode.name} refused: {reason}", Severity.WARNING)
+            ap._set_mode(Mode.HOLD)
+            ap._hold_here()
+            return False
+        return True
+    ap.set_mode(mode)
+    return False
+
+
+def _unknown(ap, item: MissionItem, start: bool) -> bool:
+    return True  # an item the vehicle does not fly completes at once
+
+
+HANDLERS: dict[int, Callable[..., bool]] = {
+    NAV_TAKEOFF: _takeoff,
+    NAV_WAYPOINT: _waypoint,
+    NAV_LAND: _land,
+    NAV_LOITER_TIME: _wait,
+    NAV_DELAY: _wait,
+    NAV_RETURN_TO_LAUNCH: _return,
+    DO_CHANGE_SPEED: _change_speed,
+    DO_JUMP: _jump,
+    DO_SET_MODE: _set_mode,
+}
+"""MAV_CMD -> handler ``(autopilot, item, start) -> complete``."""
