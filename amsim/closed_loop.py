@@ -17,11 +17,14 @@ from amsim.control import drive as drive_ctl
 from amsim.control import fly as fly_ctl
 from amsim.control import sail as sail_ctl
 from amsim.physics import air, ground, water
+from amsim.physics import state as ix
 from amsim.physics.frames import R_BE
 
 FLY_COLUMNS = air.N_STATE + 4 + fly_ctl.N_DEBUG
 DRIVE_COLUMNS = ground.N_STATE + 2 + drive_ctl.N_DEBUG
 SAIL_COLUMNS = water.N_STATE + 2 + sail_ctl.N_DEBUG
+# places in the 16-vector (module-level ints: numba freezes them as constants)
+_D, _ROLL, _PITCH, _YAW, _U, _W, _R = ix.D, ix.ROLL, ix.PITCH, ix.YAW, ix.U, ix.W, ix.R
 
 
 @njit(cache=True)
@@ -53,19 +56,19 @@ def run_fly_estimated(x, target, ctrl, wind_ned, k, lim, ap, dt, n, record, floo
         if not armed:
             cmd[:] = 0.0
         row = i if record else 0
-        hist[row, 0:16] = x
-        hist[row, 16:20] = cmd
-        hist[row, 20:] = dbg
+        hist[row, 0:air.N_STATE] = x
+        hist[row, air.N_STATE:air.N_STATE + 4] = cmd
+        hist[row, air.N_STATE + 4:] = dbg
         u[0:4] = cmd
         x = air.step(x, u, ap, dt)
-        if x[2] >= floor_d:
-            vd = R_BE(x[3], x[4], x[5])[2, :] @ x[6:9]
+        if x[_D] >= floor_d:
+            vd = R_BE(x[_ROLL], x[_PITCH], x[_YAW])[2, :] @ x[_U:_W + 1]
             if vd > 0.0:
                 impact = max(impact, vd)
-                x[3] = 0.0
-                x[4] = 0.0
-                x[6:12] = 0.0
-            x[2] = floor_d
+                x[_ROLL] = 0.0
+                x[_PITCH] = 0.0
+                x[_U:_R + 1] = 0.0
+            x[_D] = floor_d
     return x, ctrl, hist, impact
 
 

@@ -44,7 +44,12 @@ import numpy as np
 from numba import njit
 
 from amsim.physics import air
+from amsim.physics import state as ix
 from amsim.physics.frames import R_BE, ssa
+
+# places in the truth's 16-vector (module-level ints: numba freezes them as constants)
+_XN, _XROLL, _XPITCH, _XYAW, _XU, _XP, _XROTOR = (ix.N, ix.ROLL, ix.PITCH, ix.YAW, ix.U, ix.P,
+                                                   ix.ROTOR0)
 
 
 @dataclass(frozen=True)
@@ -187,14 +192,14 @@ def _step(S, R, K, dt, imu, has_imu, mag, has_mag, gps_ned, gps_vel, has_gps, ba
             S[_BG + i] += R[0, i] * b0 + R[1, i] * b1 + R[2, i] * b2
     _renormalise(R)
     # the estimate as the truth's 16-vector
-    out[0:3] = S[_P:_P + 3]
-    out[3] = math.atan2(R[2, 1], R[2, 2])
-    out[4] = -math.asin(max(-1.0, min(1.0, R[2, 0])))
+    out[_XN:_XN + 3] = S[_P:_P + 3]
+    out[_XROLL] = math.atan2(R[2, 1], R[2, 2])
+    out[_XPITCH] = -math.asin(max(-1.0, min(1.0, R[2, 0])))
     S[_PSI] += _ssa(math.atan2(R[1, 0], R[0, 0]) - S[_PSI])
-    out[5] = S[_PSI]
-    out[6:9] = R.T @ S[_V:_V + 3]
-    out[9:12] = S[_RATE:_RATE + 3]
-    out[12:16] = rotors
+    out[_XYAW] = S[_PSI]
+    out[_XU:_XU + 3] = R.T @ S[_V:_V + 3]
+    out[_XP:_XP + 3] = S[_RATE:_RATE + 3]
+    out[_XROTOR:_XROTOR + 4] = rotors
 
 
 class ComplementaryEstimator:
@@ -256,13 +261,13 @@ class ComplementaryEstimator:
         theta = math.atan2(fx, math.hypot(fy, fz))
         m_h = R_BE(phi, theta, 0.0) @ mag_b
         psi = math.atan2(-m_h[1], m_h[0]) + self.field_heading_rad
-        psi_truth = float(truth.x[5])
+        psi_truth = float(truth.x[ix.YAW])
         S = self._S
         S[:] = 0.0
         S[_PSI] = psi_truth + ssa(psi - psi_truth)
         self.R = R_BE(phi, theta, S[_PSI])
-        S[_P:_P + 3] = (gps_ned[0], gps_ned[1], truth.x[2])
-        S[_H0], S[_D0] = baro_ref_alt_m, float(truth.x[2])
+        S[_P:_P + 3] = (gps_ned[0], gps_ned[1], truth.x[ix.D])
+        S[_H0], S[_D0] = baro_ref_alt_m, float(truth.x[ix.D])
         S[_FNED:_FNED + 3] = self.R @ accel_b
         self._x0 = truth.x
 
