@@ -29,11 +29,11 @@ from amsim.mavlink.streams import StreamScheduler
 from amsim.mavlink_vehicle import MavlinkVehicle, default_intervals
 from amsim.params import Params, with_values
 from amsim.sensors import SensorConfig
+from amsim.simulation import CONTROL_PERIOD_S, Simulation  # noqa: F401  (amsim.sitl.CONTROL_PERIOD_S)
 from amsim.state_store import StateStore, StoredState
-from amsim.vehicle import CONTROL_TICKS, PHYSICS_RATE_HZ, Severity, Vehicle
+from amsim.vehicle import Severity
 from amsim.world import default_world, load_world
 
-CONTROL_PERIOD_S = CONTROL_TICKS / PHYSICS_RATE_HZ
 READS_PER_PASS = 128
 """Messages read per control period at speedup 1 or less: 6 400 per wall second, far more
 than any ground station sends; a command costs some 70 µs to read, run and answer, so a
@@ -115,8 +115,9 @@ class Sitl:
         # like the estimator's gravity or the default stream rates, sees the stored value)
         stored = None if self.store is None else self.store.load()
         params = config.params if stored is None else with_values(config.params, stored.params)
-        self.vehicle = Vehicle(params, config.home, world,
-                               sensors=SensorConfig(seed=config.seed, perfect=config.perfect_sensors))
+        self.simulation = Simulation(params, config.home, world, sensors=SensorConfig(
+            seed=config.seed, perfect=config.perfect_sensors))
+        self.vehicle = self.simulation.vehicle
         self.mav = MavlinkVehicle(self.vehicle, config.system_id, config.params_path,
                                   store=self.store)
         self.codec = Codec(config.system_id, 1)
@@ -189,8 +190,8 @@ class Sitl:
         self.stop_requested = True
 
     def step(self) -> None:
-        """One control period: physics, telemetry, links (a new read budget)."""
-        self.vehicle.advance(CONTROL_TICKS)
+        """One control period: the simulation's step, telemetry, links (a new read budget)."""
+        self.simulation.step()
         self._send(self.mav.tick())
         self._reads_left = self.read_budget
         self.serve_pending()
@@ -267,38 +268,14 @@ class Sitl:
             self.messages_out += len(msgs)
 
     def run(self, clock: Callable[[], float] = time.monotonic) -> None:
-        """Loop until stopped (or ``duration_s`` of sim time has passed).
+        """Loop until stopped (or ``duration_s`` of sim time has passed): this vehicle as a
+        one-vehicle :class:`Fleet` (the pacing loop is :meth:`Fleet.run`).
 
         While sim time is ahead of the wall clock the loop waits on the links and answers
         at once, so a command is acknowledged in well under a control period.
         """
-        speedup = self.config.speedup
-        t0_wall = clock()
-        t0_sim = self.vehicle.time_s
-        self.mav.time_scale = speedup if speedup > 0 else 1.0
-        try:
-            while not self.stop_requested:
-                if self.config.duration_s is not None and self.vehicle.time_s >= self.config.duration_s:
-                    break
-                self.step()
-                if speedup <= 0:
-                    self.mav.time_scale = _measured_scale(self.vehicle.time_s - t0_sim,
-                                                          clock() - t0_wall)
-                    continue
-                ahead = 0.0
-                while not self.stop_requested:
-                    ahead = (self.vehicle.time_s - t0_sim) / speedup - (clock() - t0_wall)
-                    if ahead <= 0:
-                        break
-                    if self._reads_left <= 0:
-                        time.sleep(min(ahead, 0.05))  # budget spent: input waits for the next pass
-                    elif self.links.wait(min(ahead, 0.05)):
-                        self.serve_pending()
-                if ahead < -1.0:
-                    # far behind (machine too slow): re-anchor instead of bursting
-                    t0_wall, t0_sim = clock(), self.vehicle.time_s
-        finally:
-            self.close()
+        fleet = Fleet.of_units(self.config, [self])
+        fleet.run(clock, stopped=lambda: self.stop_requested or fleet.stop_requested)
 
 
 def _measured_scale(sim_s: float, wall_s: float) -> float:
@@ -361,15 +338,28 @@ class Fleet:
         if last > 255:
             raise ValueError(f"sysids {config.system_id}..{last}: a MAVLink system id is at most 255")
         self.config = config
-        self.units: list[Sitl] = []
+        units: list[Sitl] = []
         try:
             for i in range(count):
                 unit_log = None if log is None else (lambda line, n=i + 1: log(f"vehicle {n}: {line}"))
-                self.units.append(Sitl(instance_config(config, i), unit_log))
+                units.append(Sitl(instance_config(config, i), unit_log))
         except Exception:
-            for unit in self.units:
+            for unit in units:
                 unit.close()
             raise
+        self._start(units)
+
+    @classmethod
+    def of_units(cls, config: SitlConfig, units: list[Sitl]) -> Fleet:
+        """A fleet of vehicles built already (``Sitl.run``: a fleet of one); ``config``
+        gives the speed-up and the duration."""
+        fleet = cls.__new__(cls)
+        fleet.config = config
+        fleet._start(units)
+        return fleet
+
+    def _start(self, units: list[Sitl]) -> None:
+        self.units = list(units)
         self.stop_requested = False
         # every vehicle's sockets in one selector (not select(): a fleet has over 1024),
         # kept up to date after each vehicle's links were served (TCP clients come and go)
@@ -432,9 +422,17 @@ class Fleet:
         if ready and not served:
             time.sleep(max(timeout_s, 0.0))  # their budgets are spent: input waits a pass
 
-    def run(self, clock: Callable[[], float] = time.monotonic) -> None:
-        """Loop until stopped (or ``duration_s`` of sim time has passed), paced as
-        :meth:`Sitl.run` is: all vehicles share one sim clock."""
+    def run(self, clock: Callable[[], float] = time.monotonic,
+            stopped: Callable[[], bool] | None = None) -> None:
+        """Loop until stopped (:meth:`request_stop`, or ``stopped()`` true) or
+        ``duration_s`` of sim time has passed; all vehicles share one sim clock.
+
+        Each pass steps every vehicle one control period; with ``speedup F > 0``, while
+        sim time is ahead of F x wall time the loop waits on every vehicle's sockets and
+        answers at once; far behind (> 1 s) it re-anchors instead of bursting."""
+        if stopped is None:
+            def stopped() -> bool:
+                return self.stop_requested
         speedup = self.config.speedup
         duration = self.config.duration_s
         t0_wall = clock()
@@ -442,7 +440,7 @@ class Fleet:
         for unit in self.units:
             unit.mav.time_scale = speedup if speedup > 0 else 1.0
         try:
-            while not self.stop_requested:
+            while not stopped():
                 if duration is not None and self.time_s >= duration:
                     break
                 self.step()
@@ -452,7 +450,7 @@ class Fleet:
                         unit.mav.time_scale = scale
                     continue
                 ahead = 0.0
-                while not self.stop_requested:
+                while not stopped():
                     ahead = (self.time_s - t0_sim) / speedup - (clock() - t0_wall)
                     if ahead <= 0:
                         break
