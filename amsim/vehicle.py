@@ -102,7 +102,7 @@ class Vehicle:
         self.plant = Plant(params, home, world or World.flat(home))
         self.nav = Navigation(sensors or SensorConfig(perfect=True), params)
         self.nav.update(Truth.of_plant(self.plant, None, 0.0))
-        self.autopilot = Autopilot(params, home, home, self.plant.world, self.plant, self.nav)
+        self.autopilot = Autopilot(params, home, home, self.plant, self.nav)
         self.executor = self.autopilot.executor
         self.params = params
 

@@ -53,18 +53,16 @@ class Autopilot(Guidance, Failsafes):
         Every parameter (replace with :meth:`set_params`).
     origin, home : Home
         The local frame's origin (fixed) and where RTL returns (DO_SET_HOME moves it).
-    world : World
-        The map (what is reachable on the surface).
     plant : Plant
-        The robot it commands (its signals: environment, contact, battery).
+        The robot it commands (its signals: environment, contact, battery) and the map
+        of its world (what is reachable on the surface).
     nav : Navigation
         Its estimate of the state (:attr:`xe`).
     """
 
-    def __init__(self, params: Params, origin: Home, home: Home, world: World, plant: Plant,
-                 nav) -> None:
+    def __init__(self, params: Params, origin: Home, home: Home, plant: Plant, nav) -> None:
         self.params = params
-        self.origin, self.home, self.world = origin, home, world
+        self.origin, self.home = origin, home
         self.plant, self.nav = plant, nav
         self.armed = False
         self.mode = Mode.SAIL if plant.env is Environment.WATER else Mode.DRIVE
@@ -92,6 +90,10 @@ class Autopilot(Guidance, Failsafes):
     @property
     def time_s(self) -> float:
         return self.plant.time_s
+
+    @property
+    def world(self) -> World:
+        return self.plant.world
 
     @property
     def env(self) -> Environment:
