@@ -12,6 +12,7 @@ commands the MAVLink side, the SITL and the tests use are forwarded to the part 
 from __future__ import annotations
 
 import functools
+import operator
 
 import numpy as np
 
@@ -51,14 +52,12 @@ from amsim.world import World
 
 
 def _forward(part: str, name: str) -> property:
-    """A property reading and writing ``self.<part>.<name>``."""
-    def get(self):
-        return getattr(getattr(self, part), name)
-
+    """A property reading (``operator.attrgetter``: the telemetry reads these often) and
+    writing ``self.<part>.<name>``."""
     def put(self, value) -> None:
         setattr(getattr(self, part), name, value)
 
-    return property(get, put, doc=f"``{part}.{name}``")
+    return property(operator.attrgetter(f"{part}.{name}"), put, doc=f"``{part}.{name}``")
 
 
 def _command(name: str):

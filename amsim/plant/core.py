@@ -1,10 +1,11 @@
 """What goes into the plant (a :class:`Setpoint`) and what comes out of a step besides the
-truth (:class:`PlantStep`: the plant -> autopilot events, docs/architecture.md)."""
+truth (:class:`PlantStep`: the plant -> autopilot events, docs/architecture.md). Named
+tuples: immutable and cheap to make, one of each per control period."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from amsim.actuators import Environment
 from amsim.world import SurfaceKind
@@ -15,8 +16,7 @@ def environment_on(kind: SurfaceKind) -> Environment:
     return Environment.WATER if kind is SurfaceKind.WATER else Environment.GROUND
 
 
-@dataclass(frozen=True)
-class Setpoint:
+class Setpoint(NamedTuple):
     """The autopilot's command for the next ticks, in the estimator's frame.
 
     Flying: go to ``(n, e, d)`` facing ``psi`` at most ``speed_m_s`` horizontally and
@@ -33,8 +33,7 @@ class Setpoint:
     cross_shore: bool = True
 
 
-@dataclass(frozen=True)
-class Contact:
+class Contact(NamedTuple):
     """A flying step's contact with the surface below (a plant -> autopilot signal, as an
     autopilot's land detector gets it from its sensors).
 
@@ -47,8 +46,7 @@ class Contact:
     climb_m_s: float
 
 
-@dataclass(frozen=True)
-class Shoreline:
+class Shoreline(NamedTuple):
     """A driving or sailing step reached a surface of another kind: ``crossed`` (the
     locomotion switched to ``new_env``) or stopped at it (``first``: the first step that
     did)."""
@@ -58,8 +56,7 @@ class Shoreline:
     first: bool = True
 
 
-@dataclass(frozen=True)
-class PlantStep:
+class PlantStep(NamedTuple):
     """What :meth:`amsim.plant.Plant.advance` reports besides the new truth.
 
     ``stopped``: the step was undone at a shoreline (nothing else happened)."""
