@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from amgcs import missions as mission_files
+from amsim import mission_files
 from amsim.geo import Home
 from amsim.mavlink.mission_items import MissionItem
 from amsim.mavlink.modes import Mode
@@ -31,7 +31,7 @@ from amsim.params import Params
 from amsim.sensors import SensorConfig
 from amsim.vehicle import Vehicle
 from amsim.world import default_world
-from tests.conftest import ROOT
+from tests.helpers.sitl import ROOT
 
 GOLDEN = Path(__file__).parent / "data" / "golden"
 RECORD = os.environ.get("AMSIM_RECORD_GOLDEN") == "1"

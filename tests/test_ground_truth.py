@@ -17,7 +17,7 @@ from amsim.params import Params
 from amsim.physics.frames import R_BE
 from amsim.sensors import SensorConfig
 from amsim.vehicle import Vehicle
-from tests.conftest import start_sitl, stop_sitl
+from tests.helpers.sitl import start_sitl, stop_sitl
 
 M = mavlink
 HOME = Home()
