@@ -149,6 +149,7 @@ class MavlinkVehicle:
         self._gcs_lost = False
         self.commands_handled = 0
         self.signing: SigningState | None = None  # set by the Sitl; while on, see _unsigned_refused
+        self.log_services = None  # set by the Sitl: LOG_* and FTP (amsim.mavlink.log_services)
 
     # ------------------------------------------------------------------ inbound
     def handle(self, msg: MAVLinkMessage, peer: str) -> list[MAVLinkMessage]:
@@ -160,6 +161,9 @@ class MavlinkVehicle:
         now = self._wall()
         heard = self.dedup.hear((peer, msg.get_srcSystem(), msg.get_srcComponent()),
                                 msg.get_seq(), bytes(msg.get_msgbuf()), now)
+        if self.log_services is not None and (kind.startswith("LOG_")
+                                              or kind == "FILE_TRANSFER_PROTOCOL"):
+            return self.log_services.handle(msg, peer, now)  # onboard logs, MAVLink FTP
         if kind == "HEARTBEAT":
             if msg.type == M.MAV_TYPE_GCS:
                 self.gcs_last_heartbeat_s = self.vehicle.time_s
@@ -387,6 +391,8 @@ class MavlinkVehicle:
         self._gcs_failsafe()
         out += self.missions.tick(wall)
         out += self.param_server.tick(wall)
+        if self.log_services is not None:
+            out += self.log_services.tick(wall)  # LOG_DATA, FTP bursts
         for mid in self.streams.due(v.time_s):
             msg = self.build(mid)
             if msg is not None:
@@ -608,6 +614,7 @@ class MavlinkVehicle:
     def _autopilot_version(self) -> MAVLinkMessage:
         major, minor, patch = (int(x) for x in __version__.split(".")[:3])
         sw = (major << 24) | (minor << 16) | (patch << 8) | 0xFF
+        ftp = M.MAV_PROTOCOL_CAPABILITY_FTP if self.log_services is not None else 0
         return M.MAVLink_autopilot_version_message(
-            CAPABILITIES, sw, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0x1209, 0x5A11,
+            CAPABILITIES | ftp, sw, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0x1209, 0x5A11,
             0x414D53494D000000 | self.system_id, [0] * 18)

@@ -23,6 +23,7 @@ from pathlib import Path
 from amsim.geo import Home
 from amsim.mavlink.dialect import Codec, MAVLinkMessage
 from amsim.mavlink.links import MAX_TCP_CLIENTS, LinkSet, PeerId, is_trusted_peer
+from amsim.mavlink.log_services import LogServices
 from amsim.mavlink.signing import SigningState
 from amsim.mavlink.sockets import SocketWatcher
 from amsim.mavlink.streams import StreamScheduler
@@ -124,6 +125,10 @@ class Sitl:
         self.signing = SigningState(config.signing_key)
         self.links.use_signing(self.signing)
         self.mav.signing = self.signing
+        # onboard logs (DESIGN §10, docs/logs.md): <state>/sysid-N/logs, or a temporary folder
+        self.logs = LogServices.for_state_folder(
+            self.vehicle, None if self.store is None else self.store.folder, config.system_id)
+        self.mav.log_services = self.logs
         self._link_codecs = [Codec(config.system_id, 1, signing=self.signing, link_id=i)
                              for i, _ in enumerate(self.links)]
         self._wiped = config.wipe_state  # said once, by the first load_state
@@ -167,8 +172,9 @@ class Sitl:
         return lines
 
     def close(self) -> None:
-        """Close the links and release the state store."""
+        """Close the links and the log being written, release the state store."""
         self.links.close()
+        self.logs.close()
         if self.store is not None:
             self.store.close()
 
@@ -191,6 +197,7 @@ class Sitl:
     def step(self) -> None:
         """One control period: physics, telemetry, links (a new read budget)."""
         self.vehicle.advance(CONTROL_TICKS)
+        self.logs.update()  # the onboard log, before mav.tick drains the STATUSTEXTs
         self._send(self.mav.tick())
         self._reads_left = self.read_budget
         self.serve_pending()

@@ -1,0 +1,258 @@
+"""The vehicle's onboard log: one DataFlash ``.bin`` per armed period (ArduPilot's habit).
+
+:class:`OnboardLog` is called once per control period (``update(vehicle)``); at arming it
+opens the next numbered log in its :class:`~amsim.onboard_log.folder.LogFolder`, while
+armed it writes what the vehicle is and believes, at disarming it closes the log. It only
+reads the vehicle: a run with the log is the same run as one without.
+
+Records (``docs/logs.md``), per control period (50 Hz) unless said:
+
+- ``SIM`` the truth: attitude (deg), latitude/longitude, altitude AMSL, local NED position
+  and velocity;
+- ``ATT``, ``POS``, ``EST`` the estimate (what navigation and telemetry use);
+- ``CTUN`` the controller's target (local NED position, yaw) and speed cap;
+- ``ACT`` actuators A–H of Table 1, normalised; ``RCOU`` the same as pulse widths (µs);
+- ``BAT`` (10 Hz), ``GPS`` (5 Hz: the NEO-6M solution, with a GPS week/ms from the wall
+  clock at arming, so readers give real UTC times);
+- on change: ``MODE``, ``ENV`` (environment, landed state, surface below, water sensor),
+  ``EV`` (armed 10, disarmed 11, landed 18, not landed 28: ArduPilot's ids), ``MSG``
+  (every STATUSTEXT); at the start ``PARM`` (every parameter with its default).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, BinaryIO
+
+from amsim import __version__
+from amsim.actuators import pwm_us
+from amsim.onboard_log.dataflash import DataFlashWriter, RecordType
+from amsim.onboard_log.folder import LogFolder
+from amsim.params import Params, flatten
+
+R = RecordType
+RECORD_TYPES = (
+    R(32, "PARM", "QNff", "TimeUS,Name,Value,Default", "s---", "F---"),
+    R(35, "MSG", "QZ", "TimeUS,Message", "s-", "F-"),
+    R(64, "MODE", "QNBB", "TimeUS,Mode,ModeNum,Rsn", "s---", "F---"),
+    R(65, "EV", "QB", "TimeUS,Id", "s-", "F-"),
+    R(66, "ENV", "QBBBB", "TimeUS,Env,Land,Surf,Wet", "s----", "F----"),
+    R(67, "SIM", "QfffLLfffffff", "TimeUS,Roll,Pitch,Yaw,Lat,Lng,Alt,PN,PE,PD,VN,VE,VD",
+      "sdddDUmmmmnnn", "F000GG0000000"),
+    R(68, "ATT", "Qffff", "TimeUS,Roll,Pitch,Yaw,DesYaw", "sdddd", "F0000"),
+    R(69, "POS", "QLLff", "TimeUS,Lat,Lng,Alt,RelHomeAlt", "sDUmm", "FGG00"),
+    R(70, "EST", "Qffffff", "TimeUS,PN,PE,PD,VN,VE,VD", "smmmnnn", "F000000"),
+    R(71, "CTUN", "Qfffff", "TimeUS,TPN,TPE,TPD,TYaw,SpdCap", "smmmdn", "F00000"),
+    R(72, "ACT", "Qffffffff", "TimeUS,A,B,C,D,E,F,G,H", "s--------", "F--------"),
+    R(73, "RCOU", "QHHHHHHHH", "TimeUS,C1,C2,C3,C4,C5,C6,C7,C8", "sYYYYYYYY", "F--------"),
+    R(74, "BAT", "QBfffB", "TimeUS,Inst,Volt,Curr,CurrTot,RemPct", "s#vAa%", "F-000-"),
+    R(75, "GPS", "QBIHBfLLfff", "TimeUS,Status,GMS,GWk,NSats,HDop,Lat,Lng,Alt,Spd,VZ",
+      "s----?DUmnn", "F----0GG000"),
+)
+EV_ARMED, EV_DISARMED, EV_LAND_COMPLETE, EV_NOT_LANDED = 10, 11, 18, 28
+BAT_PERIOD_S = 0.1
+GPS_PERIOD_S = 0.2
+FLUSH_PERIOD_S = 1.0
+_GPS_EPOCH_UNIX_S = 315964800  # 1980-01-06 00:00:00 UTC
+_GPS_LEAP_S = 18  # GPS - UTC (DFReader subtracts it back)
+
+
+def gps_week_ms(unix_s: float) -> tuple[int, int]:
+    """GPS week and milliseconds into it of a UNIX time."""
+    gps_s = unix_s - _GPS_EPOCH_UNIX_S + _GPS_LEAP_S
+    week = int(gps_s // 604800)
+    return week, round((gps_s - week * 604800) * 1000)
+
+
+def _deg(rad: float) -> float:
+    return math.degrees(rad)
+
+
+def _wrap_deg(rad: float) -> float:
+    """Yaw in degrees, 0..360 (as ArduPilot logs it)."""
+    return math.degrees(rad) % 360.0
+
+
+def controller_target(vehicle: Any) -> tuple[float, float, float, float]:
+    """The goal the controllers steer to now: north, east, down (m), yaw (rad).
+
+    The vehicle keeps it in ``_target`` (no public name yet); this is the one place that
+    reads it, so a rename touches one line."""
+    t = getattr(vehicle, "target_ned_yaw", None)
+    if t is None:
+        t = getattr(vehicle, "_target", (math.nan,) * 4)
+    return float(t[0]), float(t[1]), float(t[2]), float(t[3])
+
+
+class OnboardLog:
+    """One log per armed period in ``folder``.
+
+    Parameters
+    ----------
+    folder : LogFolder
+        Where the logs go.
+    defaults : Params
+        The default parameters (PARM's Default column).
+    utc_clock : callable
+        UNIX time (s), read once at arming (LOG_ENTRY's time and the GPS week/ms).
+    """
+
+    def __init__(self, folder: LogFolder, defaults: Params | None = None,
+                 utc_clock: Callable[[], float] = time.time) -> None:
+        self.folder = folder
+        self._defaults = flatten(defaults if defaults is not None else Params())
+        self._utc = utc_clock
+        self._file: BinaryIO | None = None
+        self._writer: DataFlashWriter | None = None
+        self.number: int | None = None  # the log being written (None: disarmed)
+        self.path: Path | None = None
+        self.logs_written = 0
+        self._last_event: object | None = None
+        self._last: dict[str, object] = {}
+        self._next: dict[str, float] = {}
+        self._t0_sim_s = 0.0
+        self._t0_utc_s = 0.0
+
+    @property
+    def active(self) -> bool:
+        return self._writer is not None
+
+    # ------------------------------------------------------------------ life cycle
+    def update(self, vehicle: Any) -> None:
+        """One control period: open at arming, write while armed, close at disarming."""
+        if vehicle.armed and self._writer is None:
+            self._open(vehicle)
+        if self._writer is None:
+            self._skip_events(vehicle)
+            return
+        self._write_events(vehicle)
+        self._write_changes(vehicle)
+        self._write_period(vehicle)
+        if not vehicle.armed:
+            self._ev(vehicle, EV_DISARMED)
+            self.close()
+        elif vehicle.time_s >= self._next.get("flush", 0.0):
+            self._next["flush"] = vehicle.time_s + FLUSH_PERIOD_S
+            self._writer.flush()
+
+    def close(self) -> None:
+        """Close the log being written (if any)."""
+        if self._file is not None:
+            self._file.close()
+        self._file = self._writer = None
+        self.number = self.path = None
+
+    def flush(self) -> None:
+        """Make what was written so far readable from the file (a download of the open log)."""
+        if self._writer is not None:
+            self._writer.flush()
+
+    def _open(self, vehicle: Any) -> None:
+        number, path = self.folder.new_log_path()
+        try:
+            self._file = open(path, "wb")  # noqa: SIM115 (kept open for the armed period)
+        except OSError as exc:
+            vehicle.say(f"Log {path.name} not written: {exc.strerror or exc}")
+            self._file = None
+            return
+        self._writer = DataFlashWriter(self._file, RECORD_TYPES)
+        self.number, self.path = number, path
+        self.logs_written += 1
+        self._last, self._next = {}, {}
+        self._t0_sim_s, self._t0_utc_s = vehicle.time_s, self._utc()
+        t = self._us(vehicle)
+        w = self._writer
+        w.write("MSG", t, f"amsim {__version__}: multi-environment robot (fly, drive, sail)")
+        w.write("MSG", t, f"Log {path.name}")
+        for name, value in flatten(vehicle.params).items():
+            w.write("PARM", t, name, value, self._defaults.get(name, math.nan))
+        self._ev(vehicle, EV_ARMED)
+
+    # ------------------------------------------------------------------ records
+    @staticmethod
+    def _us(vehicle: Any) -> int:
+        return round(vehicle.time_s * 1e6)
+
+    def _ev(self, vehicle: Any, event_id: int) -> None:
+        assert self._writer is not None
+        self._writer.write("EV", self._us(vehicle), event_id)
+
+    def _new_events(self, vehicle: Any) -> list:
+        """STATUSTEXTs queued since the last update (the queue may or may not be drained
+        by the MAVLink side between two updates)."""
+        items = list(vehicle.events)
+        start = 0
+        if self._last_event is not None:
+            for i in range(len(items) - 1, -1, -1):
+                if items[i] is self._last_event:
+                    start = i + 1
+                    break
+        if items:
+            self._last_event = items[-1]
+        return items[start:]
+
+    def _skip_events(self, vehicle: Any) -> None:
+        self._new_events(vehicle)
+
+    def _write_events(self, vehicle: Any) -> None:
+        assert self._writer is not None
+        for ev in self._new_events(vehicle):
+            self._writer.write("MSG", round(ev.time_s * 1e6), ev.text)
+
+    def _write_changes(self, vehicle: Any) -> None:
+        """MODE, ENV and landed EV records when they change (and at the start)."""
+        w, t = self._writer, self._us(vehicle)
+        assert w is not None
+        mode = vehicle.mode
+        if self._last.get("mode") is not mode:
+            self._last["mode"] = mode
+            w.write("MODE", t, mode.name, mode.main, 0)
+        kind = vehicle.surface[0]
+        wet = bool(vehicle.nav.water_detected)
+        env = (int(vehicle.env), int(vehicle.landed_state), int(kind.name == "WATER"), wet)
+        previous = self._last.get("env")
+        if previous != env:
+            self._last["env"] = env
+            w.write("ENV", t, *env)
+            if previous is not None and previous[1] != env[1]:
+                landed = env[1] == 1  # LandedState.ON_GROUND
+                self._ev(vehicle, EV_LAND_COMPLETE if landed else EV_NOT_LANDED)
+
+    def _write_period(self, vehicle: Any) -> None:
+        w, t, ts = self._writer, self._us(vehicle), vehicle.time_s
+        assert w is not None
+        x, origin = vehicle.x, vehicle.origin
+        lat, lon, alt = origin.lla_from_ned(float(x[0]), float(x[1]), float(x[2]))
+        v = vehicle.velocity_ned_m_s
+        w.write("SIM", t, _deg(x[3]), _deg(x[4]), _wrap_deg(x[5]), lat, lon, alt,
+                x[0], x[1], x[2], v[0], v[1], v[2])
+        nav = vehicle.nav
+        xe, ve = nav.estimate, nav.velocity_ned_m_s
+        tn, te, td, tyaw = controller_target(vehicle)
+        w.write("ATT", t, _deg(xe[3]), _deg(xe[4]), _wrap_deg(xe[5]), _wrap_deg(tyaw))
+        lat_e, lon_e, alt_e = origin.lla_from_ned(float(xe[0]), float(xe[1]), float(xe[2]))
+        w.write("POS", t, lat_e, lon_e, alt_e, vehicle.home_ned[2] - xe[2])
+        w.write("EST", t, xe[0], xe[1], xe[2], ve[0], ve[1], ve[2])
+        cap = vehicle.speed_cap_m_s
+        w.write("CTUN", t, tn, te, td, _wrap_deg(tyaw), cap if math.isfinite(cap) else -1.0)
+        act = vehicle.actuators
+        w.write("ACT", t, *(float(a) for a in act))
+        w.write("RCOU", t, *pwm_us(act))
+        if ts >= self._next.get("bat", 0.0):
+            self._next["bat"] = ts + BAT_PERIOD_S - 1e-9
+            b = vehicle.battery
+            w.write("BAT", t, 0, b.voltage_v, b.current_a, b.used_ah, b.remaining_pct)
+        if ts >= self._next.get("gps", 0.0):
+            self._next["gps"] = ts + GPS_PERIOD_S - 1e-9
+            self._write_gps(vehicle, t)
+
+    def _write_gps(self, vehicle: Any, t: int) -> None:
+        g = vehicle.nav.gps
+        week, ms = gps_week_ms(self._t0_utc_s + vehicle.time_s - self._t0_sim_s)
+        vel = g.v_ned_m_s
+        assert self._writer is not None
+        self._writer.write("GPS", t, g.fix_type.value, ms, week, g.satellites, g.eph / 100.0,
+                           g.lat_deg, g.lon_deg, g.alt_m, math.hypot(vel[0], vel[1]), vel[2])
