@@ -217,9 +217,9 @@ class OnboardLog:
         if previous != env:
             self._last["env"] = env
             w.write("ENV", t, *env)
-            if previous is not None and previous[1] != env[1]:
-                landed = env[1] == 1  # LandedState.ON_GROUND
-                self._ev(vehicle, EV_LAND_COMPLETE if landed else EV_NOT_LANDED)
+            was_down = previous is not None and previous[1] == 1  # LandedState.ON_GROUND
+            if previous is not None and was_down != (env[1] == 1):
+                self._ev(vehicle, EV_NOT_LANDED if was_down else EV_LAND_COMPLETE)
 
     def _write_period(self, vehicle: Any) -> None:
         w, t, ts = self._writer, self._us(vehicle), vehicle.time_s

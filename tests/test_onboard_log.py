@@ -1,0 +1,227 @@
+"""The onboard log (amsim.onboard_log): written by the vehicle's loop, read back by pymavlink's
+DFReader and mavlogdump.py, checked against the simulation it recorded."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pymavlink import DFReader
+
+from amsim.geo import Home
+from amsim.mavlink.modes import Mode
+from amsim.onboard_log import RECORD_TYPES, LogFolder, OnboardLog
+from amsim.onboard_log.dataflash import DataFlashError, DataFlashWriter, RecordType
+from amsim.onboard_log.logger import gps_week_ms
+from amsim.params import Params, flatten, with_values
+from amsim.sensors import SensorConfig
+from amsim.vehicle import Vehicle
+from amsim.world import default_world
+
+UTC0 = 1_797_000_000.0  # the UTC clock the tests give the logger (s)
+
+
+def _vehicle(seed: int = 0) -> Vehicle:
+    home = Home()
+    return Vehicle(Params(), home, default_world(home, seed), sensors=SensorConfig(seed=seed))
+
+
+def _messages(path: Path) -> list:
+    reader = DFReader.DFReader_binary(str(path))
+    out = []
+    while (m := reader.recv_msg()) is not None:
+        out.append(m)
+    return out
+
+
+def test_every_field_character_round_trips_through_dfreader(tmp_path):
+    one = RecordType(50, "TST", "QbBhHiIfnNZ", "TimeUS,b,B,h,H,i,I,f,n,N,Z")
+    two = RecordType(51, "TS2", "QdcCeEL", "TimeUS,d,c,C,e,E,L")
+    with pytest.raises(DataFlashError):
+        RecordType(52, "BAD", "Qf", "TimeUS")  # fewer columns than fields
+    with pytest.raises(DataFlashError):
+        RecordType(53, "BAD2", "Qx", "TimeUS,X")  # no such field character
+    with open(tmp_path / "x.bin", "wb") as f, pytest.raises(DataFlashError):
+        DataFlashWriter(f, [one, RecordType(50, "DUP", "Q", "T")])  # a type id used twice
+    v1 = (123456789, -5, 200, -30000, 60000, -2_000_000_000, 4_000_000_000, 1.5,
+          "abcd", "sixteen-chars-ok", "a longer text of sixty-four characters at most")
+    v2 = (7, 2.25, -12.34, 600.5, -123456.78, 4000000.01, 47.3977421)
+    path = tmp_path / "t.bin"
+    with open(path, "wb") as f:
+        w = DataFlashWriter(f, [one, two])
+        w.write("TST", *v1)
+        w.write("TS2", *v2)
+        w.write("TST", 1, 1000, -1, 0, 0, 0, 0, math.nan, "", "", "")  # clamped, NaN kept
+    msgs = _messages(path)
+    tst = [m for m in msgs if m.get_type() == "TST"]
+    ts2 = [m for m in msgs if m.get_type() == "TS2"]
+    for rec, values, m in ((one, v1, tst[0]), (two, v2, ts2[0])):
+        got = m.to_dict()
+        for name, want in zip(rec.columns.split(","), values, strict=True):
+            if isinstance(want, float):
+                assert got[name] == pytest.approx(want, rel=1e-6, abs=1e-6), name
+            else:
+                assert got[name] == want, name
+    assert tst[1].b == 127 and tst[1].B == 0 and math.isnan(tst[1].f)
+
+
+def _fly(v: Vehicle, log: OnboardLog, seconds: float, snaps: dict | None = None) -> None:
+    for _ in range(round(seconds / 0.02)):
+        v.advance(8)
+        log.update(v)
+        if snaps is not None:
+            snaps[round(v.time_s * 1e6)] = (v.x.copy(), v.nav.estimate.copy(),
+                                            v.actuators.copy(), v.battery.voltage_v)
+
+
+def test_a_flight_is_logged_and_reads_back_as_the_simulation(tmp_path):
+    v = _vehicle()
+    log = OnboardLog(LogFolder(tmp_path), utc_clock=lambda: UTC0)
+    snaps: dict[int, tuple] = {}
+    _fly(v, log, 0.5)
+    assert not list(tmp_path.glob("*.BIN")), "no log before arming"
+    assert v.arm().ok
+    _fly(v, log, 0.5, snaps)
+    assert v.takeoff(5.0).ok
+    _fly(v, log, 12.0, snaps)
+    assert v.land().ok
+    _fly(v, log, 15.0, snaps)
+    assert v.mode is Mode.DRIVE
+    assert v.disarm().ok
+    _fly(v, log, 0.2)
+    assert log.number is None and log.logs_written == 1
+    path = tmp_path / "00000001.BIN"
+    assert (tmp_path / "LASTLOG.TXT").read_text().strip() == "1"
+    msgs = _messages(path)
+    kinds = {m.get_type() for m in msgs}
+    assert {t.name for t in RECORD_TYPES} <= kinds
+
+    by = {k: [m for m in msgs if m.get_type() == k] for k in kinds}
+    # every period of the armed time: truth, estimate, outputs at 50 Hz; battery 10 Hz; GPS 5 Hz
+    n = len(by["SIM"])
+    assert n == len(by["ATT"]) == len(by["EST"]) == len(by["ACT"]) == len(by["RCOU"])
+    assert abs(n - len(snaps)) <= 1
+    assert len(by["BAT"]) == pytest.approx(n / 5, abs=2)
+    assert len(by["GPS"]) == pytest.approx(n / 10, abs=2)
+    checked = 0
+    for sim, est, act in zip(by["SIM"], by["EST"], by["ACT"], strict=True):
+        snap = snaps.get(sim.TimeUS)
+        if snap is None:
+            continue
+        x, xe, a, _volt = snap
+        assert pytest.approx(tuple(x[0:3]), abs=1e-3) == (sim.PN, sim.PE, sim.PD)
+        assert (sim.Roll, sim.Pitch) == pytest.approx(tuple(np.degrees(x[3:5])), abs=1e-3)
+        lat, lon, alt = v.origin.lla_from_ned(*x[0:3])
+        assert (sim.Lat, sim.Lng) == pytest.approx((lat, lon), abs=2e-7)
+        assert sim.Alt == pytest.approx(alt, abs=1e-3)
+        assert pytest.approx(tuple(xe[0:3]), abs=1e-3) == (est.PN, est.PE, est.PD)
+        assert pytest.approx(list(a), abs=1e-6) == \
+            [act.A, act.B, act.C, act.D, act.E, act.F, act.G, act.H]
+        checked += 1
+    assert checked == n - 1 or checked == n
+    assert min(m.PD for m in by["SIM"]) < by["SIM"][0].PD - 4.5  # it climbed 5 m (NED: down)
+    assert max(m.A for m in by["ACT"]) > 0.3  # rotor A spun
+
+    modes = [m.Mode for m in by["MODE"]]
+    assert modes[0] == "DRIVE" and "TAKEOFF" in modes and "FLY" in modes and "LAND" in modes
+    assert modes[-1] == "DRIVE"
+    texts = [m.Message for m in by["MSG"]]
+    assert "Armed" in texts and "Disarmed" in texts and any(t.startswith("amsim ") for t in texts)
+    events = [m.Id for m in by["EV"]]
+    assert events == [10, 28, 18, 11]  # armed, not landed, landed, disarmed
+    envs = [(m.Env, m.Land) for m in by["ENV"]]
+    assert envs[0] == (0, 1) and (1, 2) in envs and envs[-1][0] == 0
+    params = {m.Name: (m.Value, m.Default) for m in by["PARM"]}
+    assert set(params) == set(flatten(Params()))
+    for name, value in flatten(Params()).items():
+        assert params[name][0] == pytest.approx(value, rel=1e-6)
+    bat = by["BAT"]
+    assert bat[-1].Volt < bat[0].Volt and bat[-1].CurrTot > bat[0].CurrTot > 0.0
+
+    # the GPS week/ms make DFReader's clock real UTC: the log opened at UTC0
+    reader = DFReader.DFReader_binary(str(path))
+    first = reader.recv_match(type="SIM")
+    assert first._timestamp == pytest.approx(UTC0, abs=0.01)
+    reader.rewind()
+    gps = reader.recv_match(type="GPS")
+    assert (gps.GWk, gps.GMS) == gps_week_ms(UTC0)
+
+
+def test_each_armed_period_gets_its_own_log_and_numbers_continue(tmp_path):
+    v = _vehicle()
+    folder = LogFolder(tmp_path)
+    log = OnboardLog(folder, utc_clock=lambda: UTC0)
+    for _ in range(2):
+        assert v.arm().ok
+        _fly(v, log, 1.0)
+        assert v.disarm().ok
+        _fly(v, log, 0.5)
+    log2 = OnboardLog(folder)  # a restart: numbering goes on from LASTLOG.TXT
+    assert v.arm().ok
+    _fly(v, log2, 0.4)
+    assert log2.number == 3
+    log2.close()
+    assert [f.number for f in folder.logs()] == [1, 2, 3]
+    sizes = [f.size for f in folder.logs()]
+    assert all(s > 10_000 for s in sizes[:2])
+    # a text said while disarmed is not in the next log
+    msgs1 = [m.Message for m in _messages(tmp_path / "00000002.BIN") if m.get_type() == "MSG"]
+    assert msgs1.count("Armed") == 1 and msgs1.count("Disarmed") == 1
+    assert folder.erase(keep=3) == 2 and [f.number for f in folder.logs()] == [3]
+
+
+def test_the_log_does_not_change_the_run():
+    """The logger only reads: the same seed gives the same trajectory with and without it."""
+    runs = []
+    for with_log in (False, True):
+        v = _vehicle(seed=3)
+        folder = LogFolder.temporary()
+        log = OnboardLog(folder)
+        v.arm()
+        v.takeoff(4.0)
+        for _ in range(300):
+            v.advance(8)
+            if with_log:
+                log.update(v)
+        runs.append((v.x.copy(), v.nav.estimate.copy(), v.battery.used_ah))
+        assert (log.number is not None) is with_log
+        log.close()
+        folder.close()
+        assert not folder.path.exists()
+    assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
+    assert runs[0][2] == runs[1][2]
+
+
+def test_changed_parameters_are_in_parm_with_their_defaults(tmp_path):
+    v = _vehicle()
+    v.set_params(with_values(v.params, {"NAV_TKO_ALT": 7.5}))
+    log = OnboardLog(LogFolder(tmp_path))
+    v.arm()
+    _fly(v, log, 0.1)
+    log.close()
+    parm = {m.Name: m for m in _messages(tmp_path / "00000001.BIN") if m.get_type() == "PARM"}
+    assert parm["NAV_TKO_ALT"].Value == 7.5
+    assert parm["NAV_TKO_ALT"].Default == flatten(Params())["NAV_TKO_ALT"]
+
+
+def test_mavlogdump_reads_every_record_type(tmp_path):
+    v = _vehicle()
+    log = OnboardLog(LogFolder(tmp_path))
+    v.arm()
+    _fly(v, log, 1.0)
+    v.disarm()
+    _fly(v, log, 0.1)
+    tool = Path(sys.executable).with_name("mavlogdump.py")
+    out = subprocess.run([sys.executable, str(tool), "--format", "csv", "--types", "SIM",
+                          str(tmp_path / "00000001.BIN")], capture_output=True, text=True,
+                         check=True, timeout=60).stdout.splitlines()
+    assert out[0].startswith("timestamp,TimeUS,Roll,Pitch,Yaw,Lat,Lng,Alt")
+    assert len(out) - 1 == pytest.approx(50, abs=2)
+    text = subprocess.run([sys.executable, str(tool), str(tmp_path / "00000001.BIN")],
+                          capture_output=True, text=True, check=True, timeout=60).stdout
+    for t in RECORD_TYPES:
+        assert f"{t.name} {{" in text, t.name
