@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from pymavlink import DFReader
 
+from amsim.actuators import pwm_us
 from amsim.geo import Home
 from amsim.mavlink.modes import Mode
 from amsim.onboard_log import RECORD_TYPES, LogFolder, OnboardLog
@@ -56,6 +57,7 @@ def test_every_field_character_round_trips_through_dfreader(tmp_path):
         w.write("TST", *v1)
         w.write("TS2", *v2)
         w.write("TST", 1, 1000, -1, 0, 0, 0, 0, math.nan, "", "", "")  # clamped, NaN kept
+        w.write("TST", 1, 0, 0, 0, 0, 0, 0, 1e300, "", "", "")  # beyond float32: inf
     msgs = _messages(path)
     tst = [m for m in msgs if m.get_type() == "TST"]
     ts2 = [m for m in msgs if m.get_type() == "TS2"]
@@ -67,6 +69,7 @@ def test_every_field_character_round_trips_through_dfreader(tmp_path):
             else:
                 assert got[name] == want, name
     assert tst[1].b == 127 and tst[1].B == 0 and math.isnan(tst[1].f)
+    assert tst[2].f == math.inf
 
 
 def _fly(v: Vehicle, log: OnboardLog, seconds: float, snaps: dict | None = None) -> None:
@@ -101,9 +104,11 @@ def test_a_flight_is_logged_and_reads_back_as_the_simulation(tmp_path):
     assert {t.name for t in RECORD_TYPES} <= kinds
 
     by = {k: [m for m in msgs if m.get_type() == k] for k in kinds}
-    # every period of the armed time: truth, estimate, outputs at 50 Hz; battery 10 Hz; GPS 5 Hz
+    # every period of the armed time: truth, estimate, outputs at 50 Hz; battery, PWM 10 Hz; GPS 5 Hz
     n = len(by["SIM"])
-    assert n == len(by["ATT"]) == len(by["EST"]) == len(by["ACT"]) == len(by["RCOU"])
+    assert n == len(by["ATT"]) == len(by["POS"]) == len(by["EST"]) == len(by["ACT"]) \
+        == len(by["CTUN"])
+    assert len(by["RCOU"]) == len(by["BAT"])
     assert abs(n - len(snaps)) <= 1
     assert len(by["BAT"]) == pytest.approx(n / 5, abs=2)
     assert len(by["GPS"]) == pytest.approx(n / 10, abs=2)
@@ -123,6 +128,10 @@ def test_a_flight_is_logged_and_reads_back_as_the_simulation(tmp_path):
             [act.A, act.B, act.C, act.D, act.E, act.F, act.G, act.H]
         checked += 1
     assert checked == n - 1 or checked == n
+    pwm = [(m, snaps[m.TimeUS][2]) for m in by["RCOU"] if m.TimeUS in snaps]
+    assert len(pwm) > 100
+    for m, a in pwm:
+        assert [getattr(m, f"C{i}") for i in range(1, 9)] == pwm_us(a)
     assert min(m.PD for m in by["SIM"]) < by["SIM"][0].PD - 4.5  # it climbed 5 m (NED: down)
     assert max(m.A for m in by["ACT"]) > 0.3  # rotor A spun
 

@@ -20,6 +20,7 @@ L      int32 latitude/longitude x 1e7  M      uint8 flight mode
 
 from __future__ import annotations
 
+import math
 import struct
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -30,6 +31,8 @@ FMT_TYPE = 128
 _STRUCT = {"b": "b", "B": "B", "h": "h", "H": "H", "i": "i", "I": "I", "q": "q", "Q": "Q",
            "f": "f", "d": "d", "n": "4s", "N": "16s", "Z": "64s", "c": "h", "C": "H",
            "e": "i", "E": "I", "L": "i", "M": "B"}
+_FLOAT32_MAX = 3.4028234663852886e38
+_TEXT = {"n": 4, "N": 16, "Z": 64}
 _SCALE = {"c": 100.0, "C": 100.0, "e": 100.0, "E": 100.0, "L": 1e7}
 _LIMITS = {"b": (-128, 127), "B": (0, 255), "M": (0, 255), "h": (-32768, 32767),
            "H": (0, 65535), "c": (-32768, 32767), "C": (0, 65535),
@@ -76,6 +79,9 @@ class RecordType:
     units: str = ""
     mults: str = ""
     _struct: struct.Struct = field(init=False, repr=False, compare=False)
+    _head: bytes = field(init=False, repr=False, compare=False)
+    _scaled: tuple = field(init=False, repr=False, compare=False)
+    _texts: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         cols = self.columns.split(",")
@@ -92,6 +98,11 @@ class RecordType:
         except KeyError as exc:
             raise DataFlashError(f"{self.name}: unknown field character {exc}") from None
         object.__setattr__(self, "_struct", packer)
+        object.__setattr__(self, "_head", HEAD + bytes((self.type_id,)))
+        object.__setattr__(self, "_scaled", tuple((i, _SCALE[c]) for i, c in enumerate(self.fmt)
+                                                  if c in _SCALE))
+        object.__setattr__(self, "_texts", tuple((i, _TEXT[c]) for i, c in enumerate(self.fmt)
+                                                 if c in _TEXT))
 
     @property
     def length(self) -> int:
@@ -99,20 +110,35 @@ class RecordType:
         return 3 + self._struct.size
 
     def pack(self, values: Iterable[object]) -> bytes:
-        """One record: head, type, fields (scaled, clamped to their range; text truncated)."""
+        """One record: head, type, fields (scaled, clamped to their range; text truncated).
+
+        The usual case (values in range) takes a fast path: only the scaled and text fields
+        are converted; a value struct refuses (out of range, NaN in an integer field, a float
+        for an integer) sends the record through the field-by-field conversion."""
+        vals = list(values)
+        try:
+            for i, scale in self._scaled:
+                vals[i] = round(vals[i] * scale)  # type: ignore[operator]
+            for i, size in self._texts:
+                v = vals[i]
+                vals[i] = (v if isinstance(v, bytes) else str(v).encode("utf-8", "replace"))[:size]
+            return self._head + self._struct.pack(*vals)
+        except (struct.error, TypeError, ValueError, OverflowError):
+            pass
         vals = list(values)
         if len(vals) != len(self.fmt):
             raise DataFlashError(f"{self.name}: {len(vals)} values for {len(self.fmt)} fields")
-        return HEAD + bytes((self.type_id,)) + self._struct.pack(
+        return self._head + self._struct.pack(
             *(_field(c, v) for c, v in zip(self.fmt, vals, strict=True)))
 
 
 def _field(char: str, value: object) -> object:
     if char in "nNZ":
         data = value if isinstance(value, bytes) else str(value).encode("utf-8", "replace")
-        return data[: {"n": 4, "N": 16, "Z": 64}[char]]
+        return data[:_TEXT[char]]
     if char in "fd":
-        return float(value)  # type: ignore[arg-type]
+        v = float(value)  # type: ignore[arg-type]
+        return math.copysign(math.inf, v) if char == "f" and abs(v) > _FLOAT32_MAX else v
     v = float(value) * _SCALE.get(char, 1.0)  # type: ignore[arg-type]
     if v != v:  # NaN: no integer holds it
         v = 0.0

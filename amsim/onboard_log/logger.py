@@ -11,8 +11,8 @@ Records (``docs/logs.md``), per control period (50 Hz) unless said:
   and velocity;
 - ``ATT``, ``POS``, ``EST`` the estimate (what navigation and telemetry use);
 - ``CTUN`` the controller's target (local NED position, yaw) and speed cap;
-- ``ACT`` actuators A–H of Table 1, normalised; ``RCOU`` the same as pulse widths (µs);
-- ``BAT`` (10 Hz), ``GPS`` (5 Hz: the NEO-6M solution, with a GPS week/ms from the wall
+- ``ACT`` actuators A–H of Table 1, normalised;
+- ``RCOU`` (10 Hz) the same as pulse widths (µs), ``BAT`` (10 Hz), ``GPS`` (5 Hz: the NEO-6M solution, with a GPS week/ms from the wall
   clock at arming, so readers give real UTC times);
 - on change: ``MODE``, ``ENV`` (environment, landed state, surface below, water sensor),
   ``EV`` (armed 10, disarmed 11, landed 18, not landed 28: ArduPilot's ids), ``MSG``
@@ -239,12 +239,12 @@ class OnboardLog:
         cap = vehicle.speed_cap_m_s
         w.write("CTUN", t, tn, te, td, _wrap_deg(tyaw), cap if math.isfinite(cap) else -1.0)
         act = vehicle.actuators
-        w.write("ACT", t, *(float(a) for a in act))
-        w.write("RCOU", t, *pwm_us(act))
+        w.write("ACT", t, *act)
         if ts >= self._next.get("bat", 0.0):
             self._next["bat"] = ts + BAT_PERIOD_S - 1e-9
+            w.write("RCOU", t, *pwm_us(act))
             b = vehicle.battery
-            w.write("BAT", t, 0, b.voltage_v, b.current_a, b.used_ah, b.remaining_pct)
+            w.write("BAT", t, 0, b.voltage_v, b.current_a, b.used_ah, round(b.remaining_pct))
         if ts >= self._next.get("gps", 0.0):
             self._next["gps"] = ts + GPS_PERIOD_S - 1e-9
             self._write_gps(vehicle, t)
