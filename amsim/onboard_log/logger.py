@@ -12,8 +12,9 @@ Records (``docs/logs.md``), per control period (50 Hz) unless said:
 - ``ATT``, ``POS``, ``EST`` the estimate (what navigation and telemetry use);
 - ``CTUN`` the controller's target (local NED position, yaw) and speed cap;
 - ``ACT`` actuators A–H of Table 1, normalised;
-- ``RCOU`` (10 Hz) the same as pulse widths (µs), ``BAT`` (10 Hz), ``GPS`` (5 Hz: the NEO-6M solution, with a GPS week/ms from the wall
-  clock at arming, so readers give real UTC times);
+- ``RCOU`` (10 Hz) the same as pulse widths (µs), ``BAT`` (10 Hz), ``GPS`` (5 Hz: the
+  NEO-6M solution, with a GPS week/ms from the wall clock at arming, so readers give real
+  UTC times);
 - on change: ``MODE``, ``ENV`` (environment, landed state, surface below, water sensor),
   ``EV`` (armed 10, disarmed 11, landed 18, not landed 28: ArduPilot's ids), ``MSG``
   (every STATUSTEXT); at the start ``PARM`` (every parameter with its default).
