@@ -264,3 +264,30 @@ def test_without_a_state_store_logs_go_to_a_temporary_folder_removed_at_close():
     assert folder.is_dir() and folder.name.startswith("amsim-logs-")
     services.close()
     assert not folder.exists()
+
+
+def test_random_ftp_requests_each_get_an_answer_and_stray_log_messages_are_ignored(flown):
+    """Fuzz: 300 FTP requests of random opcode, session, seq, size, offset and data (no ACK or
+    NAK, which are replies): each is answered (seq + 1, its opcode), none stops the vehicle;
+    LOG_ENTRY and LOG_DATA, which only vehicles send, are ignored."""
+    import random
+
+    _, c = flown
+    rng = random.Random(13)
+    for _ in range(300):
+        op = rng.choice([o for o in range(256) if o not in (Op.ACK, Op.NAK)])
+        seq = rng.randrange(65536)
+        data = bytes(rng.randrange(256) for _ in range(rng.randrange(0, 240)))
+        payload = struct.pack("<HBBBBBBI", seq, rng.randrange(256), op, rng.randrange(256),
+                              rng.randrange(256), rng.randrange(2), 0, rng.randrange(2**32)) + data
+        c.m.mav.file_transfer_protocol_send(0, 1, 1, payload.ljust(251, b"\0"))
+        reply = c.m.recv_match(type="FILE_TRANSFER_PROTOCOL", blocking=True, timeout=TIMEOUT_S,
+                               condition=f"FILE_TRANSFER_PROTOCOL.payload[5]=={op}")
+        assert reply is not None, f"no answer to opcode {op}"
+        head, _ = _split(reply)
+        assert head[0] == (seq + 1) & 0xFFFF and head[2] in (Op.ACK, Op.NAK)
+    c.m.mav.log_entry_send(0, 1, 0, 0, 0)
+    c.m.mav.log_data_send(0, 0, 0, [0] * 90)
+    c.m.mav.log_request_list_send(1, 1, 0, 0xFFFF)
+    assert c.recv("LOG_ENTRY").num_logs == 1  # still serving
+    assert c.ftp(Op.RESET_SESSIONS)[0][2] == Op.ACK

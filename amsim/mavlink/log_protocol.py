@@ -84,7 +84,10 @@ class LogServer:
         return self._transfer is not None
 
     def _for_me(self, msg: MAVLinkMessage) -> bool:
-        return msg.target_system in (0, self.system_id) and msg.target_component in (0, 1)
+        """A request to this vehicle (LOG_ENTRY / LOG_DATA, which vehicles send, have no
+        target: never ours)."""
+        return getattr(msg, "target_system", None) in (0, self.system_id) \
+            and getattr(msg, "target_component", None) in (0, 1)
 
     def _logs(self) -> list[LogFile]:
         if self._active() is not None:
