@@ -28,6 +28,7 @@ from amsim.mavlink.dialect import (
     mavlink,
     statustext_messages,
 )
+from amsim.mavlink.log_services import LOG_SERVICE_MESSAGES
 from amsim.mavlink.mission_items import MissionItem
 from amsim.mavlink.mission_protocol import MissionServer, mission_item_reached_message
 from amsim.mavlink.modes import Mode
@@ -161,8 +162,7 @@ class MavlinkVehicle:
         now = self._wall()
         heard = self.dedup.hear((peer, msg.get_srcSystem(), msg.get_srcComponent()),
                                 msg.get_seq(), bytes(msg.get_msgbuf()), now)
-        if self.log_services is not None and (kind.startswith("LOG_")
-                                              or kind == "FILE_TRANSFER_PROTOCOL"):
+        if kind in LOG_SERVICE_MESSAGES and self.log_services is not None:
             return self.log_services.handle(msg, peer, now)  # onboard logs, MAVLink FTP
         if kind == "HEARTBEAT":
             if msg.type == M.MAV_TYPE_GCS:

@@ -19,6 +19,9 @@ from amsim.onboard_log import LogFolder, OnboardLog
 from amsim.params import Params, flatten
 
 LOGS_FOLDER = "logs"
+LOG_SERVICE_MESSAGES = frozenset({"LOG_REQUEST_LIST", "LOG_REQUEST_DATA", "LOG_REQUEST_END",
+                                  "LOG_ERASE", "FILE_TRANSFER_PROTOCOL"})
+"""What :meth:`LogServices.handle` answers (the MAVLink side routes them here)."""
 
 
 class LogServices:
