@@ -234,3 +234,22 @@ def test_mavlogdump_reads_every_record_type(tmp_path):
                           capture_output=True, text=True, check=True, timeout=60).stdout
     for t in RECORD_TYPES:
         assert f"{t.name} {{" in text, t.name
+
+
+def test_a_log_that_cannot_be_created_is_said_once_per_armed_period(tmp_path):
+    v = _vehicle()
+    folder = LogFolder(tmp_path)
+    (tmp_path / "00000001.BIN").mkdir()  # the next log's name is taken by a folder
+    (tmp_path / "LASTLOG.TXT").write_text("0\r\n")
+    log = OnboardLog(folder)
+    v.arm()
+    _fly(v, log, 0.5)
+    texts = [e.text for e in v.events if e.text.startswith("Log ")]
+    assert texts == ["Log 00000001.BIN not written: Is a directory"]
+    assert not log.active
+    v.disarm()
+    _fly(v, log, 0.1)
+    v.arm()
+    _fly(v, log, 0.1)
+    assert log.active and log.number == 2  # the next armed period tries again, the next name
+    log.close()

@@ -112,6 +112,7 @@ class OnboardLog:
         self.path: Path | None = None
         self.logs_written = 0
         self._last_event: object | None = None
+        self._open_failed = False  # this armed period's log could not be created
         self._last: dict[str, object] = {}
         self._next: dict[str, float] = {}
         self._t0_sim_s = 0.0
@@ -124,9 +125,10 @@ class OnboardLog:
     # ------------------------------------------------------------------ life cycle
     def update(self, vehicle: Any) -> None:
         """One control period: open at arming, write while armed, close at disarming."""
-        if vehicle.armed and self._writer is None:
+        if vehicle.armed and self._writer is None and not self._open_failed:
             self._open(vehicle)
         if self._writer is None:
+            self._open_failed = self._open_failed and vehicle.armed  # said once per armed period
             self._skip_events(vehicle)
             return
         self._write_events(vehicle)
@@ -158,6 +160,7 @@ class OnboardLog:
         except OSError as exc:
             vehicle.say(f"Log {path.name} not written: {exc.strerror or exc}")
             self._file = None
+            self._open_failed = True
             return
         self._writer = DataFlashWriter(self._file, RECORD_TYPES)
         self.number, self.path = number, path
