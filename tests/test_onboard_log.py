@@ -134,6 +134,10 @@ def test_a_flight_is_logged_and_reads_back_as_the_simulation(tmp_path):
         assert [getattr(m, f"C{i}") for i in range(1, 9)] == pwm_us(a)
     assert min(m.PD for m in by["SIM"]) < by["SIM"][0].PD - 4.5  # it climbed 5 m (NED: down)
     assert max(m.A for m in by["ACT"]) > 0.3  # rotor A spun
+    # the controller's target: finite throughout (a renamed vehicle attribute would give NaN),
+    # 5 m above the start while climbing
+    assert all(math.isfinite(m.TPN) and math.isfinite(m.TPD) for m in by["CTUN"])
+    assert min(m.TPD for m in by["CTUN"]) == pytest.approx(by["SIM"][0].PD - 5.0, abs=0.3)
 
     modes = [m.Mode for m in by["MODE"]]
     assert modes[0] == "DRIVE" and "TAKEOFF" in modes and "FLY" in modes and "LAND" in modes
