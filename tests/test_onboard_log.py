@@ -104,11 +104,11 @@ def test_a_flight_is_logged_and_reads_back_as_the_simulation(tmp_path):
     assert {t.name for t in RECORD_TYPES} <= kinds
 
     by = {k: [m for m in msgs if m.get_type() == k] for k in kinds}
-    # every period of the armed time: truth, estimate, outputs at 50 Hz; battery, PWM 10 Hz; GPS 5 Hz
+    # every period of the armed time: truth, estimate, outputs at 50 Hz; position, target,
+    # PWM, battery at 10 Hz; GPS at 5 Hz
     n = len(by["SIM"])
-    assert n == len(by["ATT"]) == len(by["POS"]) == len(by["EST"]) == len(by["ACT"]) \
-        == len(by["CTUN"])
-    assert len(by["RCOU"]) == len(by["BAT"])
+    assert n == len(by["ATT"]) == len(by["EST"]) == len(by["ACT"])
+    assert len(by["POS"]) == len(by["CTUN"]) == len(by["RCOU"]) == len(by["BAT"])
     assert abs(n - len(snaps)) <= 1
     assert len(by["BAT"]) == pytest.approx(n / 5, abs=2)
     assert len(by["GPS"]) == pytest.approx(n / 10, abs=2)

@@ -187,6 +187,12 @@ class DataFlashWriter:
         """Append one record of type ``name`` (KeyError if not declared)."""
         self._put(self.types[name].pack(values))
 
+    def put(self, record_type: RecordType, *values: object) -> None:
+        """Append one record of a declared type (the hot path: no lookup by name)."""
+        data = record_type.pack(values)
+        self._stream.write(data)
+        self.bytes_written += len(data)
+
     def _put(self, data: bytes) -> None:
         self._stream.write(data)
         self.bytes_written += len(data)

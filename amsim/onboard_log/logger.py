@@ -9,13 +9,14 @@ Records (``docs/logs.md``), per control period (50 Hz) unless said:
 
 - ``SIM`` the truth: attitude (deg), latitude/longitude, altitude AMSL, local NED position
   and velocity;
-- ``ATT``, ``POS``, ``EST`` the estimate (what navigation and telemetry use);
-- ``CTUN`` the controller's target (local NED position, yaw) and speed cap;
+- ``ATT``, ``EST`` the estimate (what navigation and telemetry use);
 - ``ACT`` actuators A–H of Table 1, normalised;
-- ``RCOU`` (10 Hz) the same as pulse widths (µs), ``BAT`` (10 Hz), ``GPS`` (5 Hz: the
-  NEO-6M solution, with a GPS week/ms from the wall clock at arming, so readers give real
-  UTC times);
-- on change: ``MODE``, ``ENV`` (environment, landed state, surface below, water sensor),
+- at 10 Hz: ``POS`` the estimate's latitude/longitude, ``CTUN`` the controller's target
+  (local NED position, yaw) and speed cap, ``RCOU`` A–H as pulse widths (µs), ``BAT``;
+- ``GPS`` (5 Hz: the NEO-6M solution, with a GPS week/ms from the wall clock at arming, so
+  readers give real UTC times);
+- on change: ``MODE``, ``ENV`` (environment, landed state, surface below, water sensor;
+  checked at 10 Hz),
   ``EV`` (armed 10, disarmed 11, landed 18, not landed 28: ArduPilot's ids), ``MSG``
   (every STATUSTEXT); at the start ``PARM`` (every parameter with its default).
 """
@@ -53,8 +54,11 @@ RECORD_TYPES = (
     R(75, "GPS", "QBIHBfLLfff", "TimeUS,Status,GMS,GWk,NSats,HDop,Lat,Lng,Alt,Spd,VZ",
       "s----?DUmnn", "F----0GG000"),
 )
+_TYPES = {r.name: r for r in RECORD_TYPES}
+_SIM, _ATT, _POS, _EST, _CTUN, _ACT, _RCOU, _BAT = (
+    _TYPES[n] for n in ("SIM", "ATT", "POS", "EST", "CTUN", "ACT", "RCOU", "BAT"))
 EV_ARMED, EV_DISARMED, EV_LAND_COMPLETE, EV_NOT_LANDED = 10, 11, 18, 28
-BAT_PERIOD_S = 0.1
+SLOW_PERIOD_S = 0.1  # POS, CTUN, RCOU, BAT, ENV
 GPS_PERIOD_S = 0.2
 FLUSH_PERIOD_S = 1.0
 _GPS_EPOCH_UNIX_S = 315964800  # 1980-01-06 00:00:00 UTC
@@ -214,6 +218,8 @@ class OnboardLog:
         if self._last.get("mode") is not mode:
             self._last["mode"] = mode
             w.write("MODE", t, mode.name, mode.main, 0)
+        if vehicle.armed and vehicle.time_s < self._next.get("slow", 0.0) and "env" in self._last:
+            return  # checked at 10 Hz (what is below costs a world lookup), and at the end
         kind = vehicle.surface[0]
         wet = bool(vehicle.nav.water_detected)
         env = (int(vehicle.env), int(vehicle.landed_state), int(kind.name == "WATER"), wet)
@@ -226,32 +232,40 @@ class OnboardLog:
                 self._ev(vehicle, EV_NOT_LANDED if was_down else EV_LAND_COMPLETE)
 
     def _write_period(self, vehicle: Any) -> None:
+        """The 50 Hz records, and the 10 Hz and 5 Hz ones when due. Arrays are read as
+        Python lists once (numpy scalars are slow to index and to pack one by one)."""
         w, t, ts = self._writer, self._us(vehicle), vehicle.time_s
         assert w is not None
-        x, origin = vehicle.x, vehicle.origin
-        lat, lon, alt = origin.lla_from_ned(float(x[0]), float(x[1]), float(x[2]))
-        v = vehicle.velocity_ned_m_s
-        w.write("SIM", t, _deg(x[3]), _deg(x[4]), _wrap_deg(x[5]), lat, lon, alt,
-                x[0], x[1], x[2], v[0], v[1], v[2])
+        x, v = vehicle.x.tolist(), vehicle.velocity_ned_m_s.tolist()
+        lat, lon, alt = vehicle.origin.lla_from_ned(x[0], x[1], x[2])
+        w.put(_SIM, t, _deg(x[3]), _deg(x[4]), _wrap_deg(x[5]), lat, lon, alt,
+              x[0], x[1], x[2], v[0], v[1], v[2])
         nav = vehicle.nav
-        xe, ve = nav.estimate, nav.velocity_ned_m_s
-        tn, te, td, tyaw = controller_target(vehicle)
-        w.write("ATT", t, _deg(xe[3]), _deg(xe[4]), _wrap_deg(xe[5]), _wrap_deg(tyaw))
-        lat_e, lon_e, alt_e = origin.lla_from_ned(float(xe[0]), float(xe[1]), float(xe[2]))
-        w.write("POS", t, lat_e, lon_e, alt_e, vehicle.home_ned[2] - xe[2])
-        w.write("EST", t, xe[0], xe[1], xe[2], ve[0], ve[1], ve[2])
-        cap = vehicle.speed_cap_m_s
-        w.write("CTUN", t, tn, te, td, _wrap_deg(tyaw), cap if math.isfinite(cap) else -1.0)
-        act = vehicle.actuators
-        w.write("ACT", t, *act)
-        if ts >= self._next.get("bat", 0.0):
-            self._next["bat"] = ts + BAT_PERIOD_S - 1e-9
-            w.write("RCOU", t, *pwm_us(act))
-            b = vehicle.battery
-            w.write("BAT", t, 0, b.voltage_v, b.current_a, b.used_ah, round(b.remaining_pct))
+        xe, ve = nav.estimate.tolist(), nav.velocity_ned_m_s.tolist()
+        tyaw = controller_target(vehicle)[3]
+        w.put(_ATT, t, _deg(xe[3]), _deg(xe[4]), _wrap_deg(xe[5]), _wrap_deg(tyaw))
+        w.put(_EST, t, xe[0], xe[1], xe[2], ve[0], ve[1], ve[2])
+        act = vehicle.actuators.tolist()
+        w.put(_ACT, t, *act)
+        if ts >= self._next.get("slow", 0.0):
+            self._next["slow"] = ts + SLOW_PERIOD_S - 1e-9
+            self._write_slow(vehicle, t, xe, act)
         if ts >= self._next.get("gps", 0.0):
             self._next["gps"] = ts + GPS_PERIOD_S - 1e-9
             self._write_gps(vehicle, t)
+
+    def _write_slow(self, vehicle: Any, t: int, xe: list, act: list) -> None:
+        """POS, CTUN, RCOU, BAT (10 Hz)."""
+        w = self._writer
+        assert w is not None
+        lat_e, lon_e, alt_e = vehicle.origin.lla_from_ned(xe[0], xe[1], xe[2])
+        w.put(_POS, t, lat_e, lon_e, alt_e, vehicle.home_ned[2] - xe[2])
+        tn, te, td, tyaw = controller_target(vehicle)
+        cap = vehicle.speed_cap_m_s
+        w.put(_CTUN, t, tn, te, td, _wrap_deg(tyaw), cap if math.isfinite(cap) else -1.0)
+        w.put(_RCOU, t, *pwm_us(act))
+        b = vehicle.battery
+        w.put(_BAT, t, 0, b.voltage_v, b.current_a, b.used_ah, round(b.remaining_pct))
 
     def _write_gps(self, vehicle: Any, t: int) -> None:
         g = vehicle.nav.gps
