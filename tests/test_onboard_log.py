@@ -166,8 +166,10 @@ def test_a_flight_is_logged_and_reads_back_as_the_simulation(tmp_path):
 
 def test_each_armed_period_gets_its_own_log_and_numbers_continue(tmp_path):
     v = _vehicle()
-    folder = LogFolder(tmp_path)
+    folder = LogFolder(tmp_path / "logs")
     log = OnboardLog(folder, utc_clock=lambda: UTC0)
+    _fly(v, log, 0.2)
+    assert not folder.path.exists()  # the folder comes with the first log
     for _ in range(2):
         assert v.arm().ok
         _fly(v, log, 1.0)
@@ -182,7 +184,7 @@ def test_each_armed_period_gets_its_own_log_and_numbers_continue(tmp_path):
     sizes = [f.size for f in folder.logs()]
     assert all(s > 10_000 for s in sizes[:2])
     # a text said while disarmed is not in the next log
-    msgs1 = [m.Message for m in _messages(tmp_path / "00000002.BIN") if m.get_type() == "MSG"]
+    msgs1 = [m.Message for m in _messages(folder.path / "00000002.BIN") if m.get_type() == "MSG"]
     assert msgs1.count("Armed") == 1 and msgs1.count("Disarmed") == 1
     assert folder.erase(keep=3) == 2 and [f.number for f in folder.logs()] == [3]
 

@@ -41,14 +41,13 @@ class LogFolder:
     Parameters
     ----------
     path : Path
-        The folder (created if missing).
+        The folder; created with the first log (a vehicle never armed leaves none).
     remove_at_close : bool
         Remove the folder and its logs at :meth:`close` (``--state off``).
     """
 
     def __init__(self, path: Path, remove_at_close: bool = False) -> None:
         self.path = Path(path)
-        self.path.mkdir(parents=True, exist_ok=True)
         self.remove_at_close = remove_at_close
 
     @classmethod
@@ -88,6 +87,8 @@ class LogFolder:
         """The number and path of the next log; LASTLOG.TXT says it (written first, as
         ArduPilot does). After 65535 the numbering starts again at 1."""
         number = self.last_number() % MAX_LOG_NUMBER + 1
+        with contextlib.suppress(OSError):
+            self.path.mkdir(parents=True, exist_ok=True)
         with contextlib.suppress(OSError):
             (self.path / LASTLOG).write_text(f"{number}\r\n", encoding="ascii")
         return number, self.path / log_name(number)
