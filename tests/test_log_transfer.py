@@ -114,7 +114,7 @@ def test_log_list_and_download_match_the_file_and_dfreader_reads_it(flown, tmp_p
     modes = [m.Mode for m in sims if m.get_type() == "MODE"]
     assert modes[0] == "DRIVE" and "TAKEOFF" in modes
     heights = [m.PD for m in sims if m.get_type() == "SIM"]
-    assert len(heights) > 250 and min(heights) < heights[0] - 2.0  # it climbed
+    assert len(heights) > 125 and min(heights) < heights[0] - 2.0  # it climbed
 
 
 def test_partial_requests_unknown_ids_and_end(flown):

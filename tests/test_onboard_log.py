@@ -104,14 +104,14 @@ def test_a_flight_is_logged_and_reads_back_as_the_simulation(tmp_path):
     assert {t.name for t in RECORD_TYPES} <= kinds
 
     by = {k: [m for m in msgs if m.get_type() == k] for k in kinds}
-    # every period of the armed time: truth, estimate, outputs at 50 Hz; position, target,
+    # every other period of the armed time (25 Hz): truth, estimate, outputs; position, target,
     # PWM, battery at 10 Hz; GPS at 5 Hz
     n = len(by["SIM"])
     assert n == len(by["ATT"]) == len(by["EST"]) == len(by["ACT"])
     assert len(by["POS"]) == len(by["CTUN"]) == len(by["RCOU"]) == len(by["BAT"])
-    assert abs(n - len(snaps)) <= 1
-    assert len(by["BAT"]) == pytest.approx(n / 5, abs=2)
-    assert len(by["GPS"]) == pytest.approx(n / 10, abs=2)
+    assert n == pytest.approx(len(snaps) / 2, abs=2)
+    assert len(by["BAT"]) == pytest.approx(n / 2.5, abs=2)
+    assert len(by["GPS"]) == pytest.approx(n / 5, abs=2)
     checked = 0
     for sim, est, act in zip(by["SIM"], by["EST"], by["ACT"], strict=True):
         snap = snaps.get(sim.TimeUS)
@@ -127,7 +127,7 @@ def test_a_flight_is_logged_and_reads_back_as_the_simulation(tmp_path):
         assert pytest.approx(list(a), abs=1e-6) == \
             [act.A, act.B, act.C, act.D, act.E, act.F, act.G, act.H]
         checked += 1
-    assert checked == n - 1 or checked == n
+    assert n - 2 <= checked <= n
     pwm = [(m, snaps[m.TimeUS][2]) for m in by["RCOU"] if m.TimeUS in snaps]
     assert len(pwm) > 100
     for m, a in pwm:
@@ -235,7 +235,7 @@ def test_mavlogdump_reads_every_record_type(tmp_path):
                           str(tmp_path / "00000001.BIN")], capture_output=True, text=True,
                          check=True, timeout=60).stdout.splitlines()
     assert out[0].startswith("timestamp,TimeUS,Roll,Pitch,Yaw,Lat,Lng,Alt")
-    assert len(out) - 1 == pytest.approx(50, abs=2)
+    assert len(out) - 1 == pytest.approx(25, abs=2)  # 1 s at 25 Hz
     text = subprocess.run([sys.executable, str(tool), str(tmp_path / "00000001.BIN")],
                           capture_output=True, text=True, check=True, timeout=60).stdout
     for t in RECORD_TYPES:

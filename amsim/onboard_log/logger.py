@@ -5,7 +5,7 @@ opens the next numbered log in its :class:`~amsim.onboard_log.folder.LogFolder`,
 armed it writes what the vehicle is and believes, at disarming it closes the log. It only
 reads the vehicle: a run with the log is the same run as one without.
 
-Records (``docs/logs.md``), per control period (50 Hz) unless said:
+Records (``docs/logs.md``), at 25 Hz (every other control period) unless said:
 
 - ``SIM`` the truth: attitude (deg), latitude/longitude, altitude AMSL, local NED position
   and velocity;
@@ -58,6 +58,7 @@ _TYPES = {r.name: r for r in RECORD_TYPES}
 _SIM, _ATT, _POS, _EST, _CTUN, _ACT, _RCOU, _BAT = (
     _TYPES[n] for n in ("SIM", "ATT", "POS", "EST", "CTUN", "ACT", "RCOU", "BAT"))
 EV_ARMED, EV_DISARMED, EV_LAND_COMPLETE, EV_NOT_LANDED = 10, 11, 18, 28
+FAST_PERIOD_S = 0.04  # SIM, ATT, EST, ACT: 25 Hz (at 50 Hz the log cost ~20 % of a pass)
 SLOW_PERIOD_S = 0.1  # POS, CTUN, RCOU, BAT, ENV
 GPS_PERIOD_S = 0.2
 FLUSH_PERIOD_S = 1.0
@@ -232,9 +233,25 @@ class OnboardLog:
                 self._ev(vehicle, EV_NOT_LANDED if was_down else EV_LAND_COMPLETE)
 
     def _write_period(self, vehicle: Any) -> None:
-        """The 50 Hz records, and the 10 Hz and 5 Hz ones when due. Arrays are read as
-        Python lists once (numpy scalars are slow to index and to pack one by one)."""
-        w, t, ts = self._writer, self._us(vehicle), vehicle.time_s
+        """The 25 Hz, 10 Hz and 5 Hz records that are due (at disarming, the last period of a
+        log, all of them). Arrays are read as Python lists once (numpy scalars are slow to
+        index and to pack one by one)."""
+        t, ts, end = self._us(vehicle), vehicle.time_s, not vehicle.armed
+        xe = act = None
+        if end or ts >= self._next.get("fast", 0.0):
+            self._next["fast"] = ts + FAST_PERIOD_S - 1e-9
+            xe, act = self._write_fast(vehicle, t)
+        if end or ts >= self._next.get("slow", 0.0):
+            self._next["slow"] = ts + SLOW_PERIOD_S - 1e-9
+            self._write_slow(vehicle, t, xe or vehicle.nav.estimate.tolist(),
+                             act or vehicle.actuators.tolist())
+        if end or ts >= self._next.get("gps", 0.0):
+            self._next["gps"] = ts + GPS_PERIOD_S - 1e-9
+            self._write_gps(vehicle, t)
+
+    def _write_fast(self, vehicle: Any, t: int) -> tuple[list, list]:
+        """SIM, ATT, EST, ACT (25 Hz); returns the estimate and the actuators as lists."""
+        w = self._writer
         assert w is not None
         x, v = vehicle.x.tolist(), vehicle.velocity_ned_m_s.tolist()
         lat, lon, alt = vehicle.origin.lla_from_ned(x[0], x[1], x[2])
@@ -247,12 +264,7 @@ class OnboardLog:
         w.put(_EST, t, xe[0], xe[1], xe[2], ve[0], ve[1], ve[2])
         act = vehicle.actuators.tolist()
         w.put(_ACT, t, *act)
-        if ts >= self._next.get("slow", 0.0):
-            self._next["slow"] = ts + SLOW_PERIOD_S - 1e-9
-            self._write_slow(vehicle, t, xe, act)
-        if ts >= self._next.get("gps", 0.0):
-            self._next["gps"] = ts + GPS_PERIOD_S - 1e-9
-            self._write_gps(vehicle, t)
+        return xe, act
 
     def _write_slow(self, vehicle: Any, t: int, xe: list, act: list) -> None:
         """POS, CTUN, RCOU, BAT (10 Hz)."""
