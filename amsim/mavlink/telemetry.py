@@ -253,12 +253,14 @@ def protocol_version() -> MAVLinkMessage:
                                   [0] * 8, [0] * 8)
 
 
-def autopilot_version(system_id: int) -> MAVLinkMessage:
-    """AUTOPILOT_VERSION: capabilities, amsim's version as an official release, the ids."""
+def autopilot_version(system_id: int, ftp: bool = False) -> MAVLinkMessage:
+    """AUTOPILOT_VERSION: capabilities (MAVLink FTP when the vehicle serves it), amsim's version
+    as an official release, the ids."""
     major, minor, patch = (int(x) for x in __version__.split(".")[:3])
     sw = (major << 24) | (minor << 16) | (patch << 8) | M.FIRMWARE_VERSION_TYPE_OFFICIAL
     return M.MAVLink_autopilot_version_message(
-        CAPABILITIES, sw, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, _USB_VENDOR_ID, _USB_PRODUCT_ID,
+        CAPABILITIES | (M.MAV_PROTOCOL_CAPABILITY_FTP if ftp else 0), sw, 0, 0, 0, [0] * 8, [0] * 8,
+        [0] * 8, _USB_VENDOR_ID, _USB_PRODUCT_ID,
         _UID_PREFIX | system_id, [0] * 18)
 
 

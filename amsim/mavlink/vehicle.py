@@ -23,6 +23,7 @@ from amsim.mavlink.dialect import (
     mavlink,
     statustext_messages,
 )
+from amsim.mavlink.log_services import LOG_SERVICE_MESSAGES
 from amsim.mavlink.mission_items import MissionItem
 from amsim.mavlink.mission_protocol import MissionServer, mission_item_reached_message
 from amsim.mavlink.modes import Mode, available_modes_messages, available_modes_monitor_message
@@ -201,6 +202,7 @@ class MavlinkVehicle:
         self._gcs_lost = False
         self.commands_handled = 0
         self.signing: SigningState | None = None  # set by the Sitl; while on, see _unsigned_refused
+        self.log_services = None  # set by the Sitl: LOG_* and FTP (amsim.mavlink.log_services)
 
     @property
     def gcs_lost(self) -> bool:
@@ -225,6 +227,8 @@ class MavlinkVehicle:
         now = self._wall()
         heard = self.dedup.hear((peer, msg.get_srcSystem(), msg.get_srcComponent()),
                                 msg.get_seq(), bytes(msg.get_msgbuf()), now)
+        if kind in LOG_SERVICE_MESSAGES and self.log_services is not None:
+            return self.log_services.handle(msg, peer, now)  # onboard logs, MAVLink FTP
         handler = self.handlers.get(kind)
         return [] if handler is None else handler(self, msg, heard, now)
 
@@ -294,6 +298,8 @@ class MavlinkVehicle:
         self._gcs_failsafe()
         out += self.missions.tick(wall)
         out += self.param_server.tick(wall)
+        if self.log_services is not None:
+            out += self.log_services.tick(wall)  # LOG_DATA, FTP bursts
         for mid in self.streams.due(v.time_s):
             msg = self.build(mid)
             if msg is not None:
@@ -336,7 +342,8 @@ class MavlinkVehicle:
             M.MAVLINK_MSG_ID_HEARTBEAT: lambda v: telemetry.heartbeat(v, self._gcs_lost),
             **telemetry.VEHICLE_BUILDERS,
             M.MAVLINK_MSG_ID_SYSTEM_TIME: lambda v: telemetry.system_time(v, time.time()),
-            M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: lambda _v: telemetry.autopilot_version(self.system_id),
+            M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: lambda _v: telemetry.autopilot_version(
+                self.system_id, ftp=self.log_services is not None),
             MSG_ID_PROTOCOL_VERSION: lambda _v: telemetry.protocol_version(),
             M.MAVLINK_MSG_ID_AVAILABLE_MODES: lambda _v: available_modes_messages(),
             M.MAVLINK_MSG_ID_AVAILABLE_MODES_MONITOR:
