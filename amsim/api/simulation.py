@@ -2,8 +2,9 @@
 
 One :class:`Simulation` is one vehicle (``amsim.vehicle.Vehicle``: the plant, the modes, the
 mission, the sensors and estimator) in one world, advanced in control periods of 20 ms of
-sim time (8 physics steps at 400 Hz), as ``amsim run`` advances it, but with no link, no
-wall clock and no state store. Commands are method calls; what the vehicle refuses raises
+sim time (8 physics steps at 400 Hz) by the same stepper ``amsim run`` uses for each of its
+vehicles (:class:`amsim.simulation.Simulation`), but with no link, no wall clock and no
+state store. Commands are method calls; what the vehicle refuses raises
 :class:`~amsim.api.SimulationError` with its :class:`~amsim.vehicle_types.Result` and
 reason. The same inputs (parameters, world, home, seed, plan, commands, disturbances at the
 same sim times) give the same trajectory, bit for bit.
@@ -48,12 +49,13 @@ from amsim.mavlink.mission_items import MissionItem
 from amsim.mavlink.modes import Mode
 from amsim.params import Params, ParamsError, flatten, with_values
 from amsim.sensors import SensorConfig
-from amsim.vehicle import CONTROL_TICKS, PHYSICS_RATE_HZ, Outcome, StatusText, Vehicle
+from amsim.simulation import CONTROL_PERIOD_S
+from amsim.simulation import Simulation as Stepper
+from amsim.vehicle import Outcome, StatusText, Vehicle
 
 __all__ = ["CONTROL_PERIOD_S", "Simulation"]
 
 #: Sim time of one :meth:`Simulation.step` (s): 8 physics steps at 400 Hz.
-CONTROL_PERIOD_S = CONTROL_TICKS / PHYSICS_RATE_HZ
 
 
 def _periods(seconds: float, what: str) -> int:
@@ -118,8 +120,9 @@ class Simulation:
         cleared. A reset run is the same, bit for bit, as a new simulation's."""
         self.seed = self.seed if seed is None else check_seed(seed)
         world = build_world(self._world_source, self._home, self.seed)
-        self.vehicle = Vehicle(self._base_params, self._home, world,
-                               sensors=SensorConfig(seed=self.seed, perfect=self._perfect))
+        self._stepper = Stepper(self._base_params, self._home, world,
+                                sensors=SensorConfig(seed=self.seed, perfect=self._perfect))
+        self.vehicle: Vehicle = self._stepper.vehicle
         self._events: list[StatusText] = []
         self._taken = 0  # events handed out by take_events
         self._reached: list[int] = []
@@ -315,7 +318,7 @@ class Simulation:
         v = self.vehicle
         if not self._legs.legs:
             self._legs.start(v.env.name.lower(), v.mode.name)
-        v.advance(CONTROL_TICKS)
+        self._stepper.step()  # the SITL's own step of each vehicle (amsim.sitl)
         self._account()
         self._collect()
 
