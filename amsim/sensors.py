@@ -230,7 +230,7 @@ class Truth:
     surface_is_water: bool
     surface_d_m: float
     origin: Home
-    # R_BE of x and the NED velocity R_BE v_b, when the maker computed them (of_vehicle):
+    # R_BE of x and the NED velocity R_BE v_b, when the maker computed them (of_plant):
     # the next update and the navigation reuse them instead of computing them again
     R_be: np.ndarray | None = field(default=None, repr=False, compare=False)
     v_ned_m_s: np.ndarray | None = field(default=None, repr=False, compare=False)
@@ -252,11 +252,6 @@ class Truth:
         f = _specific_force(R, v_ned, v_prev, dt_s, plant.params.air.g_m_s2)
         return cls(plant.time_s, x, f, kind.value == "water", float(surf_d), plant.origin,
                    R, v_ned)
-
-    @classmethod
-    def of_vehicle(cls, vehicle, dt_s: float) -> Truth:
-        """:meth:`of_plant` of an :class:`amsim.vehicle.Vehicle`'s plant."""
-        return cls.of_plant(vehicle.plant, vehicle.nav.truth, dt_s)
 
 
 @dataclass(frozen=True)
@@ -395,11 +390,3 @@ def _ticks(t0_s: float, t1_s: float, rate_hz: float) -> tuple[int, int]:
         return k1 - 1, k1
     return math.floor(t0_s * rate_hz + 1e-6) + 1, k1
 
-
-def __getattr__(name: str):
-    """``amsim.sensors.Navigation``: moved to :mod:`amsim.navigation` (kept importable)."""
-    if name == "Navigation":
-        from amsim.navigation import Navigation
-
-        return Navigation
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -11,11 +11,11 @@ import pytest
 from pymavlink import mavutil
 
 from amsim.geo import Home
+from amsim.navigation import Navigation
 from amsim.params import Params
 from amsim.physics.frames import R_BE
 from amsim.sensors import (
     GpsFix,
-    Navigation,
     Sensor,
     SensorConfig,
     SensorSpecs,

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from amsim.actuators import Environment
+from amsim.autopilot.land_detector import LandDetector
 from amsim.geo import Home
-from amsim.land_detector import LandDetector
 from amsim.mavlink.mission_items import MissionItem
 from amsim.mavlink.modes import Mode
 from amsim.params import Params, with_values

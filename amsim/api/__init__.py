@@ -25,13 +25,13 @@ from amsim.api.types import (
     Stop,
     VelocityNed,
 )
+from amsim.autopilot.types import LandedState, Result, Severity, StatusText
 from amsim.disturbance import Gust, Push
 from amsim.geo import Home
 from amsim.legs import Leg, format_legs
 from amsim.mavlink.modes import Mode
 from amsim.mission_files import MissionPlan
 from amsim.params import Params
-from amsim.vehicle_types import LandedState, Result, Severity, StatusText
 from amsim.world import SurfaceKind, World
 
 __all__ = [

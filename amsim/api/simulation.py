@@ -5,7 +5,7 @@ mission, the sensors and estimator) in one world, advanced in control periods of
 sim time (8 physics steps at 400 Hz) by the same stepper ``amsim run`` uses for each of its
 vehicles (:class:`amsim.simulation.Simulation`), but with no link, no wall clock and no
 state store. Commands are method calls; what the vehicle refuses raises
-:class:`~amsim.api.SimulationError` with its :class:`~amsim.vehicle_types.Result` and
+:class:`~amsim.api.SimulationError` with its :class:`~amsim.autopilot.types.Result` and
 reason. The same inputs (parameters, world, home, seed, plan, commands, disturbances at the
 same sim times) give the same trajectory, bit for bit.
 """

@@ -13,9 +13,9 @@ import math
 from dataclasses import dataclass
 
 from amsim.actuators import Environment
+from amsim.autopilot.types import LandedState, Result, StatusText
 from amsim.legs import Leg
 from amsim.mavlink.modes import Mode
-from amsim.vehicle_types import LandedState, Result, StatusText
 from amsim.world import SurfaceKind
 
 __all__ = [
