@@ -285,6 +285,22 @@ class FailsafeParams:
 
 
 @dataclass(frozen=True)
+class ManualParams:
+    """Manual control (DESIGN §8, docs/manual.md): MANUAL_CONTROL and RC_CHANNELS_OVERRIDE
+    in FLY, DRIVE and SAIL; the speeds are the modes' own (NAV_FLY_SPD, NAV_CLIMB_SPD,
+    LIM_DRV_SPD, LIM_SAIL_SPD)."""
+
+    timeout_s: float = _p(2.0, "MAN_TIMEOUT", "s", "manual input older than this (sim time, "
+                          "stretched by the speed-up) counts as centred", 0.05, 60.0)
+    loss_action: float = _p(0.0, "MAN_FS_ACTION", "-", "on manual input loss: 0 none (hold in "
+                            "the mode), 1 HOLD, 2 RTL, 3 LAND", 0.0, 3.0, integer=True)
+    deadzone: float = _p(0.05, "MAN_DEADZONE", "-", "stick deflection (fraction of full) read "
+                         "as centred", 0.0, 0.5)
+    yaw_rate_rad_s: float = _p(1.0, "MAN_YAW_RATE", "rad/s", "yaw (turn) rate at full stick",
+                               0.05, 6.0)
+
+
+@dataclass(frozen=True)
 class StreamParams:
     """Default telemetry rates (Hz) per group; SET_MESSAGE_INTERVAL overrides per message."""
 
@@ -299,7 +315,7 @@ class StreamParams:
 
 
 SECTIONS: tuple[str, ...] = ("air", "ground", "water", "fly", "drive", "sail", "limits", "nav",
-                             "failsafe", "streams")
+                             "failsafe", "manual", "streams")
 
 
 @dataclass(frozen=True)
@@ -315,6 +331,7 @@ class Params:
     limits: Limits = field(default_factory=Limits)
     nav: NavParams = field(default_factory=NavParams)
     failsafe: FailsafeParams = field(default_factory=FailsafeParams)
+    manual: ManualParams = field(default_factory=ManualParams)
     streams: StreamParams = field(default_factory=StreamParams)
 
 

@@ -76,7 +76,8 @@ _AUTOPILOT = ("home", "armed", "mode", "landed_state", "events", "reached", "fen
 _MISSION = (("mission", "items"), ("mission_seq", "seq"), ("mission_done", "done"))
 _COMMANDS = ("say", "arm", "disarm", "prearm_failure", "set_mode", "takeoff", "land",
              "return_to_launch", "goto", "set_speed", "set_home", "set_mission",
-             "set_mission_current", "start_mission", "set_fence", "failsafe_action")
+             "set_mission_current", "start_mission", "set_fence", "failsafe_action",
+             "manual_input")
 
 
 class Vehicle:

@@ -23,6 +23,7 @@ from amsim.actuators import Environment
 from amsim.autopilot.failsafes import Failsafes
 from amsim.autopilot.guidance import Guidance
 from amsim.autopilot.land_detector import LandDetector, Touchdown, lift_shortfall, touchdown_text
+from amsim.autopilot.manual import ManualControl, Sticks
 from amsim.autopilot.mission import MissionExecutor
 from amsim.autopilot.types import (
     ACCEPTED,
@@ -40,7 +41,7 @@ from amsim.mavlink.mission_items import MissionItem
 from amsim.mavlink.modes import Mode
 from amsim.params import Params
 from amsim.physics import state as ix
-from amsim.plant import Contact, Plant, PlantStep
+from amsim.plant import Contact, Plant, PlantStep, Setpoint
 from amsim.world import SurfaceKind, World
 
 
@@ -74,6 +75,7 @@ class Autopilot(Guidance, Failsafes):
         self.fence_breach = ""  # why the fence is breached now ('' when it is not)
         self.speed_cap_m_s = math.inf
         self._land_detector = LandDetector()
+        self.manual = ManualControl()  # the sticks (DESIGN §8)
         self._parked_goal: tuple[float, float] | None = None  # see _surface_goal
         self._target = np.zeros(4)  # n, e, d, psi of the current goal
         self._return_home = False
@@ -159,6 +161,7 @@ class Autopilot(Guidance, Failsafes):
             self.say("Water sensor: wet" if self._wet else "Water sensor: dry")
         self._battery_failsafe()
         self._fence_failsafe()
+        self.manual.check(self)
         if self.mode is Mode.AUTO:
             self.executor.step(self)
 
@@ -219,8 +222,8 @@ class Autopilot(Guidance, Failsafes):
             return "not on ground: " + ("airborne, LAND first" if self.airborne else "on water")
         if mode is Mode.SAIL and self.env is not Environment.WATER:
             return "not on water: " + ("airborne, LAND first" if self.airborne else "on dry land")
-        if mode is Mode.FLY and not self.airborne:
-            return "not airborne: use TAKEOFF"
+        if mode is Mode.FLY and not self.airborne and not self._manual_live():
+            return "not airborne: use TAKEOFF (or FLY with manual control)"
         if mode is Mode.LAND and not self.airborne:
             return "not airborne"
         if mode is Mode.TAKEOFF and not self.armed:
@@ -228,6 +231,25 @@ class Autopilot(Guidance, Failsafes):
         if mode is Mode.AUTO and not self.mission:
             return "no mission uploaded"
         return ""
+
+    # ----------------------------------------------------------------- manual control
+    def manual_input(self, sticks: Sticks) -> None:
+        """New sticks (MANUAL_CONTROL, RC_CHANNELS_OVERRIDE), read in FLY, DRIVE, SAIL."""
+        self.manual.put(sticks, self.time_s, self.params.manual.deadzone)
+
+    def _manual_live(self) -> bool:
+        return self.armed and self.manual.live(self.time_s, self.params.manual.timeout_s)
+
+    def manual_takeoff(self) -> None:
+        """FLY on a surface, throttle above centre: lift off and fly the sticks."""
+        self.plant.lift_off()
+        self.landed_state = LandedState.TAKEOFF
+        self._land_detector.reset()
+        self.say("Takeoff (manual)")
+
+    def setpoint(self) -> Setpoint:
+        """The sticks' setpoint in FLY, DRIVE, SAIL when they ask for one, else guidance's."""
+        return self.manual.setpoint(self) or Guidance.setpoint(self)
 
     def takeoff(self, alt_m: float | None = None) -> Outcome:
         """Climb to ``alt_m`` above the surface (default NAV_TKO_ALT), then FLY."""

@@ -15,6 +15,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from types import MappingProxyType
 
+from amsim.autopilot.manual import sticks_from_manual_control, sticks_from_rc
 from amsim.mavlink import command_table, telemetry
 from amsim.mavlink.commands import Arrival, Command, CommandDedup, Heard, command_ack
 from amsim.mavlink.dialect import (
@@ -130,6 +131,23 @@ def _set_mode(mv: MavlinkVehicle, msg: MAVLinkMessage, _heard: Heard, _now: floa
     return []
 
 
+def _manual_control(mv: MavlinkVehicle, msg: MAVLinkMessage, _heard: Heard, _now: float) -> list:
+    """MANUAL_CONTROL (QGC's joystick, MAVSDK ``manual_control``): the sticks (DESIGN §8)."""
+    if int(msg.target) in (0, mv.system_id):
+        mv.vehicle.autopilot.manual.time_scale = mv.time_scale
+        mv.vehicle.manual_input(sticks_from_manual_control(msg.x, msg.y, msg.z, msg.r))
+    return []
+
+
+def _rc_override(mv: MavlinkVehicle, msg: MAVLinkMessage, _heard: Heard, _now: float) -> list:
+    """RC_CHANNELS_OVERRIDE (MAVProxy ``rc 3 1700``): channels 1-4 as the sticks."""
+    if mv.for_me(msg):
+        mv.vehicle.autopilot.manual.time_scale = mv.time_scale
+        mv.vehicle.manual_input(sticks_from_rc(msg.chan1_raw, msg.chan2_raw, msg.chan3_raw,
+                                               msg.chan4_raw))
+    return []
+
+
 def _family(prefix: str, handler: MessageHandler) -> dict[str, MessageHandler]:
     """``handler`` for every message of the dialect whose name starts with ``prefix``."""
     return {cls.msgname: handler for cls in M.mavlink_map.values()
@@ -148,6 +166,8 @@ MESSAGES: Mapping[str, MessageHandler] = MappingProxyType({
     "REQUEST_DATA_STREAM": _request_data_stream,
     "TIMESYNC": _timesync,
     "SET_MODE": _set_mode,
+    "MANUAL_CONTROL": _manual_control,
+    "RC_CHANNELS_OVERRIDE": _rc_override,
 })
 """Message type → its handler: what the vehicle answers; every other message is ignored.
 Adding a message is one entry here (or in :attr:`MavlinkVehicle.handlers` at run time)."""
