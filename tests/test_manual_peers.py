@@ -176,3 +176,27 @@ def test_mavsdk_manual_control_takes_off_flies_and_holds(sitl10):
                 break
         assert moved < 0.5, f"still moving {moved:.2f} m per second of wall time"
         assert telemetry.flight_mode() == FlightMode.POSCTL
+
+
+def test_pymavlink_sticks_drive_into_the_lake_and_sail_on(sitl10):
+    """DRIVE → SAIL under the sticks: turn right to face east, full throttle across the
+    shoreline (NAV_SHORE = 1) into the default world's lake, 20 m east; then SAIL takes
+    the same sticks (surge along the heading)."""
+    conn = connect(sitl10.tcp_url)
+    assert command(conn, M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
+
+    def sticks(z: int, r: int):
+        return lambda: conn.mav.manual_control_send(1, 0, 0, z, r, 0)
+
+    _drive(conn, sticks(500, 1000), lambda m: abs(m.yaw - math.pi / 2) < 0.15, "turn east",
+           kind="ATTITUDE")
+    _drive(conn, sticks(1000, 0), lambda m: m.type == M.MAV_TYPE_SURFACE_BOAT,
+           "into the lake", kind="HEARTBEAT")
+    boat = _drive(conn, sticks(1000, 0), lambda m: m.custom_mode == 17 << 16, "SAIL",
+                  kind="HEARTBEAT")
+    assert boat.type == M.MAV_TYPE_SURFACE_BOAT
+    assert any(t.startswith("Shoreline: entered the water") for t in _texts(conn))
+    wet = _drive(conn, sticks(1000, 0), lambda m: True, "position")
+    on = _drive(conn, sticks(1000, 0), lambda m: m.time_boot_ms - wet.time_boot_ms > 5000,
+                "sail on")
+    assert on.y - wet.y > 1.0 and on.vy > 0.2  # east, along the heading
