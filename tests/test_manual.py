@@ -137,7 +137,7 @@ def test_fly_on_the_ground_takes_off_on_throttle():
     assert abs(v.height_above_surface_m - h) < 0.5 and v.airborne
 
 
-@pytest.mark.parametrize(("action", "mode"), [(0, Mode.FLY), (1, Mode.HOLD), (3, Mode.LAND)])
+@pytest.mark.parametrize(("action", "mode"), [(0, Mode.FLY), (1, Mode.HOLD), (2, Mode.RTL), (3, Mode.LAND)])
 def test_stale_input_counts_as_centred_and_the_loss_action_follows(action, mode):
     params = Params()
     params = dataclasses.replace(params, manual=dataclasses.replace(
@@ -156,3 +156,15 @@ def test_stale_input_counts_as_centred_and_the_loss_action_follows(action, mode)
         assert math.hypot(*v.velocity_ned_m_s[:2]) < 0.2  # centred: it holds
     _run(v, 0.2, Sticks())
     assert "Manual control regained" in _texts(v)
+
+
+def test_sticks_are_ignored_outside_fly_drive_and_sail():
+    v = _vehicle()
+    _flying(v)
+    assert v.set_mode(Mode.HOLD).ok
+    n0 = v.x[ix.N]
+    _run(v, 3, Sticks(x=1.0, z=1.0))
+    assert abs(v.x[ix.N] - n0) < 0.3 and v.mode is Mode.HOLD
+    assert v.set_mode(Mode.FLY).ok  # the same input, now read
+    _run(v, 3, Sticks(x=1.0))
+    assert v.x[ix.N] - n0 > 2.0
