@@ -262,6 +262,11 @@ class NavParams:
     # and PX4's LNDMC_TRIG_TIME are both 1 s.
     land_detect_s: float = _p(1.0, "NAV_LAND_DET", "s", "resting on the surface, not climbing, "
                               "this long is a touchdown (a fall, no lift)", 0.1, 30.0)
+    # ArduPilot's DISARM_DELAY, PX4's COM_DISARM_LAND; off by default here, because a landed
+    # amphibian usually drives or sails on (docs/environments.md)
+    disarm_delay_s: float = _p(0.0, "NAV_DISARM_DLY", "s", "after a landing (LAND, RTL, a "
+                               "mission's NAV_LAND) standing still this long disarms (0 = off)",
+                               0.0, 600.0)
 
 
 @dataclass(frozen=True)

@@ -114,22 +114,12 @@ class Sitl:
                 raise
         # the vehicle is built with the stored parameters already (what reads a parameter once,
         # like the estimator's gravity or the default stream rates, sees the stored value)
-        stored = None if self.store is None else self.store.load()
-        params = config.params if stored is None else with_values(config.params, stored.params)
-        self.simulation = Simulation(params, config.home, world, sensors=SensorConfig(
-            seed=config.seed, perfect=config.perfect_sensors))
-        self.vehicle = self.simulation.vehicle
-        self.mav = MavlinkVehicle(self.vehicle, config.system_id, config.params_path,
-                                  store=self.store)
+        self._world = world
         self.codec = Codec(config.system_id, 1)
         # one signing state for every link and peer: a frame replayed anywhere is a replay
         self.signing = SigningState(config.signing_key)
         self.links.use_signing(self.signing)
-        self.mav.signing = self.signing
-        # onboard logs (DESIGN §10, docs/logs.md): <state>/sysid-N/logs, or a temporary folder
-        self.logs = LogServices.for_state_folder(
-            self.vehicle, None if self.store is None else self.store.folder, config.system_id)
-        self.mav.log_services = self.logs
+        stored = self._boot()
         self._link_codecs = [Codec(config.system_id, 1, signing=self.signing, link_id=i)
                              for i, _ in enumerate(self.links)]
         self._wiped = config.wipe_state  # said once, by the first load_state
@@ -141,6 +131,39 @@ class Sitl:
         self._reads_left = self.read_budget
         self._refusals = RefusalNotice()
         self.state_lines = self.load_state(stored)
+
+    def _boot(self) -> StoredState | None:
+        """Build the vehicle, its MAVLink side and its onboard log afresh, with the stored
+        parameters (what reads a parameter once, like the estimator's gravity or the default
+        stream rates, sees the stored value); returns what the store held."""
+        config = self.config
+        stored = None if self.store is None else self.store.load()
+        params = config.params if stored is None else with_values(config.params, stored.params)
+        self.simulation = Simulation(params, config.home, self._world, sensors=SensorConfig(
+            seed=config.seed, perfect=config.perfect_sensors))
+        self.vehicle = self.simulation.vehicle
+        self.mav = MavlinkVehicle(self.vehicle, config.system_id, config.params_path,
+                                  store=self.store)
+        self.mav.signing = self.signing
+        # onboard logs (DESIGN §10, docs/logs.md): <state>/sysid-N/logs, or a temporary folder
+        self.logs = LogServices.for_state_folder(
+            self.vehicle, None if self.store is None else self.store.folder, config.system_id)
+        self.mav.log_services = self.logs
+        return stored
+
+    def reboot(self) -> None:
+        """MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN (after its ACK went out): come back as after a
+        restart — a fresh simulation at home, disarmed, sim time 0, with the stored
+        parameters, mission, fence and rally points (:meth:`load_state`); the links and
+        their signing stay."""
+        scale = self.mav.time_scale
+        self.logs.close()
+        stored = self._boot()
+        self.mav.time_scale = scale
+        self.state_lines = self.load_state(stored)
+        self.vehicle.say("Rebooted")
+        if self._log is not None:
+            self._log("rebooted (MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN): " + "; ".join(self.state_lines))
 
     def describe(self) -> list[str]:
         return self.links.describe()
@@ -196,7 +219,10 @@ class Sitl:
         self.stop_requested = True
 
     def step(self) -> None:
-        """One control period: the simulation's step, telemetry, links (a new read budget)."""
+        """One control period: the simulation's step, telemetry, links (a new read budget);
+        first a reboot a command asked for (its ACK went out when it was read)."""
+        if self.mav.reboot_requested:
+            self.reboot()
         self.simulation.step()
         self.logs.update()  # the onboard log, before mav.tick drains the STATUSTEXTs
         self._send(self.mav.tick())

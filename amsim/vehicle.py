@@ -20,6 +20,8 @@ from amsim.autopilot import Autopilot
 from amsim.autopilot.mission import (  # noqa: F401  (the MAV_CMD numbers, importable from here)
     DO_CHANGE_SPEED,
     DO_JUMP,
+    DO_LAND_START,
+    DO_SET_HOME,
     DO_SET_MODE,
     FRAME_GLOBAL,
     FRAME_GLOBAL_INT,
@@ -29,6 +31,8 @@ from amsim.autopilot.mission import (  # noqa: F401  (the MAV_CMD numbers, impor
     NAV_DELAY,
     NAV_LAND,
     NAV_LOITER_TIME,
+    NAV_LOITER_TURNS,
+    NAV_LOITER_UNLIM,
     NAV_RETURN_TO_LAUNCH,
     NAV_TAKEOFF,
     NAV_WAYPOINT,
@@ -76,7 +80,8 @@ _AUTOPILOT = ("home", "armed", "mode", "landed_state", "events", "reached", "fen
 _MISSION = (("mission", "items"), ("mission_seq", "seq"), ("mission_done", "done"))
 _COMMANDS = ("say", "arm", "disarm", "prearm_failure", "set_mode", "takeoff", "land",
              "return_to_launch", "goto", "set_speed", "set_home", "set_mission",
-             "set_mission_current", "start_mission", "set_fence", "failsafe_action")
+             "set_mission_current", "start_mission", "set_fence", "failsafe_action",
+             "pause_mission", "land_start")
 
 
 class Vehicle:

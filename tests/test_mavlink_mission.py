@@ -277,7 +277,7 @@ def test_invalid_item_keeps_old_mission_with_exact_result():
     good = sample_items(MISSION)
     assert gcs.upload(good).type == M.MAV_MISSION_ACCEPTED
     cases = [
-        (wp(1, command=M.MAV_CMD_NAV_LOITER_UNLIM), M.MAV_MISSION_UNSUPPORTED),
+        (wp(1, command=M.MAV_CMD_NAV_SPLINE_WAYPOINT), M.MAV_MISSION_UNSUPPORTED),
         (wp(1, frame=M.MAV_FRAME_LOCAL_NED), M.MAV_MISSION_UNSUPPORTED_FRAME),
         (wp(1, lat=910_000_000), M.MAV_MISSION_INVALID_PARAM5_X),
         (wp(1, lon=-1_810_000_000), M.MAV_MISSION_INVALID_PARAM6_Y),

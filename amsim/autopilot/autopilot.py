@@ -79,6 +79,7 @@ class Autopilot(Guidance, Failsafes):
         self._return_home = False
         self._battery_level = 0  # 0 ok, 1 low, 2 critical (failsafes fire once per level)
         self._wet = nav.water_detected
+        self._landed_at: tuple[float, float, float] | None = None  # time, n, e of a landing
         self._hold_here()
 
     # ----------------------------------------------------------------- signals
@@ -159,6 +160,7 @@ class Autopilot(Guidance, Failsafes):
             self.say("Water sensor: wet" if self._wet else "Water sensor: dry")
         self._battery_failsafe()
         self._fence_failsafe()
+        self._auto_disarm()
         if self.mode is Mode.AUTO:
             self.executor.step(self)
 
@@ -320,9 +322,35 @@ class Autopilot(Guidance, Failsafes):
         ex = self.executor
         if ex.done:
             ex.seq, ex.done = 0, False
-        ex.phase, ex.jumps_left = ItemPhase.START, {}
+        ex.phase, ex.jumps_left, ex.paused = ItemPhase.START, {}, False
         self._set_mode(Mode.AUTO)
         return ACCEPTED
+
+    def pause_mission(self, pause: bool) -> Outcome:
+        """DO_PAUSE_CONTINUE: ``pause`` holds where the vehicle is, staying in AUTO with the
+        current item waiting; otherwise the current item starts again from here."""
+        ex = self.executor
+        if self.mode is not Mode.AUTO:
+            return Outcome(Result.DENIED, "not in AUTO")
+        if pause and not ex.paused:
+            ex.paused = True
+            self._hold_here()
+            self.say(f"Mission paused at item #{ex.seq}")
+        elif not pause and ex.paused:
+            ex.paused, ex.phase = False, ItemPhase.START
+            self.say(f"Mission resumed at item #{ex.seq}")
+        return ACCEPTED
+
+    def land_start(self) -> Outcome:
+        """MAV_CMD_DO_LAND_START: run the mission from its DO_LAND_START marker (AUTO)."""
+        seq = self.executor.land_start_seq()
+        if seq is None:
+            self.say("Land start refused: no DO_LAND_START in the mission", Severity.WARNING)
+            return Outcome(Result.DENIED, "no DO_LAND_START in the mission")
+        out = self.start_mission(seq)
+        if out.ok:
+            self.say(f"Landing sequence from item #{seq}")
+        return out
 
     def _air_update(self, contact: Contact) -> None:
         """After a flying step: takeoff done, the end of a return by air, and whether the
@@ -361,6 +389,8 @@ class Autopilot(Guidance, Failsafes):
             self.say(f"No lift: {shortfall}", Severity.WARNING)
         if self.mode is not Mode.AUTO or not planned:  # an unplanned touchdown ends AUTO
             self._set_mode(self._surface_mode())
+        if planned:  # NAV_DISARM_DLY counts from here (the mode decides in _auto_disarm)
+            self._landed_at = (self.time_s, float(self.xe[ix.N]), float(self.xe[ix.E]))
         self.say(touchdown_text(cause, where, speed, energy_J, hard, self._surface_mode().name),
                  Severity.CRITICAL if hard and not planned else
                  Severity.WARNING if hard or not planned else Severity.INFO)

@@ -7,6 +7,8 @@ battery read from its monitor (the plant's pack, as a power module reports it).
 
 from __future__ import annotations
 
+import math
+
 from amsim.autopilot.types import Severity
 from amsim.geofence import Geofence
 from amsim.mavlink.mission_items import MissionItem
@@ -66,3 +68,22 @@ class Failsafes:
             self.say(f"Failsafe: battery {name} {pct:.0f}%", Severity.CRITICAL)
             if self.armed:
                 self.failsafe_action(int(action))
+
+    def _auto_disarm(self) -> None:
+        """Disarm NAV_DISARM_DLY s after a landing (or the end of the mission that landed)
+        if the robot stood still since, within NAV_WP_RADIUS of where it touched down."""
+        delay_s, landed = self.params.nav.disarm_delay_s, self._landed_at
+        if landed is None or delay_s <= 0.0 or not self.armed or self.airborne:
+            return
+        t_s, n_m, e_m = landed
+        xe = self.xe
+        if math.hypot(xe[ix.N] - n_m, xe[ix.E] - e_m) > self.params.nav.wp_radius_m:
+            self._landed_at = None  # it moves on: no longer a landed vehicle waiting
+            return
+        if self.mode is Mode.AUTO:  # the mission goes on: count from its end
+            self._landed_at = (self.time_s, n_m, e_m)
+            return
+        if self.time_s - t_s >= delay_s:
+            self._landed_at = None
+            self.armed = False
+            self.say(f"Disarmed: landed and still for {delay_s:g} s (NAV_DISARM_DLY)")

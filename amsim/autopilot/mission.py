@@ -13,6 +13,7 @@ from collections.abc import Callable
 import numpy as np
 
 from amsim.autopilot.types import ItemPhase, MissionEvent, Severity
+from amsim.geo import Home
 from amsim.mavlink.mission_items import MissionItem
 from amsim.mavlink.modes import Mode
 from amsim.physics import state as ix
@@ -20,10 +21,13 @@ from amsim.physics import state as ix
 # MAV_CMD numbers of the mission items the vehicle flies (DESIGN §4)
 NAV_WAYPOINT, NAV_LOITER_TIME, NAV_RETURN_TO_LAUNCH, NAV_LAND, NAV_TAKEOFF = 16, 19, 20, 21, 22
 NAV_DELAY, DO_SET_MODE, DO_JUMP, DO_CHANGE_SPEED = 93, 176, 177, 178
+NAV_LOITER_UNLIM, NAV_LOITER_TURNS, DO_SET_HOME, DO_LAND_START = 17, 18, 179, 189
 FRAME_GLOBAL, FRAME_MISSION, FRAME_GLOBAL_REL, FRAME_GLOBAL_INT, FRAME_GLOBAL_REL_INT = 0, 2, 3, 5, 6
 _GLOBAL_FRAMES = (FRAME_GLOBAL, FRAME_GLOBAL_INT, FRAME_GLOBAL_REL, FRAME_GLOBAL_REL_INT)
 #: the items whose completion is announced ("Reached item #n")
-NAV_ITEMS = (NAV_WAYPOINT, NAV_TAKEOFF, NAV_LAND, NAV_LOITER_TIME, NAV_DELAY, NAV_RETURN_TO_LAUNCH)
+NAV_ITEMS = (NAV_WAYPOINT, NAV_TAKEOFF, NAV_LAND, NAV_LOITER_TIME, NAV_DELAY, NAV_RETURN_TO_LAUNCH,
+             NAV_LOITER_TURNS)
+_LEAD_RAD = math.radians(30.0)  # a circling vehicle aims this far ahead on its circle
 
 
 class MissionExecutor:
@@ -36,6 +40,13 @@ class MissionExecutor:
         self.phase = ItemPhase.START
         self.phase_until_s = 0.0
         self.jumps_left: dict[int, int] = {}
+        self.paused = False  # DO_PAUSE_CONTINUE 0: hold, the current item waits
+        self.circled_rad = 0.0  # NAV_LOITER_TURNS: the angle flown around the centre so far
+        self.bearing_rad = 0.0  # ... and the vehicle's last bearing from the centre
+
+    def land_start_seq(self) -> int | None:
+        """The first DO_LAND_START marker's index (None if the mission has none)."""
+        return next((i for i, it in enumerate(self.items) if it.command == DO_LAND_START), None)
 
     def load(self, items: tuple[MissionItem, ...]) -> None:
         """Replace the mission (already validated and complete), from its first item."""
@@ -44,9 +55,12 @@ class MissionExecutor:
         self.done = False
         self.phase = ItemPhase.START
         self.jumps_left = {}
+        self.paused = False
 
     def step(self, ap) -> None:
         """Run the current item (every autopilot update in AUTO)."""
+        if self.paused:
+            return
         for _ in range(len(self.items) + 1):  # DO_ items complete at once
             if self.seq >= len(self.items):
                 if not self.done:
@@ -174,6 +188,77 @@ def _set_mode(ap, item: MissionItem, start: bool) -> bool:
     return False
 
 
+def _loiter_unlim(ap, item: MissionItem, start: bool) -> bool:
+    """NAV_LOITER_UNLIM: go to the item's position (here if it has none) and stay there
+    until the mission is moved on (MISSION_SET_CURRENT, a mode change)."""
+    if start:
+        n, e, d = item_ned(ap, item)
+        xe = ap.xe
+        ap._target = np.array([n, e, xe[ix.D] if d is None or not ap.airborne else d, xe[ix.YAW]])
+    return False
+
+
+def _loiter_turns(ap, item: MissionItem, start: bool) -> bool:
+    """NAV_LOITER_TURNS: by air, circle the item's position ``param1`` turns at radius
+    ``param3`` m (negative: counter-clockwise, as the MAVLink spec says; 0: NAV_LOIT_R); on
+    the surface go there and hold as long as the turns would take at NAV_FLY_SPD."""
+    nav, ex, xe = ap.params.nav, ap.executor, ap.xe
+    n, e, d = item_ned(ap, item)
+    radius = abs(item.param3) or nav.loiter_radius_m
+    turns_rad = 2.0 * math.pi * max(item.param1, 0.0)
+    if start:
+        keep_d = xe[ix.D] if (d is None or not ap.airborne) else d
+        ap._target = np.array([n, e, keep_d, xe[ix.YAW]])
+        ex.circled_rad = 0.0
+        ex.bearing_rad = math.atan2(xe[ix.E] - e, xe[ix.N] - n)
+    if not ap.airborne:
+        return _surface_hold_turns(ap, n, e, turns_rad * radius / nav.fly_speed_m_s)
+    dist = math.hypot(xe[ix.N] - n, xe[ix.E] - e)
+    if ex.phase is not ItemPhase.HOLDING:  # on the way to the circle
+        if abs(dist - radius) > nav.wp_radius_m and ex.circled_rad == 0.0:
+            bearing = math.atan2(xe[ix.E] - e, xe[ix.N] - n)
+            ap._target[:2] = n + radius * math.cos(bearing), e + radius * math.sin(bearing)
+            return False
+        ex.phase = ItemPhase.HOLDING
+        ex.bearing_rad = math.atan2(xe[ix.E] - e, xe[ix.N] - n)
+    sense = -1.0 if item.param3 < 0 else 1.0  # clockwise seen from above: bearing grows
+    bearing = math.atan2(xe[ix.E] - e, xe[ix.N] - n)
+    step = (bearing - ex.bearing_rad + math.pi) % (2.0 * math.pi) - math.pi
+    ex.circled_rad += max(sense * step, 0.0)
+    ex.bearing_rad = bearing
+    if ex.circled_rad >= turns_rad:
+        return True
+    aim = bearing + sense * _LEAD_RAD
+    ap._target[:2] = n + radius * math.cos(aim), e + radius * math.sin(aim)
+    return False
+
+
+def _surface_hold_turns(ap, n: float, e: float, hold_s: float) -> bool:
+    ex, xe = ap.executor, ap.xe
+    if ex.phase is ItemPhase.HOLDING:
+        return ap.time_s >= ex.phase_until_s
+    if math.hypot(xe[ix.N] - n, xe[ix.E] - e) <= ap.params.nav.wp_radius_m:
+        ex.phase = ItemPhase.HOLDING
+        ex.phase_until_s = ap.time_s + hold_s
+    return False
+
+
+def _set_home(ap, item: MissionItem, start: bool) -> bool:
+    """DO_SET_HOME: ``param1`` 1 here, else the item's latitude, longitude and altitude
+    (AMSL, or above the current home in a relative frame)."""
+    if item.param1 >= 0.5:
+        lat, lon, alt = ap.origin.lla_from_ned(float(ap.xe[ix.N]), float(ap.xe[ix.E]),
+                                               float(ap.xe[ix.D]))
+    elif item.frame in _GLOBAL_FRAMES and not (item.x == 0 and item.y == 0):
+        lat, lon = item.x / 1e7, item.y / 1e7
+        alt = item.z if item.frame in (FRAME_GLOBAL, FRAME_GLOBAL_INT) else ap.home.alt_m + item.z
+    else:
+        ap.say(f"Item #{item.seq}: DO_SET_HOME without a position", Severity.WARNING)
+        return True
+    ap.set_home(Home(lat, lon, alt, ap.home.heading_deg))
+    return True
+
+
 def _unknown(ap, item: MissionItem, start: bool) -> bool:
     return True  # an item the vehicle does not fly completes at once
 
@@ -188,5 +273,9 @@ HANDLERS: dict[int, Callable[..., bool]] = {
     DO_CHANGE_SPEED: _change_speed,
     DO_JUMP: _jump,
     DO_SET_MODE: _set_mode,
+    NAV_LOITER_UNLIM: _loiter_unlim,
+    NAV_LOITER_TURNS: _loiter_turns,
+    DO_SET_HOME: _set_home,
+    DO_LAND_START: _unknown,  # a marker: MAV_CMD_DO_LAND_START jumps here
 }
 """MAV_CMD -> handler ``(autopilot, item, start) -> complete``."""

@@ -203,6 +203,31 @@ def _preflight_storage(mv: MavlinkVehicle, cmd: Command, _extra: list[MAVLinkMes
     return preflight_storage(cmd.params[0], mv.vehicle, mv.params_path, mv.store)
 
 
+def _pause_continue(mv: MavlinkVehicle, cmd: Command, _extra: list[MAVLinkMessage]) -> Outcome:
+    p = cmd.params
+    if not finite(p[0]) or p[0] not in (0.0, 1.0):
+        return Outcome(Result.DENIED, "param1 must be 0 (pause) or 1 (continue)")
+    return mv.vehicle.pause_mission(p[0] == 0.0)
+
+
+def _land_start(mv: MavlinkVehicle, _cmd: Command, _extra: list[MAVLinkMessage]) -> Outcome:
+    return mv.vehicle.land_start()
+
+
+def _reboot(mv: MavlinkVehicle, cmd: Command, _extra: list[MAVLinkMessage]) -> Outcome:
+    """param1 1: reboot the autopilot, only disarmed (ArduPilot refuses it armed); the Sitl
+    reboots after this ACK went out (:meth:`amsim.sitl.Sitl.reboot`)."""
+    p = cmd.params
+    if not finite(p[0]) or round(p[0]) != 1:
+        return Outcome(Result.UNSUPPORTED, "only param1 1 (reboot the autopilot)")
+    if mv.vehicle.armed:
+        mv.vehicle.say("Reboot refused: armed", Severity.WARNING)
+        return Outcome(Result.DENIED, "armed: disarm first")
+    mv.reboot_requested = True
+    mv.vehicle.say("Rebooting", Severity.NOTICE)
+    return Outcome(Result.ACCEPTED)
+
+
 COMMANDS: Mapping[int, Handler] = MappingProxyType({
     M.MAV_CMD_COMPONENT_ARM_DISARM: _arm_disarm,
     M.MAV_CMD_NAV_TAKEOFF: _takeoff,
@@ -221,6 +246,9 @@ COMMANDS: Mapping[int, Handler] = MappingProxyType({
     M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: _request_autopilot_capabilities,
     M.MAV_CMD_REQUEST_PROTOCOL_VERSION: _request_protocol_version,
     M.MAV_CMD_PREFLIGHT_STORAGE: _preflight_storage,
+    M.MAV_CMD_DO_PAUSE_CONTINUE: _pause_continue,
+    M.MAV_CMD_DO_LAND_START: _land_start,
+    M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: _reboot,
 })
 """MAV_CMD → its handler: every command the vehicle executes (DESIGN §4)."""
 

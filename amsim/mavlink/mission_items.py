@@ -56,6 +56,10 @@ MISSION_COMMANDS: dict[int, dict[int, frozenset[int]]] = {
         mavlink.MAV_CMD_DO_JUMP: _ANY_FRAME,
         mavlink.MAV_CMD_DO_CHANGE_SPEED: _ANY_FRAME,
         mavlink.MAV_CMD_DO_SET_MODE: _ANY_FRAME,
+        mavlink.MAV_CMD_NAV_LOITER_UNLIM: GLOBAL_FRAMES,
+        mavlink.MAV_CMD_NAV_LOITER_TURNS: GLOBAL_FRAMES,
+        mavlink.MAV_CMD_DO_SET_HOME: _ANY_FRAME,
+        mavlink.MAV_CMD_DO_LAND_START: _ANY_FRAME,
     },
     _FENCE_TYPE: {
         mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION: GLOBAL_FRAMES,
@@ -76,6 +80,7 @@ _POSITIONLESS = frozenset(
         mavlink.MAV_CMD_DO_JUMP,
         mavlink.MAV_CMD_DO_CHANGE_SPEED,
         mavlink.MAV_CMD_DO_SET_MODE,
+        mavlink.MAV_CMD_DO_LAND_START,
     }
 )
 """Mission commands whose x, y and z mean nothing: any value (NaN too) is accepted there, as
@@ -347,28 +352,67 @@ def _check_position(item: MissionItem, i: int) -> ValidationResult | None:
     return None
 
 
-def _check_mission_item(item: MissionItem, i: int, count: int) -> ValidationResult | None:
-    cmd = item.command
-    if cmd == mavlink.MAV_CMD_DO_JUMP:
-        target = item.param1
-        if not _is_whole(target) or not 0 <= target < count:
-            return (mavlink.MAV_MISSION_INVALID_PARAM1, i, f"item {i}: DO_JUMP to missing item")
-        if int(target) == i:
-            return (mavlink.MAV_MISSION_INVALID_PARAM1, i, f"item {i}: DO_JUMP to itself")
-        if not _is_whole(item.param2) or item.param2 < -1:
-            return (mavlink.MAV_MISSION_INVALID_PARAM2, i, f"item {i}: bad DO_JUMP repeat count")
-    elif cmd == mavlink.MAV_CMD_DO_CHANGE_SPEED:
-        speed = item.param2
-        if not math.isfinite(speed) or (speed < 0 and speed not in _SPEED_SENTINELS):
-            return (mavlink.MAV_MISSION_INVALID_PARAM2, i, f"item {i}: negative or non-finite speed")
-    elif cmd in (mavlink.MAV_CMD_NAV_DELAY, mavlink.MAV_CMD_NAV_LOITER_TIME):
-        delay_s = item.param1
-        by_clock = cmd == mavlink.MAV_CMD_NAV_DELAY and delay_s == -1
-        if not by_clock and (not math.isfinite(delay_s) or delay_s < 0):
-            return (mavlink.MAV_MISSION_INVALID_PARAM1, i, f"item {i}: negative time")
-    elif cmd == mavlink.MAV_CMD_DO_SET_MODE and Mode.from_do_set_mode(item.param2, item.param3) is None:
+def _check_jump(item: MissionItem, i: int, count: int) -> ValidationResult | None:
+    target = item.param1
+    if not _is_whole(target) or not 0 <= target < count:
+        return (mavlink.MAV_MISSION_INVALID_PARAM1, i, f"item {i}: DO_JUMP to missing item")
+    if int(target) == i:
+        return (mavlink.MAV_MISSION_INVALID_PARAM1, i, f"item {i}: DO_JUMP to itself")
+    if not _is_whole(item.param2) or item.param2 < -1:
+        return (mavlink.MAV_MISSION_INVALID_PARAM2, i, f"item {i}: bad DO_JUMP repeat count")
+    return None
+
+
+def _check_speed(item: MissionItem, i: int, _count: int) -> ValidationResult | None:
+    speed = item.param2
+    if not math.isfinite(speed) or (speed < 0 and speed not in _SPEED_SENTINELS):
+        return (mavlink.MAV_MISSION_INVALID_PARAM2, i, f"item {i}: negative or non-finite speed")
+    return None
+
+
+def _check_time(item: MissionItem, i: int, _count: int) -> ValidationResult | None:
+    delay_s = item.param1
+    by_clock = item.command == mavlink.MAV_CMD_NAV_DELAY and delay_s == -1
+    if not by_clock and (not math.isfinite(delay_s) or delay_s < 0):
+        return (mavlink.MAV_MISSION_INVALID_PARAM1, i, f"item {i}: negative time")
+    return None
+
+
+def _check_turns(item: MissionItem, i: int, _count: int) -> ValidationResult | None:
+    if not (math.isfinite(item.param1) and item.param1 >= 0):
+        return (mavlink.MAV_MISSION_INVALID_PARAM1, i, f"item {i}: bad number of turns")
+    if not math.isfinite(item.param3):
+        return (mavlink.MAV_MISSION_INVALID_PARAM3, i, f"item {i}: bad loiter radius")
+    return None
+
+
+def _check_home(item: MissionItem, i: int, _count: int) -> ValidationResult | None:
+    if item.param1 < 0.5 and not (math.isfinite(item.z) and -1000.0 <= item.z <= 10000.0):
+        return (mavlink.MAV_MISSION_INVALID_PARAM7, i, f"item {i}: bad DO_SET_HOME altitude")
+    return None
+
+
+def _check_mode(item: MissionItem, i: int, _count: int) -> ValidationResult | None:
+    if Mode.from_do_set_mode(item.param2, item.param3) is None:
         return (mavlink.MAV_MISSION_INVALID_PARAM2, i, f"item {i}: unknown mode")
     return None
+
+
+_ITEM_CHECKS = {
+    mavlink.MAV_CMD_DO_JUMP: _check_jump,
+    mavlink.MAV_CMD_DO_CHANGE_SPEED: _check_speed,
+    mavlink.MAV_CMD_NAV_DELAY: _check_time,
+    mavlink.MAV_CMD_NAV_LOITER_TIME: _check_time,
+    mavlink.MAV_CMD_NAV_LOITER_TURNS: _check_turns,
+    mavlink.MAV_CMD_DO_SET_HOME: _check_home,
+    mavlink.MAV_CMD_DO_SET_MODE: _check_mode,
+}
+"""MAV_CMD -> the check of its parameters (item, index, count) -> problem or None."""
+
+
+def _check_mission_item(item: MissionItem, i: int, count: int) -> ValidationResult | None:
+    check = _ITEM_CHECKS.get(item.command)
+    return None if check is None else check(item, i, count)
 
 
 def _check_fence(items: Sequence[MissionItem]) -> ValidationResult | None:

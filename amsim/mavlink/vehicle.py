@@ -203,6 +203,7 @@ class MavlinkVehicle:
         self.commands_handled = 0
         self.signing: SigningState | None = None  # set by the Sitl; while on, see _unsigned_refused
         self.log_services = None  # set by the Sitl: LOG_* and FTP (amsim.mavlink.log_services)
+        self.reboot_requested = False  # MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: the Sitl reboots
 
     @property
     def gcs_lost(self) -> bool:
