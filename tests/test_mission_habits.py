@@ -75,7 +75,7 @@ def test_loiter_turns_by_air_circles_the_radius_the_turns_and_the_sense():
     v, radii, angle = _circle_run(4.0)
     assert v.env is Environment.AIR and 1 in [e.seq for e in v.reached]
     assert len(radii) > 100
-    assert 3.0 < min(radii) and max(radii) < 5.0, (min(radii), max(radii))
+    assert min(radii) > 3.0 and max(radii) < 5.0, (min(radii), max(radii))
     # two turns clockwise seen from above: the bearing from north grows by 4 pi
     assert 4 * math.pi - 0.5 < angle < 4 * math.pi + 1.5, angle
     _, _, ccw = _circle_run(-4.0)
