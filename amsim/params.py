@@ -39,7 +39,8 @@ class ParamsError(ValueError):
 def _p(default: float, name: str, unit: str, doc: str, lo: float = -math.inf,
        hi: float = math.inf, integer: bool = False) -> Any:
     """A dataclass field with its MAVLink name, unit, description and valid range;
-    ``integer``: only whole numbers are valid (a choice among numbered models)."""
+    ``integer``: only whole numbers are valid (a mode, an action, a choice among numbered
+    models, a switch); MAVLink serves it as MAV_PARAM_TYPE_INT32, encoded bytewise."""
     assert len(name) <= 16, name
     return field(default=default, metadata={"param": name, "unit": unit, "doc": doc,
                                             "min": lo, "max": hi, "integer": integer})
@@ -255,7 +256,7 @@ class NavParams:
                                 "its estimate is this far from its goal", 0.1, 100.0)
     shore_action: float = _p(1.0, "NAV_SHORE", "-",
                              "at a shoreline on the surface: 0 stop (HOLD), 1 cross and switch "
-                             "DRIVE/SAIL", 0.0, 1.0)
+                             "DRIVE/SAIL", 0.0, 1.0, integer=True)
     hard_landing_m_s: float = _p(1.5, "NAV_LAND_HARD", "m/s", "touchdown faster than this is "
                                  "reported as a hard landing", 0.1, 20.0)
     # The land detector (docs/environments.md): ArduPilot Copter's LAND_DETECTOR_TRIGGER_SEC
@@ -275,16 +276,17 @@ class FailsafeParams:
 
     gcs_timeout_s: float = _p(0.0, "FS_GCS_TIMEOUT", "s", "GCS heartbeat loss after (0 = off)",
                               0.0, 3600.0)
-    gcs_action: float = _p(2.0, "FS_GCS_ACTION", "-", "on GCS loss: 1 HOLD, 2 RTL, 3 LAND", 0.0, 3.0)
+    gcs_action: float = _p(2.0, "FS_GCS_ACTION", "-", "on GCS loss: 1 HOLD, 2 RTL, 3 LAND", 0.0, 3.0,
+                              integer=True)
     batt_low_pct: float = _p(25.0, "FS_BATT_LOW", "%", "battery low level", 0.0, 100.0)
-    batt_low_action: float = _p(2.0, "FS_BATT_LOW_ACT", "-", "on battery low: 2 RTL", 0.0, 3.0)
+    batt_low_action: float = _p(2.0, "FS_BATT_LOW_ACT", "-", "on battery low: 2 RTL", 0.0, 3.0, integer=True)
     batt_crit_pct: float = _p(10.0, "FS_BATT_CRIT", "%", "battery critical level", 0.0, 100.0)
     batt_crit_action: float = _p(3.0, "FS_BATT_CRT_ACT", "-", "on battery critical: 3 LAND",
-                                 0.0, 3.0)
+                                 0.0, 3.0, integer=True)
     fence_enable: float = _p(1.0, "FENCE_ENABLE", "-", "enforce the uploaded FENCE mission and the "
-                             "altitude ceiling (0 = off)", 0.0, 1.0)
+                             "altitude ceiling (0 = off)", 0.0, 1.0, integer=True)
     fence_action: float = _p(2.0, "FENCE_ACTION", "-", "on a fence breach: 0 report, 1 HOLD, 2 RTL, "
-                             "3 LAND", 0.0, 3.0)
+                             "3 LAND", 0.0, 3.0, integer=True)
     fence_alt_margin_m: float = _p(1.0, "FENCE_ALT_MARGIN", "m", "ceiling = LIM_ALT_MAX + this",
                                    0.0, 1000.0)
 
@@ -356,7 +358,9 @@ def parameters_markdown() -> str:
     equal to this; regenerate with ``python -c "import amsim.params as p;
     print(p.parameters_markdown(), end='')" > docs/parameters.md``)."""
     lines = ["# Parameters", "",
-             "Every parameter is a MAVLink REAL32 parameter (PARAM_SET takes effect at once) and a "
+             "Every parameter is a MAVLink REAL32 parameter, those of whole numbers INT32 "
+             "(encoded bytewise, MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE); PARAM_SET "
+             "takes effect at once. Each is also a "
              "key of the `--params` TOML file (`[params] NAME = value`, or `[section] field = "
              "value`).", "",
              "Order at start, as ArduPilot SITL's `--defaults` file and `eeprom.bin`: the defaults "
@@ -375,6 +379,10 @@ def parameters_markdown() -> str:
 
 _INFO_BY_NAME: dict[str, ParamInfo] = {i.name: i for i in param_table()}
 _INFO_BY_ATTR: dict[tuple[str, str], ParamInfo] = {(i.section, i.attr): i for i in param_table()}
+
+
+INTEGER_PARAMS: frozenset[str] = frozenset(i.name for i in param_table() if i.integer)
+"""The parameters of whole numbers (MAVLink serves them as INT32)."""
 
 
 def info(name: str) -> ParamInfo:

@@ -12,6 +12,8 @@ import time
 import pytest
 from pymavlink import mavutil, mavwp
 
+from amsim.mavlink.param_protocol import decode_param_value
+from amsim.params import INTEGER_PARAMS
 from tests.helpers.mav import TIMEOUT_S, M, command, connect, custom_mode, upload_mission, wait_for
 from tests.helpers.sitl import ROOT, free_port, start_sitl, stop_sitl
 
@@ -112,8 +114,11 @@ def test_param_list_read_set_takes_effect(sitl):
         if m:
             count = m.param_count
             seen[m.param_id] = m.param_value
-            assert m.param_type == M.MAV_PARAM_TYPE_REAL32
+            # whole-number parameters are INT32, bytewise (amsim.mavlink.param_protocol)
+            want = M.MAV_PARAM_TYPE_INT32 if m.param_id in INTEGER_PARAMS else M.MAV_PARAM_TYPE_REAL32
+            assert m.param_type == want, m.param_id
     assert count and len(seen) == count
+    assert decode_param_value(seen["FENCE_ACTION"], M.MAV_PARAM_TYPE_INT32) == 2.0
     assert seen["AIR_MASS"] == pytest.approx(3.9)
     assert seen["FLY_KP_Z"] == pytest.approx(2.5)
     conn.mav.param_set_send(1, 1, b"FLY_KP_Z", 3.0, M.MAV_PARAM_TYPE_REAL32)

@@ -11,6 +11,7 @@ from typing import Any
 
 from amgcs.link.errors import ParamError
 from amsim.mavlink.dialect import mavlink
+from amsim.mavlink.param_protocol import decode_param_value
 
 __all__ = ["PARAM_RETRIES", "PARAM_RETRY_S", "ParamValue", "ParamsMixin"]
 
@@ -37,7 +38,8 @@ class ParamsMixin:
         name = msg.param_id
         if isinstance(name, bytes):
             name = name.decode("ascii", errors="replace")
-        return ParamValue(name.split("\x00", 1)[0], float(msg.param_value), int(msg.param_index),
+        value = decode_param_value(float(msg.param_value), int(msg.param_type))  # INT32 bytewise
+        return ParamValue(name.split("\x00", 1)[0], value, int(msg.param_index),
                           int(msg.param_count))
 
     def param_list(self, progress: Callable[[int, int], None] | None = None) -> dict[str, float]:

@@ -364,13 +364,15 @@ class FtpServer:
 
 
 PCK_MAGIC, PCK_MAGIC_DEFAULTS = 0x671B, 0x671C
-_PCK_FLOAT = 4
+_PCK_INT32, _PCK_FLOAT = 3, 4
 
 
-def param_pack(values: dict[str, float], defaults: dict[str, float] | None = None) -> bytes:
+def param_pack(values: dict[str, float], defaults: dict[str, float] | None = None,
+               ints: frozenset[str] = frozenset()) -> bytes:
     """``@PARAM/param.pck``: every parameter in ArduPilot's packed format (names sorted,
-    each stored as the length it shares with the previous name plus the rest; all REAL32,
-    as PARAM_VALUE sends them). With ``defaults`` (``?withdefaults=1``) a parameter whose
+    each stored as the length it shares with the previous name plus the rest; REAL32, or
+    INT32 for the names in ``ints``, as PARAM_VALUE sends them). With ``defaults``
+    (``?withdefaults=1``) a parameter whose
     value differs from its default carries the default too."""
     out = bytearray(struct.pack("<HHH", PCK_MAGIC if defaults is None else PCK_MAGIC_DEFAULTS,
                                 len(values), len(values)))
@@ -384,10 +386,12 @@ def param_pack(values: dict[str, float], defaults: dict[str, float] | None = Non
         value = float(values[name])
         default = None if defaults is None else defaults.get(name, value)
         flags = 1 if default is not None and default != value else 0
-        out += bytes((_PCK_FLOAT | (flags << 4), ((len(suffix) - 1) << 4) | common)) + suffix
-        out += struct.pack("<f", value)
+        kind, fmt = (_PCK_INT32, "<i") if name in ints else (_PCK_FLOAT, "<f")
+        out += bytes((kind | (flags << 4), ((len(suffix) - 1) << 4) | common)) + suffix
+        out += struct.pack(fmt, round(value) if kind == _PCK_INT32 else value)
         if flags:
-            out += struct.pack("<f", float(default))  # type: ignore[arg-type]
+            d = float(default)  # type: ignore[arg-type]
+            out += struct.pack(fmt, round(d) if kind == _PCK_INT32 else d)
         last = raw
     return bytes(out)
 

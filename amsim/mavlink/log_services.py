@@ -16,7 +16,7 @@ from amsim.mavlink.dialect import MAVLinkMessage
 from amsim.mavlink.ftp import FtpServer, param_pack
 from amsim.mavlink.log_protocol import LogServer
 from amsim.onboard_log import LogFolder, OnboardLog
-from amsim.params import Params, flatten
+from amsim.params import INTEGER_PARAMS, Params, flatten
 
 LOGS_FOLDER = "logs"
 LOG_SERVICE_MESSAGES = frozenset({"LOG_REQUEST_LIST", "LOG_REQUEST_DATA", "LOG_REQUEST_END",
@@ -49,7 +49,7 @@ class LogServices:
         self.ftp = FtpServer(folder, system_id,
                              param_pack=lambda with_defaults: param_pack(
                                  flatten(self.vehicle.params),
-                                 default_values if with_defaults else None),
+                                 default_values if with_defaults else None, INTEGER_PARAMS),
                              before_read=self.log.flush)
 
     @classmethod

@@ -1,19 +1,26 @@
 """Server side of the MAVLink parameter protocol, without I/O.
 
 https://mavlink.io/en/services/parameter.html — every parameter is served as
-MAV_PARAM_TYPE_REAL32.  A PARAM_REQUEST_LIST is answered in batches from
+MAV_PARAM_TYPE_REAL32 but the integer-valued ones (modes, actions, switches), which are
+MAV_PARAM_TYPE_INT32 encoded bytewise (the int32's bytes in ``param_value``, as PX4 does and
+MAVSDK expects of a non-ArduPilot autopilot; AUTOPILOT_VERSION says
+MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE). A PARAM_SET is decoded by its own
+``param_type``: REAL32 as a float (MAVProxy, pymavlink), an integer type bytewise.
+A PARAM_REQUEST_LIST is answered in batches from
 :meth:`ParamServer.tick`, so a long list does not flood a UDP socket.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+import struct
+from collections.abc import Callable, Collection
 from dataclasses import dataclass
 
 from amsim.mavlink.dialect import MAVLinkMessage, encode_text, mavlink
 
-__all__ = ["PARAM_ID_LEN", "ParamReply", "ParamServer", "SetValue", "check_param_name"]
+__all__ = ["PARAM_ID_LEN", "ParamReply", "ParamServer", "SetValue", "check_param_name",
+           "decode_param_value", "encode_int32"]
 
 PARAM_ID_LEN = 16
 """Longest parameter name (bytes of PARAM_VALUE.param_id)."""
@@ -22,6 +29,25 @@ SetValue = Callable[[str, float], tuple[bool, float, str]]
 """``set_value(name, value) -> (ok, value_in_force, error)``."""
 
 _REAL32 = mavlink.MAV_PARAM_TYPE_REAL32
+_INT32 = mavlink.MAV_PARAM_TYPE_INT32
+# bytewise: the integer's bytes, little-endian, at the start of the float's 4 bytes
+_BYTEWISE = {mavlink.MAV_PARAM_TYPE_UINT8: "<B3x", mavlink.MAV_PARAM_TYPE_INT8: "<b3x",
+             mavlink.MAV_PARAM_TYPE_UINT16: "<H2x", mavlink.MAV_PARAM_TYPE_INT16: "<h2x",
+             mavlink.MAV_PARAM_TYPE_UINT32: "<I", mavlink.MAV_PARAM_TYPE_INT32: "<i"}
+
+
+def encode_int32(value: float) -> float:
+    """``param_value`` of an INT32 parameter, bytewise: the float with the int32's bytes."""
+    return struct.unpack("<f", struct.pack("<i", round(value)))[0]
+
+
+def decode_param_value(param_value: float, param_type: int) -> float:
+    """The number a PARAM_VALUE or PARAM_SET carries: REAL32 (or a type amsim does not
+    encode) as it is, an 8/16/32-bit integer type from its bytes (bytewise encoding)."""
+    fmt = _BYTEWISE.get(int(param_type))
+    if fmt is None:
+        return float(param_value)
+    return float(struct.unpack(fmt, struct.pack("<f", param_value))[0])
 
 
 def check_param_name(name: str) -> None:
@@ -79,8 +105,10 @@ class ParamServer:
         component_id: int = 1,
         batch_size: int = 20,
         batch_interval_s: float = 0.01,
+        int_names: Collection[str] = (),
     ) -> None:
         self._get_params = get_params
+        self._ints = frozenset(int_names)  # served as INT32, bytewise
         self._set_value = set_value
         self.system_id = system_id
         self.component_id = component_id
@@ -178,7 +206,7 @@ class ParamServer:
         names = list(params)
         index = names.index(name)
         old = params[name]
-        value = float(msg.param_value)
+        value = decode_param_value(float(msg.param_value), int(msg.param_type))
         if not math.isfinite(value):
             reply = self._value_msg(name, old, index, len(names))
             return ParamReply((reply,), f"{name}: value {value} rejected, not finite")
@@ -193,10 +221,13 @@ class ParamServer:
     def _served(self) -> dict[str, float]:
         return {n: v for n, v in self._get_params().items() if _fits(n)}
 
-    @staticmethod
-    def _value_msg(name: str, value: float, index: int, count: int) -> MAVLinkMessage:
+    def _value_msg(self, name: str, value: float, index: int, count: int) -> MAVLinkMessage:
+        if name in self._ints:
+            wire, ptype = encode_int32(value), _INT32
+        else:
+            wire, ptype = float(value), _REAL32
         return mavlink.MAVLink_param_value_message(
-            encode_text(name, PARAM_ID_LEN), float(value), _REAL32, count, index
+            encode_text(name, PARAM_ID_LEN), wire, ptype, count, index
         )
 
     def _is_for_me(self, msg: MAVLinkMessage) -> bool:

@@ -30,7 +30,7 @@ from amsim.mavlink.modes import Mode, available_modes_messages, available_modes_
 from amsim.mavlink.param_protocol import ParamServer
 from amsim.mavlink.signing import SigningState, unsigned_allowed
 from amsim.mavlink.streams import StreamScheduler, default_intervals
-from amsim.params import ParamsError, flatten, with_values
+from amsim.params import INTEGER_PARAMS, ParamsError, flatten, with_values
 from amsim.state_store import StateStore
 from amsim.vehicle import Result, Severity, Vehicle
 
@@ -189,7 +189,8 @@ class MavlinkVehicle:
         self.missions = MissionServer(on_changed=self._mission_changed, system_id=system_id,
                                       component_id=1, persist=self._persist_lists)
         self.param_server = ParamServer(lambda: flatten(self.vehicle.params), self._set_param,
-                                        system_id=system_id, component_id=1)
+                                        system_id=system_id, component_id=1,
+                                        int_names=INTEGER_PARAMS)
         self.streams = StreamScheduler(default_intervals(vehicle.params))
         self.dedup = CommandDedup()
         self.handlers: dict[str, MessageHandler] = dict(MESSAGES)
