@@ -188,3 +188,28 @@ def test_no_auto_disarm_when_off_or_driving_on():
     assert v.goto(10.0, 0.0).ok  # it drives on: it is not waiting to be disarmed
     _run(v, 10)
     assert v.armed and v.x[0] > 3.0
+
+
+def test_a_waypoint_above_the_surface_takes_off_as_px4_does():
+    v = Vehicle(Params(), HOME)
+    v.set_mission((_item(0, NAV_WAYPOINT, 4.0, 0.0, 0.0), _item(1, NAV_WAYPOINT, 8.0, 0.0, 3.0),
+                   _item(2, NAV_LAND, 8.0, 0.0)))
+    assert v.arm().ok and v.start_mission().ok
+    flown = []
+    assert _run(v, 30, lambda v: v.mission_seq >= 1,
+                lambda v: flown.append(v.airborne) if v.mission_seq == 0 else None)
+    assert flown and not any(flown)  # item 0 is at the surface: driven there
+    assert _run(v, 60, lambda v: v.mission_seq >= 2)
+    assert v.airborne and abs(-v.x[2] - 3.0) < 0.4 and abs(v.x[0] - 8.0) < 0.6
+    assert "Item #1: waypoint 3.0 m above the surface: taking off" in _texts(v)
+    assert _run(v, 60, lambda v: v.mission_done) and not v.airborne
+
+
+def test_a_waypoint_above_the_surface_without_lift_stops_in_hold():
+    air = dataclasses.replace(Params().air, mass_kg=100.0)
+    v = Vehicle(dataclasses.replace(Params(), air=air), HOME)
+    v.set_mission((_item(0, NAV_WAYPOINT, 4.0, 0.0, 3.0),))
+    assert v.arm().ok and v.start_mission().ok
+    _run(v, 2)
+    assert v.mode is Mode.HOLD and not v.airborne
+    assert any(t.startswith("Item #0: 3.0 m above the surface, no lift") for t in _texts(v))

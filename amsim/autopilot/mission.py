@@ -12,6 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from amsim.autopilot.land_detector import lift_shortfall
 from amsim.autopilot.types import ItemPhase, MissionEvent, Severity
 from amsim.geo import Home
 from amsim.mavlink.mission_items import MissionItem
@@ -111,6 +112,8 @@ def _waypoint(ap, item: MissionItem, start: bool) -> bool:
     n, e, d = item_ned(ap, item)
     xe = ap.xe
     if start:
+        if d is not None and not ap.airborne and not _take_off_for(ap, item, d):
+            return False
         keep_d = xe[ix.D] if (d is None or not ap.airborne) else d
         ap._target = np.array([n, e, keep_d, xe[ix.YAW]])
     if ex.phase is ItemPhase.HOLDING:
@@ -125,6 +128,26 @@ def _waypoint(ap, item: MissionItem, start: bool) -> bool:
             return False
         return True
     return False
+
+
+def _take_off_for(ap, item: MissionItem, d: float) -> bool:
+    """A waypoint above the surface while the vehicle is on it: take off to its altitude
+    and fly there, as PX4 does (docs/environments.md); without lift, stop in HOLD. False
+    when the item cannot go on."""
+    above_m = ap._surface_d_est() - d
+    if above_m <= ap.params.nav.arrive_alt_m:
+        return True  # at the surface: driven or sailed there
+    shortfall = lift_shortfall(ap.params)
+    if shortfall:
+        ap.say(f"Item #{item.seq}: {above_m:.1f} m above the surface, no lift: {shortfall}",
+               Severity.WARNING)
+        ap._set_mode(Mode.HOLD)
+        ap._hold_here()
+        return False
+    ap.say(f"Item #{item.seq}: waypoint {above_m:.1f} m above the surface: taking off",
+           Severity.NOTICE)
+    ap._begin_takeoff(min(above_m, ap.params.limits.altitude_max_m))
+    return True
 
 
 def _land(ap, item: MissionItem, start: bool) -> bool:
