@@ -1,4 +1,5 @@
-"""``amsim`` command line: ``amsim paper`` (Table 5 reproduced) and ``amsim run`` (the SITL)."""
+"""``amsim`` command line: ``amsim paper`` (Table 5 reproduced), ``amsim run`` (the SITL) and
+``amsim campaign`` (many headless runs, ``amsim.campaign``)."""
 
 from __future__ import annotations
 
@@ -192,6 +193,11 @@ def _run_fleet(config, count: int) -> None:
     started = time.monotonic()
     fleet.run()
     click.echo(f"amsim: stopped: {fleet.summary(time.monotonic() - started)}")
+
+
+from amsim.campaign.command import campaign  # noqa: E402  (click only; docs/campaigns.md)
+
+main.add_command(campaign)
 
 
 if __name__ == "__main__":  # pragma: no cover
