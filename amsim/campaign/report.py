@@ -135,7 +135,7 @@ def _fmt(v: Any) -> str:
 
 _STYLE = ("body{font-family:sans-serif;max-width:70em;margin:1em auto}table{border-collapse:collapse}"
           "td,th{border:1px solid #ccc;padding:2px 6px;font-size:90%}img{max-width:48%}"
-          "pre{background:#f4f4f4;padding:6px}")
+          "pre{background:#f4f4f4;padding:6px;white-space:pre-wrap}")
 
 
 def write_report(camp: Any, rows: list[dict[str, Any]]) -> Path:
