@@ -83,6 +83,15 @@ def main() -> None:
     bench_issue7()
     bench_fleet()
     bench_gcs()
+    bench_campaign()
+
+
+def bench_campaign() -> None:
+    """Headless runs and ``amsim campaign`` throughput, local pool and a Dask cluster
+    (benchmarks/campaign.py; figures kept in benchmarks/RESULTS.md)."""
+    import campaign  # benchmarks/ is on sys.path: this file runs as a script
+
+    campaign.main()
 
 
 def bench_issue7() -> None:

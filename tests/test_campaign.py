@@ -114,7 +114,8 @@ def test_rows_report_and_parquet(local2: tuple[Path, Path]) -> None:
         assert r["outcome"] == "completed", r
         assert r["items_reached"] == r["items_total"] > 0
         assert r["distance_air_m"] > 5.0 and r["distance_ground_m"] > 5.0 and r["distance_water_m"] == 0.0
-        assert r["energy_wh"] == pytest.approx(r["energy_air_wh"] + r["energy_ground_wh"] + r["energy_water_wh"])
+        by_env = r["energy_air_wh"] + r["energy_ground_wh"] + r["energy_water_wh"]
+        assert r["energy_wh"] == pytest.approx(by_env)
         assert 0.0 < r["battery_left_pct"] < 100.0 and r["touchdowns"] >= 1
         assert 0.0 < r["max_track_error_m"] < 5.0
     assert rows[0] != rows[1]  # another seed, other gusts

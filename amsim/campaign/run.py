@@ -133,27 +133,40 @@ def run_one(task: RunTask) -> dict[str, Any]:
     row["outcome"] = _outcome(result, reason, texts)
     row["reason"] = reason
     row["sim_time_s"] = sim.time_s
-    legs = sim.legs
-    for env in ENVIRONMENTS:
-        row[f"distance_{env}_m"] = sum((leg.distance_m for leg in legs if leg.environment == env), 0.0)
-        row[f"energy_{env}_wh"] = sum((leg.energy_wh for leg in legs if leg.environment == env), 0.0)
-        row[f"time_{env}_s"] = sum((leg.duration_s for leg in legs if leg.environment == env), 0.0)
-    row["energy_wh"] = sum((leg.energy_wh for leg in legs), 0.0)
-    row["distance_m"] = sum((leg.distance_m for leg in legs), 0.0)
-    row["legs"] = len(legs)
+    row.update(_legs(sim))
     row["battery_left_pct"] = sim.battery.remaining_percent
     for env in ENVIRONMENTS:
         row[f"max_track_error_{env}_m"] = tracker.worst_m[env]
     row["max_track_error_m"] = max(tracker.worst_m.values())
-    touchdowns = [(m.group(1), float(m.group(2))) for t in texts if (m := _TOUCHDOWN.search(t))]
-    row["touchdowns"] = len(touchdowns)
-    row["touchdown_max_m_s"] = max((s for _, s in touchdowns), default=0.0)
-    row["touchdown_ground_max_m_s"] = max((s for w, s in touchdowns if w == "ground"), default=0.0)
-    row["touchdown_water_max_m_s"] = max((s for w, s in touchdowns if w == "water"), default=0.0)
+    row.update(_touchdowns(texts))
     progress = sim.mission_progress
     row["items_reached"] = len(set(progress.reached))
     row["items_total"] = progress.total
     return row
+
+
+def _legs(sim: Simulation) -> dict[str, Any]:
+    """Distance, energy and time per environment and in all, from the API's legs."""
+    legs = sim.legs
+    row: dict[str, Any] = {}
+    for env in ENVIRONMENTS:
+        mine = [leg for leg in legs if leg.environment == env]
+        row[f"distance_{env}_m"] = sum((leg.distance_m for leg in mine), 0.0)
+        row[f"energy_{env}_wh"] = sum((leg.energy_wh for leg in mine), 0.0)
+        row[f"time_{env}_s"] = sum((leg.duration_s for leg in mine), 0.0)
+    row["energy_wh"] = sum((leg.energy_wh for leg in legs), 0.0)
+    row["distance_m"] = sum((leg.distance_m for leg in legs), 0.0)
+    row["legs"] = len(legs)
+    return row
+
+
+def _touchdowns(texts: list[str]) -> dict[str, Any]:
+    """How many touchdowns and the fastest (overall, on ground, on water), from the vehicle's
+    touchdown reports (STATUSTEXT)."""
+    found = [(m.group(1), float(m.group(2))) for t in texts if (m := _TOUCHDOWN.search(t))]
+    return {"touchdowns": len(found), "touchdown_max_m_s": max((s for _, s in found), default=0.0),
+            "touchdown_ground_max_m_s": max((s for w, s in found if w == "ground"), default=0.0),
+            "touchdown_water_max_m_s": max((s for w, s in found if w == "water"), default=0.0)}
 
 
 def _empty(reason: str) -> dict[str, Any]:
