@@ -59,9 +59,9 @@ def _rows(out: Path) -> list[dict]:
 
 @pytest.fixture(scope="module")
 def local2(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
-    """The tiny campaign on two local workers: (spec, out)."""
+    """The shipped smoke campaign (what CI runs) on two local workers: (spec, out)."""
     tmp = tmp_path_factory.mktemp("campaign")
-    spec = _spec(tmp, TINY)
+    spec = MISSIONS / "campaigns" / "smoke.toml"
     out = tmp / "two"
     _campaign(str(spec), "--out", str(out), "--workers", "2")
     return spec, out
@@ -80,6 +80,7 @@ def local2(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     (TINY + "\n[params]\n\"wind.speedy\" = 1.0\n", "params.wind.speedy: unknown world value"),
     (TINY + "\n[[failures]]\nat_s = 3\n", "failures: failure injection is not in the simulation"),
     ("[campaign\n", "invalid TOML"),
+    (TINY.replace("seeds =", "home = [95.0, 8.5, 488.0]\nseeds ="), "campaign.home:"),
 ])
 def test_bad_spec_is_one_line_naming_the_key(tmp_path: Path, body: str, key: str) -> None:
     spec = _spec(tmp_path, body)
@@ -109,7 +110,7 @@ def test_rows_report_and_parquet(local2: tuple[Path, Path]) -> None:
     _, out = local2
     rows = _rows(out)
     assert [r["run"] for r in rows] == [0, 1, 2, 3]
-    assert [(r["seed"], r["DRV_KP_T"]) for r in rows] == [(3, 1.0), (4, 1.0), (3, 2.5), (4, 2.5)]
+    assert [(r["seed"], r["DRV_KP_T"]) for r in rows] == [(0, 1.0), (1, 1.0), (0, 2.0), (1, 2.0)]
     for r in rows:
         assert r["outcome"] == "completed", r
         assert r["items_reached"] == r["items_total"] > 0
@@ -157,9 +158,14 @@ def test_runs_then_resume_redoes_nothing(local2: tuple[Path, Path], tmp_path: Pa
     assert "4 runs (4 done before)" in again.stderr
 
 
+def test_shipped_specs_load() -> None:
+    counts = {p.stem: load_spec(p).run_count for p in (MISSIONS / "campaigns").glob("*.toml")}
+    assert counts == {"smoke": 4, "headline": 200, "sail_gains": 45}
+
+
 def test_another_spec_in_the_same_folder_is_refused(local2: tuple[Path, Path], tmp_path: Path) -> None:
     _, out = local2
-    other = _spec(tmp_path, TINY.replace("seeds = [3, 5]", "seeds = [3, 6]"))
+    other = _spec(tmp_path, TINY)
     proc = _campaign(str(other), "--out", str(out), check=False)
     assert proc.returncode == 1 and "holds the rows of another spec" in proc.stderr
 

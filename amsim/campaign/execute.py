@@ -21,6 +21,7 @@ from amsim import mission_files
 from amsim.campaign.run import ENVIRONMENTS, RunTask, run_one
 from amsim.campaign.spec import CampaignSpec, Run, SpecError, expand
 from amsim.campaign.worlds import WorldBuilder, world_path
+from amsim.geo import Home
 
 __all__ = ["MEASURED", "Campaign", "Progress", "connect", "read_rows"]
 
@@ -73,7 +74,7 @@ class Campaign:
         self.spec = spec
         self.out = Path(out)
         self.runs = expand(spec, runs)
-        self.worlds = WorldBuilder()
+        self.worlds = WorldBuilder(None if spec.home is None else Home.parse(spec.home))
         self.fingerprint = self._fingerprint()
 
     def _fingerprint(self) -> str:
@@ -81,7 +82,7 @@ class Campaign:
         text = json.dumps([spec.name, spec.mission.read_text(encoding="utf-8"),
                            [world_path(w).read_text(encoding="utf-8") for w in spec.worlds],
                            spec.seeds, spec.time_limit_s, spec.fixed, spec.grid, spec.random_ranges,
-                           spec.random_samples, spec.random_seed])
+                           spec.random_samples, spec.random_seed, spec.home])
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     @property

@@ -117,6 +117,8 @@ def _replay(camp: Any, row: dict[str, Any], folder: Path) -> str:
     world = (camp.worlds.write(run.world, values, folder / f"{stem}.world.json")
              if any("." in k for k in values) else world_path(run.world))
     sensors = " --perfect-sensors" if values.get(SENSORS_KEY) else ""
+    if camp.spec.home is not None:
+        sensors += f" --home {camp.spec.home}"
     return (f"amsim run --speedup 10 --state off --seed {run.seed} --params "
             f"{folder.name}/{stem}.params.toml --world {world}{sensors} &\n"
             f"amgcs fly {camp.spec.mission} --save {stem}.rrd")

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from amsim.geo import Home
 from amsim.params import ParamsError, check_value, info
 
 __all__ = ["WORLD_KEYS", "CampaignSpec", "Run", "SpecError", "expand", "load_spec", "parse_spec"]
@@ -36,7 +37,7 @@ WORLD_KEYS = (
 SENSORS_KEY = "perfect_sensors"
 DEFAULT_WORLD = "default"
 _TOP_KEYS = ("campaign", "params", "grid", "random", "failures")
-_CAMPAIGN_KEYS = ("name", "mission", "world", "worlds", "seeds", "time_limit_s", "perfect_sensors")
+_CAMPAIGN_KEYS = ("name", "mission", "world", "worlds", "seeds", "time_limit_s", "perfect_sensors", "home")
 _RANDOM_KEYS = ("samples", "seed", "ranges")
 MAX_RUNS = 1_000_000
 
@@ -81,6 +82,7 @@ class CampaignSpec:
     random_ranges: tuple[tuple[str, tuple[float, float]], ...] = ()
     random_samples: int = 0
     random_seed: int = 0
+    home: str | None = None  #: ``LAT,LON,ALT_M,HEADING_DEG`` (``amsim run --home``); None: its default
 
     @property
     def swept_keys(self) -> tuple[str, ...]:
@@ -193,6 +195,20 @@ def _worlds(camp: dict[str, Any], base: Path) -> tuple[str, ...]:
     return tuple(DEFAULT_WORLD if w == DEFAULT_WORLD else str(_path(w, where, base)) for w in raw)
 
 
+def _home(value: Any) -> str | None:
+    """``home = [lat, lon, alt_m(, heading_deg)]`` as ``amsim run --home``'s text, checked as it is."""
+    if value is None:
+        return None
+    if not isinstance(value, list) or len(value) not in (3, 4):
+        raise _fail("campaign.home", f"expected [lat_deg, lon_deg, alt_m(, heading_deg)], got {value!r}")
+    text = ",".join(repr(_number(v, "campaign.home")) for v in (*value, 0.0)[:4])
+    try:
+        Home.parse(text)
+    except ValueError as exc:
+        raise _fail("campaign.home", str(exc).replace("--home ", "")) from None
+    return text
+
+
 def _grid(data: Any) -> tuple[tuple[str, tuple[float, ...]], ...]:
     out = []
     for key, values in _table(data, "grid").items():
@@ -256,7 +272,7 @@ def parse_spec(data: Mapping[str, Any], source: Path) -> CampaignSpec:
     spec = CampaignSpec(name=name, source=source, mission=_path(camp["mission"], "campaign.mission", base),
                         worlds=_worlds(camp, base), seeds=_seeds(camp.get("seeds", 1), "campaign.seeds"),
                         time_limit_s=limit, fixed=tuple(fixed), grid=grid, random_ranges=ranges,
-                        random_samples=samples, random_seed=rseed)
+                        random_samples=samples, random_seed=rseed, home=_home(camp.get("home")))
     if spec.run_count > MAX_RUNS:
         raise _fail("campaign.seeds", f"{spec.run_count} runs is more than {MAX_RUNS}")
     return spec
