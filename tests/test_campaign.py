@@ -80,6 +80,7 @@ def local2(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     (TINY + "\n[params]\n\"wind.speedy\" = 1.0\n", "params.wind.speedy: unknown world value"),
     (TINY + "\n[[failures]]\nat_s = 3\n", "failures: failure injection is not in the simulation"),
     ("[campaign\n", "invalid TOML"),
+    (TINY + '\n[params]\n"wind.speed_m_s" = -1.0\n', "wind.speed_m_s"),
     (TINY.replace("seeds =", "home = [95.0, 8.5, 488.0]\nseeds ="), "campaign.home:"),
 ])
 def test_bad_spec_is_one_line_naming_the_key(tmp_path: Path, body: str, key: str) -> None:

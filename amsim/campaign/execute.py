@@ -91,7 +91,13 @@ class Campaign:
         return ["run", "seed", "world", *keys, *MEASURED]
 
     def prepare(self) -> None:
-        """Make ``DIR`` (or check it holds this campaign's rows)."""
+        """Check every run's world (the world's reader on the values put over it), then make
+        ``DIR`` (or check it holds this campaign's rows)."""
+        try:
+            for run in self.runs:
+                self.worlds.build(run.world, run.value_map())
+        except SpecError as exc:
+            raise SpecError(f"{self.spec.source}: {exc}") from None
         rows = self.out / "rows"
         rows.mkdir(parents=True, exist_ok=True)
         stamp = self.out / "campaign.json"

@@ -67,7 +67,7 @@ class WorldBuilder:
                                                       source=str(path), base_dir=path.parent,
                                                       name=path.name)
             except WorldError as exc:
-                raise SpecError(f"world {path.name} with {dict(own)}: {exc}") from None
+                raise SpecError(f"{exc} (with {', '.join(f'{k} = {v:g}' for k, v in own)})") from None
         return self._built[key]
 
     def write(self, world: str, values: Mapping[str, float], path: Path) -> Path:
