@@ -17,7 +17,7 @@ from click.testing import CliRunner
 
 from amsim.campaign.spec import load_spec
 from amsim.cli import main
-from tests.conftest import free_port
+from tests.helpers.sitl import free_port
 
 ROOT = Path(__file__).resolve().parents[1]
 MISSIONS = ROOT / "missions"
