@@ -7,6 +7,7 @@ and ``wc -l``; radon is in the ``test`` extra.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -72,3 +73,16 @@ def test_the_check_can_fail():
         "                return -1\n            return inner(x)\n"
     found = {b.fullname: b.complexity for b in blocks(radon_complexity.cc_visit(nested))}
     assert found.get("inner") == 21, found
+
+
+_CROSS_IMPORT = re.compile(r"^\s*(?:from|import)\s+(tests\.(?:test_\w+|conftest)|benchmarks)\b", re.M)
+
+
+def test_tests_share_helpers_not_each_other():
+    """Shared test code lives in tests/helpers: no test module imports another test module,
+    the conftest or benchmarks/."""
+    found = [f"{path.relative_to(ROOT)}: {m.group(1)}"
+             for path in sorted((ROOT / "tests").rglob("*.py"))
+             for m in _CROSS_IMPORT.finditer(path.read_text(encoding="utf-8"))]
+    assert not found, "import tests.helpers instead:\n" + "\n".join(found)
+    assert _CROSS_IMPORT.search("    from tests.test_external_tools import MavProxy\n")

@@ -12,8 +12,8 @@ from pymavlink import mavutil
 from amsim.mavlink.param_protocol import decode_param_value, encode_int32
 from amsim.params import INTEGER_PARAMS
 from tests.helpers.mav import command, connect, wait_for
+from tests.helpers.peers import MavProxy
 from tests.helpers.sitl import SitlProcess, start_sitl, stop_sitl
-from tests.test_external_tools import MavProxy
 
 M = mavutil.mavlink
 

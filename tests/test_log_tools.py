@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 from pymavlink import DFReader, mavutil
 
-from tests.conftest import SitlProcess, start_sitl, stop_sitl
-from tests.test_external_tools import MavProxy
+from tests.helpers.peers import MavProxy
+from tests.helpers.sitl import SitlProcess, start_sitl, stop_sitl
 
 M = mavutil.mavlink
 TIMEOUT_S = 30.0

@@ -14,7 +14,7 @@ from pymavlink import DFReader, mavutil
 from amsim.mavlink.ftp import Err, Op, ardupilot_crc32
 from amsim.mavlink.log_services import LogServices
 from amsim.params import Params, flatten
-from tests.conftest import SitlProcess, start_sitl, stop_sitl
+from tests.helpers.sitl import SitlProcess, start_sitl, stop_sitl
 
 M = mavutil.mavlink
 TIMEOUT_S = 10.0

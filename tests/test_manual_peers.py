@@ -82,7 +82,7 @@ def test_pymavlink_manual_control_drives_holds_and_goes_stale(sitl10):
 
 
 def test_mavproxy_rc_override_drives_and_releases(sitl10, tmp_path):
-    from tests.test_external_tools import MavProxy
+    from tests.helpers.peers import MavProxy
 
     watch = connect(f"udpin:127.0.0.1:{sitl10.udp_port}")
     mp = MavProxy(sitl10.tcp_url, tmp_path)
@@ -115,7 +115,7 @@ def test_mavsdk_manual_control_takes_off_flies_and_holds(sitl10):
     from mavsdk.plugins.manual_control import ManualControl
     from mavsdk.plugins.telemetry import FlightMode, Telemetry
 
-    from tests.test_external_tools import poll
+    from tests.helpers.peers import poll
 
     with mavsdk.Mavsdk(mavsdk.Configuration.create_with_component_type(
             mavsdk.ComponentType.GROUND_STATION)) as m:
