@@ -24,6 +24,7 @@ FLY_COLUMNS = air.N_STATE + 4 + fly_ctl.N_DEBUG
 DRIVE_COLUMNS = ground.N_STATE + 2 + drive_ctl.N_DEBUG
 SAIL_COLUMNS = water.N_STATE + 2 + sail_ctl.N_DEBUG
 # places in the 16-vector (module-level ints: numba freezes them as constants)
+NO_ROTOR_FAULT = np.array([1.0, 1.0, 1.0, 1.0, -1.0, -1.0, -1.0, -1.0])  # healthy rotors
 _D, _ROLL, _PITCH, _YAW, _U, _W, _R = ix.D, ix.ROLL, ix.PITCH, ix.YAW, ix.U, ix.W, ix.R
 
 
@@ -38,15 +39,17 @@ def run_fly(x, target, ctrl, wind_ned, k, lim, ap, dt, n, record, floor_d=np.inf
     The controller sees the true state (the paper's assumption); see :func:`run_fly_estimated`.
     """
     return run_fly_estimated(x, target, ctrl, wind_ned, k, lim, ap, dt, n, record, floor_d, armed,
-                             np.zeros(air.N_STATE))
+                             np.zeros(air.N_STATE), NO_ROTOR_FAULT)
 
 
 @njit(cache=True)
 def run_fly_estimated(x, target, ctrl, wind_ned, k, lim, ap, dt, n, record, floor_d, armed,
-                      x_err):
+                      x_err, rotor_fault):
     """:func:`run_fly` with the controller seeing ``x + x_err``: the estimator's error
     (estimate minus truth, 16), held over the chunk as the vehicle's estimator runs at the
-    vehicle update rate."""
+    vehicle update rate. ``rotor_fault`` (8): per rotor A-D the scale of its commanded speed
+    ``[0:4]`` (0 a dead rotor, 1 healthy) and a speed it is stuck at ``[4:8]`` (rad/s, < 0
+    none): injected failures (:mod:`amsim.failures`); the rotor model sees what the motor does."""
     hist = np.empty((n if record else 1, FLY_COLUMNS))
     u = np.zeros(air.N_INPUT)
     u[4:7] = wind_ned
@@ -55,6 +58,8 @@ def run_fly_estimated(x, target, ctrl, wind_ned, k, lim, ap, dt, n, record, floo
         cmd, ctrl, dbg = fly_ctl.control(x + x_err, target, ctrl, k, lim, ap, dt)
         if not armed:
             cmd[:] = 0.0
+        for j in range(4):
+            cmd[j] = rotor_fault[4 + j] if rotor_fault[4 + j] >= 0.0 else cmd[j] * rotor_fault[j]
         row = i if record else 0
         hist[row, 0:air.N_STATE] = x
         hist[row, air.N_STATE:air.N_STATE + 4] = cmd

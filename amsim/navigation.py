@@ -17,6 +17,7 @@ import math
 import numpy as np
 
 from amsim.estimator import ComplementaryEstimator
+from amsim.failures import Failures, Unit
 from amsim.params import Params
 from amsim.physics import state as ix
 from amsim.physics.frames import R_BE
@@ -44,6 +45,11 @@ from amsim.sensors import (
     isa_pressure_hpa,
     isa_temperature_degC,
 )
+
+
+_NO_FIX_ACC_M = 1e6  # a failed receiver's accuracy (m, m/s): finite, for GPS_RAW_INT
+_SENSOR_OF = {Unit.GYRO: Sensor.GYRO, Unit.ACCEL: Sensor.ACCEL, Unit.MAG: Sensor.MAG,
+              Unit.BARO: Sensor.BARO, Unit.GPS: Sensor.GPS}
 
 
 class Navigation:
@@ -117,12 +123,15 @@ class Navigation:
         self.gps = GpsSample(0.0, 0.0, 0.0, 0.0, np.zeros(3), GpsFix.NO_FIX, 0, 65535, 65535,
                              math.inf, math.inf, math.inf)
         self.water_detected = False
+        self.failures = Failures(config.seed)  # the vehicle's (amsim.failures)
+        self.water_fail = 0  # SIM_WTR_FAIL: 0 ok, 1 off, 2 stuck, 4 wrong
         self._n = [0] * len(_SENSORS)  # samples produced, per sensor (index in _SENSORS)
         self._last_s = [-math.inf] * len(_SENSORS)  # time of the last sample
 
     def set_params(self, params: Params) -> None:
         """Use ``params`` from the next update on: the estimator's gravity is ``AIR_G``."""
         self.estimator.set_gravity(params.air.g_m_s2)
+        self.water_fail = int(params.sim.water_fail)
 
     def step(self, plant, dt_s: float) -> None:
         """One control period: the plant's truth after ``dt_s`` and, resting on the surface
@@ -169,13 +178,16 @@ class Navigation:
             t_imu = self._count(_GYRO, k0, k1, rate)
             self._count(_ACCEL, k0, k1, rate)
             acc, gyro = last[3:6], last[0:3]
+            if self.failures.active:
+                imu_mean, acc, gyro = self._faulty_imu(imu_mean, acc, gyro)
         self._imu_prev = imu_now
         if m1 > m0:
             mag_b = np.empty(3)
             _mag_sample(R, self._field_ned, self._mag_offset, s.mag.noise_gauss, s.mag.lsb_gauss,
                         s.mag.range_gauss, z[-3:], not perfect, mag_b)
             self._count(_MAG, m0, m1, s.mag.rate_hz)
-            mag = mag_b
+            mag_b = self.failures.corrupt(Unit.MAG, mag_b)
+            mag = mag if mag_b is None else mag_b
         if n_imu > 0 or mag_b is not None:
             self.imu = ImuSample(t_imu, acc, gyro, mag)
         # --- barometer
@@ -195,8 +207,9 @@ class Navigation:
                 temp = round((temp + self._temp_offset) / b.temperature_lsb_degC) \
                     * b.temperature_lsb_degC
             t_b = self._count(_BARO, k0, k1, b.rate_hz)
-            self.baro = BaroSample(t_b, float(press), float(temp))
-            baro_alt_m = isa_altitude_m(press)
+            faulty = self.failures.corrupt(Unit.BARO, np.array([press]))
+            baro_alt_m = None if faulty is None else isa_altitude_m(float(faulty[0]))
+            self.baro = self.baro if faulty is None else BaroSample(t_b, float(faulty[0]), float(temp))
         baro_interval_s = (k1 - k0) / b.rate_hz
         # --- GPS
         g_s = s.gps
@@ -211,18 +224,25 @@ class Navigation:
                                               (k1 - k0) / g_s.rate_hz, z[0:3])
                 gps_ned += self._gps_sigma_m * self._gps_err
                 gps_vel += self._gps_vel_sigma_m_s * z[3:6]
+            gps_ned, gps_vel = self._faulty_gps(gps_ned, gps_vel)
+        if gps_ned is not None:
             lat, lon, alt = truth.origin.lla_from_ned(float(gps_ned[0]), float(gps_ned[1]),
                                                       float(gps_ned[2]))
             t_g = self._count(_GPS, k0, k1, g_s.rate_hz)
             self.gps = GpsSample(t_g, lat, lon, alt, gps_vel, GpsFix.FIX_3D,
                                  g_s.satellites, round(g_s.hdop * 100), round(g_s.vdop * 100),
                                  *self._gps_acc)
+        elif k1 > k0:  # a failed GPS: no fix (accuracies: the most GPS_RAW_INT's fields say)
+            self.gps = GpsSample(t1, 0.0, 0.0, 0.0, np.zeros(3), GpsFix.NO_FIX, 0, 65535, 65535,
+                                 _NO_FIX_ACC_M, _NO_FIX_ACC_M, _NO_FIX_ACC_M)
         gps_interval_s = (k1 - k0) / g_s.rate_hz
         # --- water detector
         k0, k1 = _ticks(t0, t1, s.water.rate_hz)
         if k1 > k0:
-            self.water_detected = bool(truth.surface_is_water
-                                       and truth.surface_d_m - x[ix.D] <= s.water.immersion_m)
+            wet = bool(truth.surface_is_water and truth.surface_d_m - x[ix.D] <= s.water.immersion_m)
+            # SIM_WTR_FAIL: off never detects, stuck keeps its reading, wrong is inverted
+            self.water_detected = {0: wet, 1: False, 2: self.water_detected, 4: not wet}.get(
+                self.water_fail, wet)
             self._count(_WATER, k0, k1, s.water.rate_hz)
         # --- estimator
         if perfect:
@@ -237,6 +257,26 @@ class Navigation:
                                          gps_interval_s, baro_interval_s, x[ix.ROTORS], contact_d_m)
         self.truth = truth
         self.time_s = t1
+
+    def _faulty_imu(self, mean: np.ndarray, acc: np.ndarray, gyro: np.ndarray):
+        """The IMU's readings with the gyro's and accelerometer's failures (off reads 0)."""
+        f, mean = self.failures, mean.copy()
+        out = []
+        for unit, sl, last in ((Unit.GYRO, slice(0, 3), gyro), (Unit.ACCEL, slice(3, 6), acc)):
+            m, v = f.corrupt(unit, mean[sl], 0), f.corrupt(unit, last, 1)
+            mean[sl] = 0.0 if m is None else m
+            out.append(np.zeros(3) if v is None else v)
+        return mean, out[1], out[0]
+
+    def _faulty_gps(self, ned: np.ndarray, vel: np.ndarray):
+        """The GPS's position and velocity with its failure (off: None, None)."""
+        f = self.failures
+        ned2, vel2 = f.corrupt(Unit.GPS, ned, 0), f.corrupt(Unit.GPS, vel, 1)
+        if ned2 is None:
+            return None, None
+        if vel2 is not None and f.kind(Unit.GPS).name == "WRONG":
+            vel2 = vel  # a wrong position, the velocity still right
+        return ned2, vel2
 
     def _boot_calibration(self, truth: Truth, mag_b: np.ndarray, gps_ned: np.ndarray
                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
@@ -278,6 +318,10 @@ class Navigation:
         rates = self._rates_hz
         out = {s: self.time_s - self._last_s[i] <= 5.0 / rates[s] for i, s in enumerate(_SENSORS)}
         out[Sensor.GPS] = out[Sensor.GPS] and self.gps.fix_type is GpsFix.FIX_3D
+        for unit in self.failures.active_sensors():  # a failed sensor is flagged unhealthy
+            out[_SENSOR_OF[unit]] = False
+        if self.water_fail:
+            out[Sensor.WATER] = False
         return out
 
     @property

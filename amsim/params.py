@@ -298,8 +298,34 @@ class StreamParams:
     gps_hz: float = _p(5.0, "SR_GPS", "Hz", "GPS_RAW_INT (NEO-6M: 5 Hz)", 0.0, 50.0)
 
 
+@dataclass(frozen=True)
+class SimParams:
+    """Failure injection (docs/failures.md): whether MAV_CMD_INJECT_FAILURE is allowed, one
+    fault scheduled at a sim time (MAVLink's FAILURE_UNIT/FAILURE_TYPE numbers) and how big
+    the faults are."""
+
+    fail_enable: float = _p(1.0, "SIM_FAIL_EN", "-", "allow MAV_CMD_INJECT_FAILURE (0: DENIED)",
+                            0.0, 1.0, integer=True)
+    fail_unit: float = _p(-1.0, "SIM_FAIL_UNIT", "-", "scheduled fault: FAILURE_UNIT (-1 none)",
+                          -1.0, 255.0, integer=True)
+    fail_type: float = _p(1.0, "SIM_FAIL_TYPE", "-", "scheduled fault: FAILURE_TYPE (1 off, 2 stuck, "
+                          "3 garbage, 4 wrong, 5 slow)", 0.0, 7.0, integer=True)
+    fail_instance: float = _p(0.0, "SIM_FAIL_INST", "-", "scheduled fault: instance (motors 1-8 = "
+                              "actuators A-H, 0 all)", 0.0, 8.0, integer=True)
+    fail_time_s: float = _p(-1.0, "SIM_FAIL_T_S", "s", "scheduled fault: sim time it starts "
+                            "(< 0 never)", -1.0, 1e7)
+    link_off_s: float = _p(10.0, "SIM_FAIL_LINK_S", "s", "a MAVLink signal failure lasts this long",
+                           0.0, 3600.0)
+    battery_drop_pct: float = _p(50.0, "SIM_BATT_DROP", "%", "a battery failure takes this much "
+                                 "charge at once", 0.0, 100.0)
+    motor_slow: float = _p(0.9, "SIM_MOT_SLOW", "-", "a slow motor turns at this fraction of its "
+                           "command", 0.0, 1.0)
+    water_fail: float = _p(0.0, "SIM_WTR_FAIL", "-", "water sensor: 0 ok, 1 off, 2 stuck, "
+                           "4 wrong (inverted)", 0.0, 4.0, integer=True)
+
+
 SECTIONS: tuple[str, ...] = ("air", "ground", "water", "fly", "drive", "sail", "limits", "nav",
-                             "failsafe", "streams")
+                             "failsafe", "streams", "sim")
 
 
 @dataclass(frozen=True)
@@ -316,6 +342,7 @@ class Params:
     nav: NavParams = field(default_factory=NavParams)
     failsafe: FailsafeParams = field(default_factory=FailsafeParams)
     streams: StreamParams = field(default_factory=StreamParams)
+    sim: SimParams = field(default_factory=SimParams)
 
 
 @dataclass(frozen=True)

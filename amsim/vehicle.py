@@ -42,6 +42,7 @@ from amsim.autopilot.types import (  # noqa: F401  (re-exported)
     Severity,
     StatusText,
 )
+from amsim.failures import SUPPORTED, Failures, Kind, Unit, describe, kind_of, unit_of
 from amsim.geo import Home
 from amsim.navigation import Navigation
 from amsim.params import Params
@@ -72,7 +73,8 @@ def _command(name: str):
 _PLANT = ("x", "env", "world", "time_s", "actuators", "battery", "last_touchdown_speed_m_s",
           "max_touchdown_speed_m_s", "surface", "velocity_ned_m_s", "height_above_surface_m")
 _AUTOPILOT = ("home", "armed", "mode", "landed_state", "events", "reached", "fence",
-              "fence_breach", "speed_cap_m_s", "_target", "failsafe_active", "home_ned")
+              "fence_breach", "speed_cap_m_s", "_target", "failsafe_active", "home_ned",
+              "failure_emergency", "failure_critical")
 _MISSION = (("mission", "items"), ("mission_seq", "seq"), ("mission_done", "done"))
 _COMMANDS = ("say", "arm", "disarm", "prearm_failure", "set_mode", "takeoff", "land",
              "return_to_launch", "goto", "set_speed", "set_home", "set_mission",
@@ -100,6 +102,10 @@ class Vehicle:
         self.origin = home  # the local NED frame's origin; fixed for the run
         self.plant = Plant(params, home, world or World.flat(home))
         self.nav = Navigation(sensors or SensorConfig(perfect=True), params)
+        self.failures = self.plant.failures = self.nav.failures = Failures(self.nav.config.seed)
+        self.failures.motor_slow = params.sim.motor_slow
+        self.nav.set_params(params)
+        self._scheduled_done = False
         self.nav.update(Truth.of_plant(self.plant, None, 0.0))
         self.autopilot = Autopilot(params, home, home, self.plant, self.nav)
         self.executor = self.autopilot.executor
@@ -110,6 +116,7 @@ class Vehicle:
         self.params = self.autopilot.params = params
         self.plant.set_params(params)
         self.nav.set_params(params)
+        self.failures.motor_slow = params.sim.motor_slow
 
     @property
     def xe(self) -> np.ndarray:
@@ -135,7 +142,55 @@ class Vehicle:
         ap.on_plant_step(plant.advance(ap.setpoint(), self.nav.estimate, ap.armed, ticks))
         plant.time_s += ticks * dt
         self.nav.step(plant, ticks * dt)
+        self._scheduled_failure()
         ap.after_navigation()
+
+    # ------------------------------------------------------------------ failures
+    def inject_failure(self, unit_value: float, type_value: float, instance: float = 0.0,
+                       guard: bool = True) -> Outcome:
+        """MAV_CMD_INJECT_FAILURE: FAILURE_UNIT, FAILURE_TYPE, instance (0 all; motors 1..8
+        = actuators A..H); FAILURE_TYPE_OK clears. ``guard``: refused (DENIED) while
+        SIM_FAIL_EN is 0. The autopilot reacts at the next update (docs/failures.md)."""
+        if guard and not self.params.sim.fail_enable:
+            return Outcome(Result.DENIED, "failure injection disabled (SIM_FAIL_EN = 0)")
+        unit, kind = unit_of(unit_value), kind_of(type_value)
+        if unit is None or kind is None or (kind is not Kind.OK and kind not in SUPPORTED[unit]):
+            return Outcome(Result.UNSUPPORTED, "failure unit or type not simulated")
+        count = 8 if unit is Unit.MOTOR else 1
+        inst = int(instance) if np.isfinite(instance) else -1
+        if not 0 <= inst <= count:
+            return Outcome(Result.DENIED, f"instance must be 0..{count}")
+        if unit is Unit.MOTOR and inst > 4 and kind is not Kind.OK:
+            return Outcome(Result.UNSUPPORTED, f"{describe(unit, inst)}: only rotors A-D fail")
+        self.failures.set(unit, kind, inst, self.plant.x[ix.ROTORS])
+        self._apply_at_once(unit, kind)
+        return ACCEPTED
+
+    def _apply_at_once(self, unit: Unit, kind: Kind) -> None:
+        """The failures that are an event: the battery's drop, the link's silence."""
+        if kind is Kind.OK:
+            if unit is Unit.LINK:
+                self.failures.link_off_until_s = -np.inf
+            return
+        if unit is Unit.BATTERY:
+            b = self.plant.battery
+            b.used_ah = min(b.capacity_ah,
+                            b.used_ah + self.params.sim.battery_drop_pct / 100.0 * b.capacity_ah)
+            self.failures.active.pop((Unit.BATTERY, 1), None)  # an event, not a state
+        elif unit is Unit.LINK:
+            self.failures.link_off_until_s = self.time_s + self.params.sim.link_off_s
+            self.failures.active.pop((Unit.LINK, 1), None)
+
+    def _scheduled_failure(self) -> None:
+        """SIM_FAIL_UNIT/TYPE/INST at SIM_FAIL_T_S (once; not guarded by SIM_FAIL_EN)."""
+        sim = self.params.sim
+        if self._scheduled_done or sim.fail_time_s < 0 or sim.fail_unit < 0:
+            return
+        if self.time_s >= sim.fail_time_s:
+            self._scheduled_done = True
+            out = self.inject_failure(sim.fail_unit, sim.fail_type, sim.fail_instance, guard=False)
+            if out.result is not Result.ACCEPTED:
+                self.say(f"Scheduled failure not injected: {out.reason}", Severity.WARNING)
 
     def position_lla(self) -> tuple[float, float, float]:
         """Latitude, longitude (deg), altitude AMSL (m)."""

@@ -42,6 +42,7 @@ from amsim.api.types import (
     VelocityNed,
 )
 from amsim.disturbance import Gust, Push
+from amsim.failures import Kind, Unit
 from amsim.geo import Home
 from amsim.legs import Leg, LegLog
 from amsim.mavlink.mission_items import MissionItem
@@ -205,6 +206,15 @@ class Simulation:
     def land(self) -> None:
         """Descend onto what is below; DRIVE or SAIL at the touchdown."""
         self._do("land", self.vehicle.land())
+
+    def inject_failure(self, unit: Unit | int | str, kind: Kind | int | str = Kind.OFF,
+                       instance: int = 0) -> None:
+        """Break a part (docs/failures.md): ``unit`` a :class:`~amsim.failures.Unit` or its
+        name (``"GPS"``, ``"MOTOR"``), ``kind`` a :class:`~amsim.failures.Kind` or its name
+        (``"OFF"``, ``"OK"`` clears), ``instance`` 0 all (motors 1..8 = actuators A..H)."""
+        u = Unit[unit.upper()] if isinstance(unit, str) else Unit(int(unit))
+        k = Kind[kind.upper()] if isinstance(kind, str) else Kind(int(kind))
+        self._do(f"failure {u.name} {k.name}", self.vehicle.inject_failure(u, k, instance))
 
     def return_to_launch(self) -> None:
         """Return home (on the surface when it can, else by air) and land there."""

@@ -21,6 +21,7 @@ import numpy as np
 
 from amsim.actuators import Environment
 from amsim.autopilot.failsafes import Failsafes
+from amsim.autopilot.failure_reactions import FailureReactions
 from amsim.autopilot.guidance import Guidance
 from amsim.autopilot.land_detector import LandDetector, Touchdown, lift_shortfall, touchdown_text
 from amsim.autopilot.mission import MissionExecutor
@@ -44,7 +45,7 @@ from amsim.plant import Contact, Plant, PlantStep
 from amsim.world import SurfaceKind, World
 
 
-class Autopilot(Guidance, Failsafes):
+class Autopilot(Guidance, Failsafes, FailureReactions):
     """Modes, commands, mission and failsafes of one robot.
 
     Parameters
@@ -157,6 +158,7 @@ class Autopilot(Guidance, Failsafes):
         if self.nav.water_detected is not self._wet:  # the paper's water sensor (SparkFun H2O)
             self._wet = self.nav.water_detected
             self.say("Water sensor: wet" if self._wet else "Water sensor: dry")
+        self._failure_reactions()
         self._battery_failsafe()
         self._fence_failsafe()
         if self.mode is Mode.AUTO:

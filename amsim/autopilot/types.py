@@ -31,6 +31,7 @@ class Result(Enum):
 class Severity(IntEnum):
     """MAV_SEVERITY values used in STATUSTEXT."""
 
+    EMERGENCY = 0
     CRITICAL = 2
     ERROR = 3
     WARNING = 4

@@ -203,6 +203,13 @@ def _preflight_storage(mv: MavlinkVehicle, cmd: Command, _extra: list[MAVLinkMes
     return preflight_storage(cmd.params[0], mv.vehicle, mv.params_path, mv.store)
 
 
+def _inject_failure(mv: MavlinkVehicle, cmd: Command, _extra: list[MAVLinkMessage]) -> Outcome:
+    p = cmd.params  # FAILURE_UNIT, FAILURE_TYPE, instance (0 all); DENIED while SIM_FAIL_EN = 0
+    if not (finite(p[0]) and finite(p[1])):
+        return Outcome(Result.DENIED, "param1, param2 must be FAILURE_UNIT, FAILURE_TYPE")
+    return mv.vehicle.inject_failure(p[0], p[1], p[2] if finite(p[2]) else 0.0)
+
+
 COMMANDS: Mapping[int, Handler] = MappingProxyType({
     M.MAV_CMD_COMPONENT_ARM_DISARM: _arm_disarm,
     M.MAV_CMD_NAV_TAKEOFF: _takeoff,
@@ -221,6 +228,7 @@ COMMANDS: Mapping[int, Handler] = MappingProxyType({
     M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: _request_autopilot_capabilities,
     M.MAV_CMD_REQUEST_PROTOCOL_VERSION: _request_protocol_version,
     M.MAV_CMD_PREFLIGHT_STORAGE: _preflight_storage,
+    M.MAV_CMD_INJECT_FAILURE: _inject_failure,
 })
 """MAV_CMD → its handler: every command the vehicle executes (DESIGN §4)."""
 

@@ -24,6 +24,7 @@ from amsim.mavlink import modes
 from amsim.mavlink.dialect import MAVLinkMessage, ProtocolVersionMessage, mavlink
 from amsim.mavlink.modes import Mode
 from amsim.physics.frames import R_BE, quaternion_from_euler
+from amsim.failures import Unit
 from amsim.sensors import G0_M_S2, Sensor
 
 if TYPE_CHECKING:
@@ -83,8 +84,10 @@ def heartbeat(v: Vehicle, gcs_lost: bool = False) -> MAVLinkMessage:
     elif v.mode in (Mode.FLY, Mode.DRIVE, Mode.SAIL):
         base |= M.MAV_MODE_FLAG_GUIDED_ENABLED
     state = M.MAV_STATE_ACTIVE if v.armed else M.MAV_STATE_STANDBY
-    if v.armed and (v.failsafe_active or gcs_lost):
-        state = M.MAV_STATE_CRITICAL  # a failsafe is in force (as ArduPilot reports it)
+    if v.armed and (v.failsafe_active or gcs_lost or v.failure_critical):
+        state = M.MAV_STATE_CRITICAL  # a failsafe or a failure is in force (as ArduPilot reports it)
+    if v.failure_emergency:
+        state = M.MAV_STATE_EMERGENCY  # a rotor lost in the air (docs/failures.md)
     return M.MAVLink_heartbeat_message(_MAV_TYPE[v.env], M.MAV_AUTOPILOT_GENERIC, base,
                                        v.mode.custom_mode, state, _MAVLINK_VERSION)
 
@@ -100,6 +103,8 @@ def sys_status(v: Vehicle) -> MAVLinkMessage:
         health &= ~M.MAV_SYS_STATUS_PREARM_CHECK
     if v.battery.remaining_pct <= v.params.failsafe.batt_crit_pct:
         health &= ~M.MAV_SYS_STATUS_SENSOR_BATTERY
+    if v.failures.failed(Unit.MOTOR):
+        health &= ~M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
     b = v.battery
     # the geofence health bit means "not breached" (as ArduPilot sets it; MAVProxy
     # announces a breach when it is clear); present and enabled while a fence is set

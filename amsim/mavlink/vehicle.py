@@ -40,7 +40,7 @@ M = mavlink
 _RESULT = {Result.ACCEPTED: M.MAV_RESULT_ACCEPTED, Result.DENIED: M.MAV_RESULT_DENIED,
            Result.TEMPORARILY_REJECTED: M.MAV_RESULT_TEMPORARILY_REJECTED,
            Result.UNSUPPORTED: M.MAV_RESULT_UNSUPPORTED, Result.FAILED: M.MAV_RESULT_FAILED}
-_SEVERITY = {Severity.CRITICAL: M.MAV_SEVERITY_CRITICAL, Severity.ERROR: M.MAV_SEVERITY_ERROR,
+_SEVERITY = {Severity.EMERGENCY: M.MAV_SEVERITY_EMERGENCY, Severity.CRITICAL: M.MAV_SEVERITY_CRITICAL, Severity.ERROR: M.MAV_SEVERITY_ERROR,
              Severity.WARNING: M.MAV_SEVERITY_WARNING, Severity.NOTICE: M.MAV_SEVERITY_NOTICE,
              Severity.INFO: M.MAV_SEVERITY_INFO}
 
@@ -213,6 +213,11 @@ class MavlinkVehicle:
         """The wall clock the protocol timers run on (s)."""
         return self._wall()
 
+    @property
+    def link_off(self) -> bool:
+        """An injected MAVLink signal failure is in force (on sim time, SIM_FAIL_LINK_S)."""
+        return self.vehicle.time_s < self.vehicle.failures.link_off_until_s
+
     def for_me(self, msg: MAVLinkMessage) -> bool:
         """Whether ``msg`` is addressed to this vehicle (or to every system)."""
         return getattr(msg, "target_system", 0) in (0, self.system_id)
@@ -221,6 +226,8 @@ class MavlinkVehicle:
     def handle(self, msg: MAVLinkMessage, peer: str) -> list[MAVLinkMessage]:
         """Answer one message from a ground station, from link peer ``peer`` (a PeerId)."""
         kind = msg.get_type()
+        if self.link_off:
+            return []  # an injected MAVLink signal failure: nothing heard (docs/failures.md)
         if self.signing is not None and self.signing.key is not None and not msg.get_signed() \
                 and self._unsigned_refused(kind, msg):
             return []
@@ -296,6 +303,8 @@ class MavlinkVehicle:
         out: list[MAVLinkMessage] = []
         wall = self._wall()
         self._gcs_failsafe()
+        if self.link_off:
+            return out  # nothing sent; the texts wait in the vehicle's queue
         out += self.missions.tick(wall)
         out += self.param_server.tick(wall)
         if self.log_services is not None:

@@ -22,7 +22,8 @@ def advance(plant, sp: Setpoint, err: np.ndarray, armed: bool, ticks: int,
     plant.x, plant.ctrl_fly, last, impact = plant.run(
         closed_loop.run_fly_estimated,
         plant.x, target, plant.ctrl_fly, plant.world.wind_ned(plant.time_s), k["fly"],
-        k["limits"], k["air"], float(dt), int(ticks), False, float(surf_d), bool(armed), err)
+        k["limits"], k["air"], float(dt), int(ticks), False, float(surf_d), bool(armed), err,
+        plant.failures.rotor_fault())
     cmd = last[0, ix.N_STATE:ix.N_STATE + 4]  # rotor commands of the last step (0 disarmed)
     plant.actuators = normalised(Environment.AIR, cmd, params)
     plant.last_touchdown_speed_m_s = max(plant.last_touchdown_speed_m_s, impact)

@@ -8,6 +8,7 @@ import numpy as np
 
 from amsim.actuators import Environment
 from amsim.battery import Battery
+from amsim.failures import Failures
 from amsim.control import drive as drive_ctl
 from amsim.control import fly as fly_ctl
 from amsim.control import sail as sail_ctl
@@ -68,6 +69,7 @@ class Plant:
         self.env = environment_on(kind)
         self.actuators = np.zeros(8)
         self.battery = Battery()
+        self.failures = Failures()  # the vehicle's, shared with navigation (amsim.failures)
         self.last_touchdown_speed_m_s = 0.0
         self.max_touchdown_speed_m_s = 0.0  # largest touchdown speed of the run (m/s)
         self.touching = True
