@@ -244,7 +244,9 @@ class Navigation:
             self.water_detected = {0: wet, 1: False, 2: self.water_detected, 4: not wet}.get(
                 self.water_fail, wet)
             self._count(_WATER, k0, k1, s.water.rate_hz)
-        # --- estimator
+        # --- estimator: a sensor flagged failed is no longer fused (the IMU has no spare)
+        if self.failures.active:
+            mag_b, baro_alt_m, gps_ned, gps_vel = self._fused(mag_b, baro_alt_m, gps_ned, gps_vel)
         if perfect:
             self.estimate = x.copy()
         else:
@@ -267,6 +269,13 @@ class Navigation:
             mean[sl] = 0.0 if m is None else m
             out.append(np.zeros(3) if v is None else v)
         return mean, out[1], out[0]
+
+    def _fused(self, mag_b, baro_alt_m, gps_ned, gps_vel):
+        """What the estimator still takes: nothing from a failed compass, barometer or GPS
+        (their health check flags them at once; docs/failures.md)."""
+        f = self.failures
+        return (None if f.failed(Unit.MAG) else mag_b, None if f.failed(Unit.BARO) else baro_alt_m,
+                *((None, None) if f.failed(Unit.GPS) else (gps_ned, gps_vel)))
 
     def _faulty_gps(self, ned: np.ndarray, vel: np.ndarray):
         """The GPS's position and velocity with its failure (off: None, None)."""

@@ -3,8 +3,9 @@ injected failure is reported to it as a real autopilot's checks would report it.
 
 A dead or stuck rotor in the air: a quadrotor cannot hold its attitude (the plant shows
 it), said as an EMERGENCY. A slow rotor in the air: land. GPS lost in the air: hold the
-altitude on the barometer and land; on the surface: stop (HOLD). Another sensor failed:
-said, and its SYS_STATUS health bit cleared. A battery failure: the charge drops and the
+altitude on the barometer and land; on the surface: stop (HOLD). The gyro or the
+accelerometer in the air: land (there is no spare IMU: it may not make it). Another sensor
+failed: said, and its SYS_STATUS health bit cleared (the estimator drops it). A battery failure: the charge drops and the
 battery failsafes act.
 """
 
@@ -44,6 +45,9 @@ class FailureReactions:
         elif unit is Unit.GPS and self.armed:
             self.say(f"{what}: stopping", Severity.CRITICAL)
             self.failsafe_action(_FAILSAFE_HOLD)
+        elif unit in (Unit.GYRO, Unit.ACCEL) and flying:
+            self.say(f"{what}: no spare IMU, landing", Severity.CRITICAL)
+            self.failsafe_action(_FAILSAFE_LAND)
         elif unit is Unit.BATTERY:
             self.say(f"{what}: charge {self.battery.remaining_pct:.0f}%", Severity.CRITICAL)
         else:
