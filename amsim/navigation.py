@@ -46,7 +46,6 @@ from amsim.sensors import (
     isa_temperature_degC,
 )
 
-
 _NO_FIX_ACC_M = 1e6  # a failed receiver's accuracy (m, m/s): finite, for GPS_RAW_INT
 _SENSOR_OF = {Unit.GYRO: Sensor.GYRO, Unit.ACCEL: Sensor.ACCEL, Unit.MAG: Sensor.MAG,
               Unit.BARO: Sensor.BARO, Unit.GPS: Sensor.GPS}
@@ -211,39 +210,8 @@ class Navigation:
             baro_alt_m = None if faulty is None else isa_altitude_m(float(faulty[0]))
             self.baro = self.baro if faulty is None else BaroSample(t_b, float(faulty[0]), float(temp))
         baro_interval_s = (k1 - k0) / b.rate_hz
-        # --- GPS
-        g_s = s.gps
-        k0, k1 = _ticks(t0, t1, g_s.rate_hz)
-        gps_ned = gps_vel = None
-        if k1 > k0:
-            gps_vel = R @ x[ix.VEL_B] if truth.v_ned_m_s is None else truth.v_ned_m_s.copy()
-            gps_ned = x[ix.POS].copy()
-            if not perfect:
-                z = rng.standard_normal(6)
-                self._gps_err = _gauss_markov(self._gps_err, 1.0, g_s.tau_s,
-                                              (k1 - k0) / g_s.rate_hz, z[0:3])
-                gps_ned += self._gps_sigma_m * self._gps_err
-                gps_vel += self._gps_vel_sigma_m_s * z[3:6]
-            gps_ned, gps_vel = self._faulty_gps(gps_ned, gps_vel)
-        if gps_ned is not None:
-            lat, lon, alt = truth.origin.lla_from_ned(float(gps_ned[0]), float(gps_ned[1]),
-                                                      float(gps_ned[2]))
-            t_g = self._count(_GPS, k0, k1, g_s.rate_hz)
-            self.gps = GpsSample(t_g, lat, lon, alt, gps_vel, GpsFix.FIX_3D,
-                                 g_s.satellites, round(g_s.hdop * 100), round(g_s.vdop * 100),
-                                 *self._gps_acc)
-        elif k1 > k0:  # a failed GPS: no fix (accuracies: the most GPS_RAW_INT's fields say)
-            self.gps = GpsSample(t1, 0.0, 0.0, 0.0, np.zeros(3), GpsFix.NO_FIX, 0, 65535, 65535,
-                                 _NO_FIX_ACC_M, _NO_FIX_ACC_M, _NO_FIX_ACC_M)
-        gps_interval_s = (k1 - k0) / g_s.rate_hz
-        # --- water detector
-        k0, k1 = _ticks(t0, t1, s.water.rate_hz)
-        if k1 > k0:
-            wet = bool(truth.surface_is_water and truth.surface_d_m - x[ix.D] <= s.water.immersion_m)
-            # SIM_WTR_FAIL: off never detects, stuck keeps its reading, wrong is inverted
-            self.water_detected = {0: wet, 1: False, 2: self.water_detected, 4: not wet}.get(
-                self.water_fail, wet)
-            self._count(_WATER, k0, k1, s.water.rate_hz)
+        gps_ned, gps_vel, gps_interval_s = self._sample_gps(truth, R, t0, t1)
+        self._sample_water(truth, t0, t1)
         # --- estimator: a sensor flagged failed is no longer fused (the IMU has no spare)
         if self.failures.active:
             mag_b, baro_alt_m, gps_ned, gps_vel = self._fused(mag_b, baro_alt_m, gps_ned, gps_vel)
@@ -269,6 +237,46 @@ class Navigation:
             mean[sl] = 0.0 if m is None else m
             out.append(np.zeros(3) if v is None else v)
         return mean, out[1], out[0]
+
+    def _sample_gps(self, truth: Truth, R: np.ndarray, t0: float, t1: float):
+        """The GPS fixes due in ``(t0, t1]``: (position NED, velocity NED, interval) for the
+        estimator (None, None when none is due or the receiver failed)."""
+        g_s, x = self.specs.gps, truth.x
+        k0, k1 = _ticks(t0, t1, g_s.rate_hz)
+        gps_ned = gps_vel = None
+        if k1 > k0:
+            gps_vel = R @ x[ix.VEL_B] if truth.v_ned_m_s is None else truth.v_ned_m_s.copy()
+            gps_ned = x[ix.POS].copy()
+            if not self.perfect:
+                z = self._rng.standard_normal(6)
+                self._gps_err = _gauss_markov(self._gps_err, 1.0, g_s.tau_s,
+                                              (k1 - k0) / g_s.rate_hz, z[0:3])
+                gps_ned += self._gps_sigma_m * self._gps_err
+                gps_vel += self._gps_vel_sigma_m_s * z[3:6]
+            gps_ned, gps_vel = self._faulty_gps(gps_ned, gps_vel)
+        if gps_ned is not None:
+            lat, lon, alt = truth.origin.lla_from_ned(float(gps_ned[0]), float(gps_ned[1]),
+                                                      float(gps_ned[2]))
+            t_g = self._count(_GPS, k0, k1, g_s.rate_hz)
+            self.gps = GpsSample(t_g, lat, lon, alt, gps_vel, GpsFix.FIX_3D,
+                                 g_s.satellites, round(g_s.hdop * 100), round(g_s.vdop * 100),
+                                 *self._gps_acc)
+        elif k1 > k0:  # a failed GPS: no fix (accuracies: the most GPS_RAW_INT's fields say)
+            self.gps = GpsSample(t1, 0.0, 0.0, 0.0, np.zeros(3), GpsFix.NO_FIX, 0, 65535, 65535,
+                                 _NO_FIX_ACC_M, _NO_FIX_ACC_M, _NO_FIX_ACC_M)
+        return gps_ned, gps_vel, (k1 - k0) / g_s.rate_hz
+
+    def _sample_water(self, truth: Truth, t0: float, t1: float) -> None:
+        """The water detector's readings due in ``(t0, t1]``; SIM_WTR_FAIL: off never
+        detects, stuck keeps its reading, wrong is inverted."""
+        w = self.specs.water
+        k0, k1 = _ticks(t0, t1, w.rate_hz)
+        if k1 > k0:
+            wet = bool(truth.surface_is_water
+                       and truth.surface_d_m - truth.x[ix.D] <= w.immersion_m)
+            self.water_detected = {0: wet, 1: False, 2: self.water_detected, 4: not wet}.get(
+                self.water_fail, wet)
+            self._count(_WATER, k0, k1, w.rate_hz)
 
     def _fused(self, mag_b, baro_alt_m, gps_ned, gps_vel):
         """What the estimator still takes: nothing from a failed compass, barometer or GPS

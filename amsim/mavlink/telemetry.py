@@ -20,11 +20,11 @@ import numpy as np
 
 from amsim import __version__
 from amsim.actuators import Environment, pwm_us
+from amsim.failures import Unit
 from amsim.mavlink import modes
 from amsim.mavlink.dialect import MAVLinkMessage, ProtocolVersionMessage, mavlink
 from amsim.mavlink.modes import Mode
 from amsim.physics.frames import R_BE, quaternion_from_euler
-from amsim.failures import Unit
 from amsim.sensors import G0_M_S2, Sensor
 
 if TYPE_CHECKING:

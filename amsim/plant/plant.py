@@ -8,10 +8,10 @@ import numpy as np
 
 from amsim.actuators import Environment
 from amsim.battery import Battery
-from amsim.failures import Failures
 from amsim.control import drive as drive_ctl
 from amsim.control import fly as fly_ctl
 from amsim.control import sail as sail_ctl
+from amsim.failures import Failures
 from amsim.geo import Home
 from amsim.params import Params, kernel
 from amsim.physics import state as ix
