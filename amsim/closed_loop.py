@@ -25,6 +25,7 @@ DRIVE_COLUMNS = ground.N_STATE + 2 + drive_ctl.N_DEBUG
 SAIL_COLUMNS = water.N_STATE + 2 + sail_ctl.N_DEBUG
 # places in the 16-vector (module-level ints: numba freezes them as constants)
 NO_ROTOR_FAULT = np.array([1.0, 1.0, 1.0, 1.0, -1.0, -1.0, -1.0, -1.0])  # healthy rotors
+NO_PAIR_FAULT = np.array([1.0, 1.0, -1.0, -1.0])  # healthy wheels or pumps
 _D, _ROLL, _PITCH, _YAW, _U, _W, _R = ix.D, ix.ROLL, ix.PITCH, ix.YAW, ix.U, ix.W, ix.R
 
 
@@ -78,17 +79,27 @@ def run_fly_estimated(x, target, ctrl, wind_ned, k, lim, ap, dt, n, record, floo
 
 
 @njit(cache=True)
-def run_drive(x, target, ctrl, k, lim, gp, dt, n, record):
-    """Driving: :func:`amsim.control.drive.control` + :func:`amsim.physics.ground.step`."""
-    return run_drive_estimated(x, target, ctrl, k, lim, gp, dt, n, record, np.zeros(ground.N_STATE))
+def _pair_fault(cmd, fault):
+    """Two actuators' commands as failed motors give them (in place): scaled, or stuck."""
+    for j in range(2):
+        cmd[j] = fault[2 + j] if fault[2 + j] >= 0.0 else cmd[j] * fault[j]
 
 
 @njit(cache=True)
-def run_drive_estimated(x, target, ctrl, k, lim, gp, dt, n, record, x_err):
-    """:func:`run_drive` with the controller seeing ``x + x_err`` (``n, e, psi`` error)."""
+def run_drive(x, target, ctrl, k, lim, gp, dt, n, record):
+    """Driving: :func:`amsim.control.drive.control` + :func:`amsim.physics.ground.step`."""
+    return run_drive_estimated(x, target, ctrl, k, lim, gp, dt, n, record, np.zeros(ground.N_STATE),
+                               NO_PAIR_FAULT)
+
+
+@njit(cache=True)
+def run_drive_estimated(x, target, ctrl, k, lim, gp, dt, n, record, x_err, wheel_fault):
+    """:func:`run_drive` with the controller seeing ``x + x_err`` (``n, e, psi`` error);
+    ``wheel_fault`` (4): wheels E, F's scales ``[0:2]`` and stuck commands ``[2:4]`` (< 0 none)."""
     hist = np.empty((n if record else 1, DRIVE_COLUMNS))
     for i in range(n):
         wheels, ctrl, dbg = drive_ctl.control(x + x_err, target, ctrl, k, lim, gp, dt)
+        _pair_fault(wheels, wheel_fault)
         row = i if record else 0
         hist[row, 0:3] = x
         hist[row, 3:5] = wheels
@@ -104,17 +115,20 @@ def run_sail(x, target, ctrl, disturbance, k, lim, wp, m, Iz, dt, n, record):
     ``disturbance`` (5): ``[current_n, current_e, tau_x, tau_y, tau_n]``.
     """
     return run_sail_estimated(x, target, ctrl, disturbance, k, lim, wp, m, Iz, dt, n, record,
-                              np.zeros(water.N_STATE))
+                              np.zeros(water.N_STATE), NO_PAIR_FAULT)
 
 
 @njit(cache=True)
-def run_sail_estimated(x, target, ctrl, disturbance, k, lim, wp, m, Iz, dt, n, record, x_err):
-    """:func:`run_sail` with the controller seeing ``x + x_err`` (``n, e, psi, u, v, r``)."""
+def run_sail_estimated(x, target, ctrl, disturbance, k, lim, wp, m, Iz, dt, n, record, x_err,
+                       pump_fault):
+    """:func:`run_sail` with the controller seeing ``x + x_err`` (``n, e, psi, u, v, r``);
+    ``pump_fault`` (4): pumps G, H's scales and stuck commands, as ``wheel_fault``."""
     hist = np.empty((n if record else 1, SAIL_COLUMNS))
     u = np.zeros(water.N_INPUT)
     u[2:7] = disturbance
     for i in range(n):
         pumps, ctrl, dbg = sail_ctl.control(x + x_err, target, ctrl, k, lim, wp, dt)
+        _pair_fault(pumps, pump_fault)
         row = i if record else 0
         hist[row, 0:6] = x
         hist[row, 6:8] = pumps

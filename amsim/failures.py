@@ -117,13 +117,14 @@ class Failures:
         self.link_off_until_s = -math.inf
         self.motor_slow = 0.9
         self._rotor_fault = np.array([1.0] * N_ROTORS + [-1.0] * N_ROTORS)
+        self._pair_fault = (np.array([1.0, 1.0, -1.0, -1.0]), np.array([1.0, 1.0, -1.0, -1.0]))
         self._held: dict[tuple[Unit, int], np.ndarray] = {}
         self._rng = np.random.default_rng([int(seed), 0xFA11])
 
     # ------------------------------------------------------------------ state
-    def set(self, unit: Unit, kind: Kind, instance: int, rotor_speeds: np.ndarray) -> None:
-        """Put ``kind`` on ``unit`` (instance 0: every instance); OK clears. ``rotor_speeds``
-        (rad/s, 4) are what a stuck rotor keeps turning at."""
+    def set(self, unit: Unit, kind: Kind, instance: int, commands: np.ndarray) -> None:
+        """Put ``kind`` on ``unit`` (instance 0: every instance); OK clears. ``commands`` (8):
+        what a stuck actuator A-H keeps (rotor speeds rad/s, wheel speeds, pump thrusts N)."""
         count = INSTANCES.get(unit, 1)
         for i in range(1, count + 1) if instance == 0 else (instance,):
             if kind is Kind.OK:
@@ -132,7 +133,7 @@ class Failures:
                 self.active[(unit, i)] = kind
         self._held = {k: v for k, v in self._held.items() if k[0] is not unit or kind is not Kind.OK}
         self.new.append((unit, instance, kind))
-        self._rebuild_rotors(np.asarray(rotor_speeds, dtype=float))
+        self._rebuild(np.asarray(commands, dtype=float))
 
     def kind(self, unit: Unit, instance: int = 1) -> Kind:
         """The failure of ``unit``'s ``instance`` (OK: none)."""
@@ -152,18 +153,26 @@ class Failures:
         return any(u is Unit.MOTOR and i <= N_ROTORS and k in (Kind.OFF, Kind.STUCK)
                    for (u, i), k in self.active.items())
 
-    def _rebuild_rotors(self, speeds: np.ndarray) -> None:
-        out = np.array([1.0] * N_ROTORS + [-1.0] * N_ROTORS)
-        for j in range(N_ROTORS):
+    def _rebuild(self, commands: np.ndarray) -> None:
+        """The compiled loops' fault arrays (scales, stuck commands) from :attr:`active`."""
+        old = np.concatenate((self._rotor_fault[N_ROTORS:], self._pair_fault[0][2:],
+                              self._pair_fault[1][2:]))
+        scale, hold = np.ones(8), -np.ones(8)
+        for j in range(8):
             kind = self.kind(Unit.MOTOR, j + 1)
             if kind is Kind.OFF:
-                out[j] = 0.0
+                scale[j] = 0.0
             elif kind is Kind.SLOW:
-                out[j] = self.motor_slow
+                scale[j] = self.motor_slow
             elif kind is Kind.STUCK:
-                old = self._rotor_fault[N_ROTORS + j]
-                out[N_ROTORS + j] = old if old >= 0.0 else max(0.0, float(speeds[j]))
-        self._rotor_fault = out
+                hold[j] = old[j] if old[j] >= 0.0 else max(0.0, float(commands[j]))
+        self._rotor_fault = np.concatenate((scale[0:4], hold[0:4]))
+        self._pair_fault = (np.concatenate((scale[4:6], hold[4:6])),
+                            np.concatenate((scale[6:8], hold[6:8])))
+
+    def pair_fault(self, which: int) -> np.ndarray:
+        """The wheels' (0) or the pumps' (1) ``wheel_fault``/``pump_fault`` (4)."""
+        return self._pair_fault[which]
 
     def rotor_fault(self) -> np.ndarray:
         """The compiled flying loop's ``rotor_fault`` (8): speed scales A-D, stuck speeds."""

@@ -42,7 +42,7 @@ from amsim.autopilot.types import (  # noqa: F401  (re-exported)
     Severity,
     StatusText,
 )
-from amsim.failures import SUPPORTED, Failures, Kind, Unit, describe, kind_of, unit_of
+from amsim.failures import SUPPORTED, Failures, Kind, Unit, kind_of, unit_of
 from amsim.geo import Home
 from amsim.navigation import Navigation
 from amsim.params import Params
@@ -160,9 +160,8 @@ class Vehicle:
         inst = int(instance) if np.isfinite(instance) else -1
         if not 0 <= inst <= count:
             return Outcome(Result.DENIED, f"instance must be 0..{count}")
-        if unit is Unit.MOTOR and inst > 4 and kind is not Kind.OK:
-            return Outcome(Result.UNSUPPORTED, f"{describe(unit, inst)}: only rotors A-D fail")
-        self.failures.set(unit, kind, inst, self.plant.x[ix.ROTORS])
+        commands = np.concatenate((self.plant.x[ix.ROTORS], self.plant.commands[4:8]))
+        self.failures.set(unit, kind, inst, commands)
         self._apply_at_once(unit, kind)
         return ACCEPTED
 

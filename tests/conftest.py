@@ -56,7 +56,7 @@ def pytest_sessionstart(session: pytest.Session) -> None:
                                    np.zeros(sail_ctl.N_CTRL), np.zeros(5), kernel(params.sail),
                                    kernel(params.limits), kernel(params.water),
                                    params.air.mass_kg, params.air.Izz_kg_m2, 0.0025, 8, False,
-                                   np.zeros(6))
+                                   np.zeros(6), closed_loop.NO_PAIR_FAULT)
 
 
 @pytest.fixture

@@ -18,6 +18,7 @@ from amsim.params import Params, with_values
 from amsim.physics import state as ix
 from amsim.sensors import SensorConfig
 from amsim.vehicle import Vehicle
+from amsim.world import load_world
 
 M = mavlink
 HOME = Home()
@@ -222,11 +223,61 @@ def test_link_failure_silences_the_vehicle_for_a_while():
     assert r.mav.handle(ping, "test")
 
 
+def test_dead_wheel_turns_the_rover_and_it_stops():
+    """Wheel E off while driving straight: the rover veers (the plant turns on one wheel),
+    says it cannot steer and holds; the wheel's PWM output reads neutral."""
+    r = Rig()
+    assert r.v.arm(force=True).ok
+    r.v.goto(100.0, 0.0)
+    r.run(5.0)
+    psi0 = r.v.x[ix.YAW]
+    assert r.inject(MOTOR, M.FAILURE_TYPE_OFF, 5) == M.MAV_RESULT_ACCEPTED
+    r.run(0.5)
+    assert r.v.mode is Mode.HOLD
+    assert any("wheel E failed (off): cannot steer, stopping" in t for t in r.texts())
+    assert r.v.actuators[4] == 0.0
+    assert abs(r.v.x[ix.YAW] - psi0) > 0.01 or abs(r.v.x[ix.U]) < 0.05
+
+
+def _sea(tmp_path):
+    """A world that is a 10 km lake around home."""
+    ring = [HOME.lla_from_ned(5000.0 * math.cos(a), 5000.0 * math.sin(a), 0.0)[:2]
+            for a in np.linspace(0.0, 2.0 * math.pi, 17)[:-1]]
+    ring.append(ring[0])
+    coords = ", ".join(f"[{lon:.7f}, {lat:.7f}]" for lat, lon in ring)
+    path = tmp_path / "world.toml"
+    path.write_text('[ground]\n[[water]]\nname = "sea"\n'
+                    f'geometry = {{ type = "Polygon", coordinates = [[{coords}]] }}\n')
+    return load_world(path, HOME)
+
+
+def test_stuck_pump_keeps_pushing_on_water(tmp_path):
+    """Pump G stuck while sailing: the autopilot says it cannot steer and holds, but the
+    stuck pump keeps pushing: the vessel keeps moving and turns (honest physics)."""
+    v = Vehicle(Params(), HOME, world=_sea(tmp_path))
+    assert v.env.name == "WATER"
+    r = Rig.__new__(Rig)
+    r.v, r.out = v, []
+    r.mav = MavlinkVehicle(v, 1, wall_clock=lambda: v.time_s)
+    v.advance()
+    assert v.arm(force=True).ok
+    v.goto(200.0, 0.0)
+    r.run(8.0)
+    assert r.inject(MOTOR, M.FAILURE_TYPE_STUCK, 7) == M.MAV_RESULT_ACCEPTED
+    psi0 = v.x[ix.YAW]
+    r.run(10.0)
+    assert v.mode is Mode.HOLD
+    assert any("pump G failed (stuck): cannot steer, stopping" in t for t in r.texts())
+    assert abs(v.x[ix.U]) > 0.05 and abs(v.x[ix.YAW] - psi0) > 0.2, "a stuck pump stopped"
+    assert r.inject(MOTOR, M.FAILURE_TYPE_OK, 7) == M.MAV_RESULT_ACCEPTED
+    r.run(15.0)
+    assert abs(v.x[ix.U]) < 0.3  # cleared: HOLD stops it
+
+
 def test_refusals():
     r = Rig(with_values(Params(), {"SIM_FAIL_EN": 0}))
     assert r.inject(GPS, M.FAILURE_TYPE_OFF) == M.MAV_RESULT_DENIED
     r = Rig()
-    assert r.inject(MOTOR, M.FAILURE_TYPE_OFF, 5) == M.MAV_RESULT_UNSUPPORTED  # wheel E
     assert r.inject(MOTOR, M.FAILURE_TYPE_OFF, 9) == M.MAV_RESULT_DENIED
     assert r.inject(GPS, M.FAILURE_TYPE_SLOW) == M.MAV_RESULT_UNSUPPORTED
     assert r.inject(M.FAILURE_UNIT_SENSOR_AIRSPEED, M.FAILURE_TYPE_OFF) \

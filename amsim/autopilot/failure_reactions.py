@@ -1,7 +1,8 @@
 """What the autopilot does when a part fails (docs/failures.md), on what it can know: the
 injected failure is reported to it as a real autopilot's checks would report it.
 
-A dead or stuck rotor in the air: a quadrotor cannot hold its attitude (the plant shows
+A wheel or pump off or stuck in its environment: it cannot steer, so it stops (HOLD; a stuck
+one keeps pushing: the plant shows it). A dead or stuck rotor in the air: a quadrotor cannot hold its attitude (the plant shows
 it), said as an EMERGENCY. A slow rotor in the air: land. GPS lost in the air: hold the
 altitude on the barometer and land; on the surface: stop (HOLD). The gyro or the
 accelerometer in the air: land (there is no spare IMU: it may not make it). Another sensor
@@ -11,6 +12,7 @@ failure: the charge drops and the battery failsafes act.
 
 from __future__ import annotations
 
+from amsim.actuators import Environment
 from amsim.autopilot.types import Severity
 from amsim.failures import Kind, Unit, describe
 
@@ -48,10 +50,21 @@ class FailureReactions:
         elif unit in (Unit.GYRO, Unit.ACCEL) and flying:
             self.say(f"{what}: no spare IMU, landing", Severity.CRITICAL)
             self.failsafe_action(_FAILSAFE_LAND)
+        elif unit is Unit.MOTOR and instance > 4:
+            self._react_surface_motor(what, kind, instance)
         elif unit is Unit.BATTERY:
             self.say(f"{what}: charge {self.battery.remaining_pct:.0f}%", Severity.CRITICAL)
         else:
             self.say(what, Severity.WARNING if unit is not Unit.MOTOR else Severity.CRITICAL)
+
+    def _react_surface_motor(self, what: str, kind: Kind, instance: int) -> None:
+        """A wheel (5, 6) or pump (7, 8): in its environment, off or stuck, it cannot steer."""
+        env = Environment.GROUND if instance <= 6 else Environment.WATER
+        if self.armed and self.env is env and kind in (Kind.OFF, Kind.STUCK):
+            self.say(f"{what}: cannot steer, stopping", Severity.CRITICAL)
+            self.failsafe_action(_FAILSAFE_HOLD)
+        else:
+            self.say(what, Severity.WARNING)
 
     @property
     def failure_emergency(self) -> bool:

@@ -25,6 +25,7 @@ def advance(plant, sp: Setpoint, err: np.ndarray, armed: bool, ticks: int,
         k["limits"], k["air"], float(dt), int(ticks), False, float(surf_d), bool(armed), err,
         plant.failures.rotor_fault())
     cmd = last[0, ix.N_STATE:ix.N_STATE + 4]  # rotor commands of the last step (0 disarmed)
+    plant.commands[0:4] = cmd
     plant.actuators = normalised(Environment.AIR, cmd, params)
     plant.last_touchdown_speed_m_s = max(plant.last_touchdown_speed_m_s, impact)
     plant.battery.drain(Environment.AIR, air_effort(cmd, params), ticks * dt)

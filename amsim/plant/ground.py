@@ -22,8 +22,10 @@ def advance(plant, sp: Setpoint, err: np.ndarray, armed: bool, ticks: int,
     x3, plant.ctrl_drive, last = plant.run(
         closed_loop.run_drive_estimated, ix.ground_of(plant.x),
         drive_ctl.make_target(sp.n_m, sp.e_m, sp.speed_m_s), plant.ctrl_drive, k["drive"],
-        k["limits"], k["ground"], float(dt), int(ticks), False, ix.ground_of(err))
+        k["limits"], k["ground"], float(dt), int(ticks), False, ix.ground_of(err),
+        plant.failures.pair_fault(0))
     wheels = last[0, 3:5]
+    plant.commands[4:6] = wheels  # what a stuck wheel keeps
     u, r = plant.run(model.body_velocity, float(wheels[0]), float(wheels[1]), k["ground"])
     kind, surf_d = plant.surface_under(float(x3[0]), float(x3[1]))
     shore = contact.shoreline(plant, kind, Environment.GROUND, sp.cross_shore)

@@ -68,6 +68,7 @@ class Plant:
         self.x[ix.D] = height_d
         self.env = environment_on(kind)
         self.actuators = np.zeros(8)
+        self.commands = np.zeros(8)  # raw commands A-H of the last step (rad/s, rad/s, N)
         self.battery = Battery()
         self.failures = Failures()  # the vehicle's, shared with navigation (amsim.failures)
         self.last_touchdown_speed_m_s = 0.0

@@ -24,8 +24,10 @@ def advance(plant, sp: Setpoint, err: np.ndarray, armed: bool, ticks: int,
         closed_loop.run_sail_estimated, ix.water_of(plant.x), tgt, plant.ctrl_sail,
         plant.hull_disturbance(),
         k["sail"], k["limits"], k["water"], float(params.air.mass_kg),
-        float(params.air.Izz_kg_m2), float(dt), int(ticks), False, ix.water_of(err))
+        float(params.air.Izz_kg_m2), float(dt), int(ticks), False, ix.water_of(err),
+        plant.failures.pair_fault(1))
     pumps = last[0, 6:8]
+    plant.commands[6:8] = pumps  # what a stuck pump keeps
     kind, surf_d = plant.surface_under(float(x6[0]), float(x6[1]))
     shore = contact.shoreline(plant, kind, Environment.WATER, sp.cross_shore)
     if shore is not None and not shore.crossed:
