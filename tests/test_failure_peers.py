@@ -103,8 +103,8 @@ def _poll(fn, pred, what: str):
 
 def test_mavsdk_failure_plugin_gps_off_in_flight_lands():
     """MAVSDK's ``failure.inject`` (as a user calls it): GPS off while flying; the vehicle
-    lands (FlightMode.LAND, then on the ground) and its health says the GPS is gone; a
-    wheel failure is UNSUPPORTED (not simulated yet)."""
+    lands (FlightMode.LAND, then on the ground) and its health says the GPS is gone; an
+    airspeed sensor failure is UNSUPPORTED (the robot has none)."""
     sitl = start_sitl(speedup=10)
     try:
         with Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION)) as m:
@@ -122,7 +122,7 @@ def test_mavsdk_failure_plugin_gps_off_in_flight_lands():
             _poll(t.health, lambda h: not h.is_global_position_ok, "GPS health")
             _poll(t.in_air, lambda a: not a, "landed")
             with pytest.raises(Exception, match="UNSUPPORTED"):
-                failure.inject(FailureUnit.SYSTEM_MOTOR, FailureType.OFF, 5)  # wheel E
+                failure.inject(FailureUnit.SENSOR_AIRSPEED, FailureType.OFF, 0)  # none here
         assert sitl.proc.poll() is None, "amsim exited during the test"
     finally:
         stop_sitl(sitl)
