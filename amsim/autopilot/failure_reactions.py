@@ -4,11 +4,11 @@ injected failure is reported to it as a real autopilot's checks would report it.
 A wheel or pump off or stuck in its environment: it cannot steer, so it stops (HOLD; a stuck
 one keeps pushing: the plant shows it). A dead or stuck rotor in the air: a quadrotor
 cannot hold its attitude (the plant shows it), said as an EMERGENCY. A slow rotor in the
-air: land. GPS lost in the air: hold the
-altitude on the barometer and land; on the surface: stop (HOLD). The gyro or the
-accelerometer in the air: land (there is no spare IMU: it may not make it). Another sensor
-failed: said, and its SYS_STATUS health bit cleared (the estimator drops it). A battery
-failure: the charge drops and the battery failsafes act.
+air: land. GPS lost in the air: hold the altitude on the barometer and land; on the
+surface: stop (HOLD). The gyro or the accelerometer in the air: land (there is no spare
+IMU: it may not make it). Another sensor failed: said, and its SYS_STATUS health bit
+cleared (the estimator drops it). A battery failure: the charge drops and the battery
+failsafes act.
 """
 
 from __future__ import annotations
