@@ -24,6 +24,8 @@ FLY_COLUMNS = air.N_STATE + 4 + fly_ctl.N_DEBUG
 DRIVE_COLUMNS = ground.N_STATE + 2 + drive_ctl.N_DEBUG
 SAIL_COLUMNS = water.N_STATE + 2 + sail_ctl.N_DEBUG
 # places in the 16-vector (module-level ints: numba freezes them as constants)
+NO_ROTOR_FAULT = np.array([1.0, 1.0, 1.0, 1.0, -1.0, -1.0, -1.0, -1.0])  # healthy rotors
+NO_PAIR_FAULT = np.array([1.0, 1.0, -1.0, -1.0])  # healthy wheels or pumps
 _D, _ROLL, _PITCH, _YAW, _U, _W, _R = ix.D, ix.ROLL, ix.PITCH, ix.YAW, ix.U, ix.W, ix.R
 
 
@@ -38,15 +40,17 @@ def run_fly(x, target, ctrl, wind_ned, k, lim, ap, dt, n, record, floor_d=np.inf
     The controller sees the true state (the paper's assumption); see :func:`run_fly_estimated`.
     """
     return run_fly_estimated(x, target, ctrl, wind_ned, k, lim, ap, dt, n, record, floor_d, armed,
-                             np.zeros(air.N_STATE))
+                             np.zeros(air.N_STATE), NO_ROTOR_FAULT)
 
 
 @njit(cache=True)
 def run_fly_estimated(x, target, ctrl, wind_ned, k, lim, ap, dt, n, record, floor_d, armed,
-                      x_err):
+                      x_err, rotor_fault):
     """:func:`run_fly` with the controller seeing ``x + x_err``: the estimator's error
     (estimate minus truth, 16), held over the chunk as the vehicle's estimator runs at the
-    vehicle update rate."""
+    vehicle update rate. ``rotor_fault`` (8): per rotor A-D the scale of its commanded speed
+    ``[0:4]`` (0 a dead rotor, 1 healthy) and a speed it is stuck at ``[4:8]`` (rad/s, < 0
+    none): injected failures (:mod:`amsim.failures`); the rotor model sees what the motor does."""
     hist = np.empty((n if record else 1, FLY_COLUMNS))
     u = np.zeros(air.N_INPUT)
     u[4:7] = wind_ned
@@ -55,6 +59,8 @@ def run_fly_estimated(x, target, ctrl, wind_ned, k, lim, ap, dt, n, record, floo
         cmd, ctrl, dbg = fly_ctl.control(x + x_err, target, ctrl, k, lim, ap, dt)
         if not armed:
             cmd[:] = 0.0
+        for j in range(4):
+            cmd[j] = rotor_fault[4 + j] if rotor_fault[4 + j] >= 0.0 else cmd[j] * rotor_fault[j]
         row = i if record else 0
         hist[row, 0:air.N_STATE] = x
         hist[row, air.N_STATE:air.N_STATE + 4] = cmd
@@ -73,17 +79,27 @@ def run_fly_estimated(x, target, ctrl, wind_ned, k, lim, ap, dt, n, record, floo
 
 
 @njit(cache=True)
-def run_drive(x, target, ctrl, k, lim, gp, dt, n, record):
-    """Driving: :func:`amsim.control.drive.control` + :func:`amsim.physics.ground.step`."""
-    return run_drive_estimated(x, target, ctrl, k, lim, gp, dt, n, record, np.zeros(ground.N_STATE))
+def _pair_fault(cmd, fault):
+    """Two actuators' commands as failed motors give them (in place): scaled, or stuck."""
+    for j in range(2):
+        cmd[j] = fault[2 + j] if fault[2 + j] >= 0.0 else cmd[j] * fault[j]
 
 
 @njit(cache=True)
-def run_drive_estimated(x, target, ctrl, k, lim, gp, dt, n, record, x_err):
-    """:func:`run_drive` with the controller seeing ``x + x_err`` (``n, e, psi`` error)."""
+def run_drive(x, target, ctrl, k, lim, gp, dt, n, record):
+    """Driving: :func:`amsim.control.drive.control` + :func:`amsim.physics.ground.step`."""
+    return run_drive_estimated(x, target, ctrl, k, lim, gp, dt, n, record, np.zeros(ground.N_STATE),
+                               NO_PAIR_FAULT)
+
+
+@njit(cache=True)
+def run_drive_estimated(x, target, ctrl, k, lim, gp, dt, n, record, x_err, wheel_fault):
+    """:func:`run_drive` with the controller seeing ``x + x_err`` (``n, e, psi`` error);
+    ``wheel_fault`` (4): wheels E, F's scales ``[0:2]`` and stuck commands ``[2:4]`` (< 0 none)."""
     hist = np.empty((n if record else 1, DRIVE_COLUMNS))
     for i in range(n):
         wheels, ctrl, dbg = drive_ctl.control(x + x_err, target, ctrl, k, lim, gp, dt)
+        _pair_fault(wheels, wheel_fault)
         row = i if record else 0
         hist[row, 0:3] = x
         hist[row, 3:5] = wheels
@@ -99,17 +115,20 @@ def run_sail(x, target, ctrl, disturbance, k, lim, wp, m, Iz, dt, n, record):
     ``disturbance`` (5): ``[current_n, current_e, tau_x, tau_y, tau_n]``.
     """
     return run_sail_estimated(x, target, ctrl, disturbance, k, lim, wp, m, Iz, dt, n, record,
-                              np.zeros(water.N_STATE))
+                              np.zeros(water.N_STATE), NO_PAIR_FAULT)
 
 
 @njit(cache=True)
-def run_sail_estimated(x, target, ctrl, disturbance, k, lim, wp, m, Iz, dt, n, record, x_err):
-    """:func:`run_sail` with the controller seeing ``x + x_err`` (``n, e, psi, u, v, r``)."""
+def run_sail_estimated(x, target, ctrl, disturbance, k, lim, wp, m, Iz, dt, n, record, x_err,
+                       pump_fault):
+    """:func:`run_sail` with the controller seeing ``x + x_err`` (``n, e, psi, u, v, r``);
+    ``pump_fault`` (4): pumps G, H's scales and stuck commands, as ``wheel_fault``."""
     hist = np.empty((n if record else 1, SAIL_COLUMNS))
     u = np.zeros(water.N_INPUT)
     u[2:7] = disturbance
     for i in range(n):
         pumps, ctrl, dbg = sail_ctl.control(x + x_err, target, ctrl, k, lim, wp, dt)
+        _pair_fault(pumps, pump_fault)
         row = i if record else 0
         hist[row, 0:6] = x
         hist[row, 6:8] = pumps

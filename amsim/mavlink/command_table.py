@@ -228,6 +228,13 @@ def _reboot(mv: MavlinkVehicle, cmd: Command, _extra: list[MAVLinkMessage]) -> O
     return Outcome(Result.ACCEPTED)
 
 
+def _inject_failure(mv: MavlinkVehicle, cmd: Command, _extra: list[MAVLinkMessage]) -> Outcome:
+    p = cmd.params  # FAILURE_UNIT, FAILURE_TYPE, instance (0 all); DENIED while SIM_FAIL_EN = 0
+    if not (finite(p[0]) and finite(p[1])):
+        return Outcome(Result.DENIED, "param1, param2 must be FAILURE_UNIT, FAILURE_TYPE")
+    return mv.vehicle.inject_failure(p[0], p[1], p[2] if finite(p[2]) else 0.0)
+
+
 COMMANDS: Mapping[int, Handler] = MappingProxyType({
     M.MAV_CMD_COMPONENT_ARM_DISARM: _arm_disarm,
     M.MAV_CMD_NAV_TAKEOFF: _takeoff,
@@ -249,6 +256,7 @@ COMMANDS: Mapping[int, Handler] = MappingProxyType({
     M.MAV_CMD_DO_PAUSE_CONTINUE: _pause_continue,
     M.MAV_CMD_DO_LAND_START: _land_start,
     M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: _reboot,
+    M.MAV_CMD_INJECT_FAILURE: _inject_failure,
 })
 """MAV_CMD → its handler: every command the vehicle executes (DESIGN §4)."""
 

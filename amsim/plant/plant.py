@@ -11,6 +11,7 @@ from amsim.battery import Battery
 from amsim.control import drive as drive_ctl
 from amsim.control import fly as fly_ctl
 from amsim.control import sail as sail_ctl
+from amsim.failures import Failures
 from amsim.geo import Home
 from amsim.params import Params, kernel
 from amsim.physics import state as ix
@@ -67,7 +68,9 @@ class Plant:
         self.x[ix.D] = height_d
         self.env = environment_on(kind)
         self.actuators = np.zeros(8)
+        self.commands = np.zeros(8)  # raw commands A-H of the last step (rad/s, rad/s, N)
         self.battery = Battery()
+        self.failures = Failures()  # the vehicle's, shared with navigation (amsim.failures)
         self.last_touchdown_speed_m_s = 0.0
         self.max_touchdown_speed_m_s = 0.0  # largest touchdown speed of the run (m/s)
         self.touching = True
