@@ -47,6 +47,10 @@ from amsim.params import Params
 WORLD = "world"
 PLOTS = "plots"
 LOG = "log"
+#: The live view's map (``GeoPoints``, ``GeoLineStrings``: lat/lon, for Rerun's map view).
+MAP = "map"
+#: The live view's failure and manual-input events (``TextLog``).
+EVENTS = "events"
 #: The timeline everything is logged on: seconds of sim time (from the start of a paper
 #: run, or the vehicle's ``time_boot_ms`` in the live view).
 TIMELINE = "sim_time"
@@ -132,8 +136,11 @@ LIVE_SERIES: tuple[SeriesGroup, ...] = (
         Series("y", "east_m", "y East [m]", _G),
         Series("z", "down_m", "z Down [m]", _B),
     )),
-    SeriesGroup("altitude", "Altitude [m]", (
+    # AMSL (hundreds of metres) and above home (a few metres) each on its own axes
+    SeriesGroup("altitude_amsl", "Altitude AMSL [m]", (
         Series("amsl", "GLOBAL_POSITION_INT.alt", "AMSL [m]", _B),
+    )),
+    SeriesGroup("altitude_home", "Altitude above home [m]", (
         Series("relative", "GLOBAL_POSITION_INT.relative_alt", "above home [m]", _G),
     )),
     SeriesGroup("attitude", "Attitude [rad]", (
@@ -170,6 +177,11 @@ LIVE_SERIES: tuple[SeriesGroup, ...] = (
         Series("voltage", "BATTERY_STATUS.voltages", "voltage [V]", _B),
         Series("current", "BATTERY_STATUS.current_battery", "current [A]", _R),
         Series("remaining", "BATTERY_STATUS.battery_remaining", "remaining [%]", _G),
+    )),
+    # step series from the STATUSTEXTs "Failure: ..." and "Manual: ..." (amgcs.view.events)
+    SeriesGroup("events", "Failures, manual input", (
+        Series("failures", "STATUSTEXT Failure:", "failures active", _R),
+        Series("manual", "STATUSTEXT Manual:", "manual input", _Y),
     )),
 )
 
@@ -225,6 +237,21 @@ class VehicleEntities:
     def mission(self) -> str:
         """The uploaded mission: ``waypoints``, planned ``path``, ``current`` item (live view)."""
         return f"{self.world}/mission"
+
+    @property
+    def map(self) -> str:
+        """``map/<key>``: the vehicle on the map (live view): ``position``, ``track/<block>``,
+        ``home``, ``mission/{waypoints,path}``."""
+        return f"{MAP}/{self.key}"
+
+    @property
+    def events(self) -> str:
+        """``events/<key>``: failures and manual input (``TextLog``, live view)."""
+        return f"{EVENTS}/{self.key}"
+
+    def map_track_block(self, index: int) -> str:
+        """Block ``index`` of the track on the map (the trail's block ``index``, in lat/lon)."""
+        return f"{self.map}/track/{index:04d}"
 
     def trail_block(self, index: int) -> str:
         """Block ``index`` of the live trail (:data:`TRAIL_BLOCK_S` of vehicle time each)."""
@@ -288,7 +315,7 @@ def _plots_panel(v: VehicleEntities, series: Sequence[SeriesGroup],
 
 def build_blueprint(prefixes: Sequence[str], *, collapse_panels: bool = False,
                     series: Sequence[SeriesGroup] = SERIES,
-                    plot_window_s: float | None = None) -> rrb.Blueprint:
+                    plot_window_s: float | None = None, live: bool = False) -> rrb.Blueprint:
     """The amsim view of one or more vehicles.
 
     Left: the 3D world (every vehicle's body, trail, path and target, NED) above the text
@@ -309,6 +336,9 @@ def build_blueprint(prefixes: Sequence[str], *, collapse_panels: bool = False,
     plot_window_s
         Show only the last this many seconds before the time cursor in the time-series
         panels (the live view: a long mission stays quick to draw); None shows everything.
+    live
+        The live view's layout: the 3D world and a **Map** (``map``, Rerun's map view) as
+        tabs, and the log and an **Events** log (``events``) as tabs below them.
 
     Returns
     -------
@@ -329,8 +359,13 @@ def build_blueprint(prefixes: Sequence[str], *, collapse_panels: bool = False,
     world = rrb.Spatial3DView(origin=WORLD, name="World (NED)")
     log = rrb.TextLogView(origin=LOG, name="Log")
     plots = rrb.Tabs(*[_plots_panel(v, series, plot_window_s) for v in vehicles], name="Time series")
+    top: rrb.Container | rrb.View = world
+    bottom: rrb.Container | rrb.View = log
+    if live:
+        top = rrb.Tabs(world, rrb.MapView(origin=MAP, name="Map"), name="World")
+        bottom = rrb.Tabs(log, rrb.TextLogView(origin=EVENTS, name="Events"), name="Logs")
     return rrb.Blueprint(
-        rrb.Horizontal(rrb.Vertical(world, log, row_shares=[3, 1]), plots,
+        rrb.Horizontal(rrb.Vertical(top, bottom, row_shares=[3, 1]), plots,
                        column_shares=[1, 1]),
         collapse_panels=collapse_panels,
     )
@@ -407,14 +442,21 @@ def pump_positions(params: Params) -> np.ndarray:
 PROPELLER_RADIUS_M = 0.127
 
 
+#: The body's marker (``body/marker``), in UI points: the vehicle stays visible at any zoom,
+#: from its 0.5 m frame up close to a speck over a 200 m lake.
+BODY_MARKER_RADIUS_UI = 9.0
+
+
 def log_vehicle_geometry(rec: rr.RecordingStream, prefix: str, params: Params,
-                         color: RGB = VEHICLE_COLORS[0]) -> None:
+                         color: RGB = VEHICLE_COLORS[0], label: str | None = None) -> None:
     """Log the static body of one vehicle below ``world/<key>/body`` (FRD body frame).
 
     A box for the frame, the two diagonal arms, rotor discs A–D at the arm ends (eq. 13
     layout, front rotors red), the wheels E, F as vertical circles of radius ``R`` at
-    ``±L/2``, the pumps G, H as forward thrust arrows at ``±B_y``, and the body axes.
-    Everything is ``static=True``: log it once; the pose on ``body`` moves it.
+    ``±L/2``, the pumps G, H as forward thrust arrows at ``±B_y``, and the body axes; and
+    a marker at the body origin of :data:`BODY_MARKER_RADIUS_UI` UI points (``body/marker``),
+    so the vehicle is seen at any zoom (the metric body is drawn to scale inside it when
+    zoomed in). Everything is ``static=True``: log it once; the pose on ``body`` moves it.
 
     Parameters
     ----------
@@ -426,7 +468,9 @@ def log_vehicle_geometry(rec: rr.RecordingStream, prefix: str, params: Params,
         Dimensions: ``air.arm_m``, ``ground.wheel_radius_m``, ``ground.track_m``,
         ``water.pump_offset_m``.
     color
-        The colour of the frame and arms.
+        The colour of the frame, arms and marker.
+    label
+        The marker's label (the live view: the system id), or none.
     """
     v = vehicle_entities(prefix)
     arm = params.air.arm_m
@@ -434,6 +478,10 @@ def log_vehicle_geometry(rec: rr.RecordingStream, prefix: str, params: Params,
     wheels = wheel_positions(params)
     pumps = pump_positions(params)
     rec.log(v.body, rr.TransformAxes3D(axis_length=arm), static=True)
+    rec.log(f"{v.body}/marker",
+            rr.Points3D([[0.0, 0.0, 0.0]], radii=-BODY_MARKER_RADIUS_UI, colors=[(*color, 200)],
+                        labels=None if label is None else [label], show_labels=label is not None),
+            static=True)
     rec.log(f"{v.body}/frame",
             rr.Boxes3D(half_sizes=[[0.45 * arm, 0.35 * arm, 0.04]], colors=[color],
                        fill_mode="solid"), static=True)

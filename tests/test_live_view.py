@@ -104,7 +104,8 @@ def test_rows_and_time_range_match_the_feed(two_vehicles):
         stamps = [m["time_boot_ms"] for m in msgs if "time_boot_ms" in m]
         span = (min(stamps) * 1_000_000, max(stamps) * 1_000_000)
         expected = {
-            "position": count["GLOBAL_POSITION_INT"], "altitude": count["GLOBAL_POSITION_INT"],
+            "position": count["GLOBAL_POSITION_INT"], "altitude_amsl": count["GLOBAL_POSITION_INT"],
+            "altitude_home": count["GLOBAL_POSITION_INT"],
             "velocity": count["GLOBAL_POSITION_INT"], "attitude": count["ATTITUDE"],
             "rates": count["ATTITUDE"], "actuators": count["SERVO_OUTPUT_RAW"], "speed": count["VFR_HUD"],
         }
@@ -183,8 +184,9 @@ def test_mission_waypoints_and_path(two_vehicles):
     v = vb.vehicle_entities(lv.vehicle_prefix(1))
     pts = _static(chunks[f"{v.mission}/waypoints"], "Points3D:positions")[-1]
     labels = _static(chunks[f"{v.mission}/waypoints"], "Points3D:labels")[-1]
-    assert labels == ["0 TAKEOFF", "1 WP", "2 LAND", "4 RTL"]
-    np.testing.assert_allclose(pts, [[0, 0, -3], [10, 0, -3], [10, 0, 0], [0, 0, 0]], atol=0.01)
+    assert labels == ["0 TAKEOFF", "1 WP", "2 LAND"]  # 4 RTL is at home: the home's label says it
+    np.testing.assert_allclose(pts, [[0, 0, -3], [10, 0, -3], [10, 0, 0]], atol=0.01)
+    assert _static(chunks[v.home], "Points3D:labels")[-1] == ["home 1 · 4 RTL"]
     path = _static(chunks[f"{v.mission}/path"], "LineStrips3D:strips")[-1][0]
     np.testing.assert_allclose(path, [[0, 0, 0], [0, 0, -3], [10, 0, -3], [10, 0, 0], [0, 0, 0], [0, 0, 0]],
                                atol=0.01)
@@ -208,7 +210,7 @@ def test_blueprint_has_every_vehicle(two_vehicles, tmp_path):
                 origins |= {o[0] for o in batch.column("ViewBlueprint:space_origin").to_pylist()}
         layouts.append(origins)
     assert len(layouts) == 2
-    assert {"world", "log"} | {f"plots/vehicles/{s}/{g.name}" for s in (3, 4)
+    assert {"world", "map", "log", "events"} | {f"plots/vehicles/{s}/{g.name}" for s in (3, 4)
                                for g in vb.LIVE_SERIES} in layouts
 
 

@@ -17,7 +17,10 @@ from amsim.mavlink.dialect import mavlink
 from amsim.mavlink.mission_items import LAT_LON_FRAMES, MissionItem
 from amsim.mission_files import MissionPlan, item_label
 
-__all__ = ["MissionGeometry", "mission_geometry", "triangulate_polygon"]
+__all__ = ["SAME_PLACE_M", "Marks", "MissionGeometry", "mission_geometry", "triangulate_polygon"]
+
+#: Mission items closer than this (3D) are one mark with one label ("2 LAND · 4 RTL").
+SAME_PLACE_M = 0.5
 
 _AMSL_FRAMES = frozenset({mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_INT})
 
@@ -88,6 +91,38 @@ class MissionGeometry:
     points: np.ndarray  # (k, 3) NED of the items with a place
     labels: tuple[str, ...]
     path: np.ndarray  # (m, 3) the planned path, from home
+
+    def marks(self, home_ned: tuple[float, float, float] | None = None,
+              same_place_m: float = SAME_PLACE_M) -> Marks:
+        """The points to draw, one per place: items at one place share a point and a
+        label (``"2 LAND · 4 RTL"``), so labels do not pile up; items at home (within
+        ``same_place_m`` of ``home_ned``) are left to the home's label (:attr:`Marks.at_home`)."""
+        points: list[np.ndarray] = []
+        labels: list[list[str]] = []
+        at_home: list[str] = []
+        home = None if home_ned is None else np.asarray(home_ned, dtype=float)
+        for p, label in zip(self.points, self.labels, strict=True):
+            if home is not None and np.linalg.norm(p - home) < same_place_m:
+                at_home.append(label)
+                continue
+            for k, q in enumerate(points):
+                if np.linalg.norm(p - q) < same_place_m:
+                    labels[k].append(label)
+                    break
+            else:
+                points.append(p)
+                labels.append([label])
+        return Marks(np.array(points, dtype=float).reshape(-1, 3), tuple(" · ".join(x) for x in labels),
+                     tuple(at_home))
+
+
+@dataclass(frozen=True)
+class Marks:
+    """A mission's points as drawn: one per place, and the labels of the items at home."""
+
+    points: np.ndarray  # (k, 3) NED
+    labels: tuple[str, ...]
+    at_home: tuple[str, ...]
 
 
 class _Path:

@@ -13,13 +13,21 @@ Entity tree (one vehicle per MAVLink system id, prefix ``world/vehicles/<sysid>`
     world/water/<name>                    Mesh3D (filled), static
     world/water/<name>/outline            LineStrips3D, static
     world/vehicles/<id>/body              Transform3D over time (+ static body geometry below)
+    world/vehicles/<id>/body/marker       Points3D, static: the body at a readable size (UI points)
     world/vehicles/<id>/trail/<block>     LineStrips3D over time, one block per 30 s, by environment
     world/vehicles/<id>/home              Points3D, static (from HOME_POSITION)
     world/vehicles/<id>/mission/waypoints Points3D, static
     world/vehicles/<id>/mission/path      LineStrips3D, static (the planned path)
     world/vehicles/<id>/mission/current   Points3D over time (MISSION_CURRENT)
     plots/vehicles/<id>/<group>           Scalars over time, one instance per signal (LIVE_SERIES)
+    plots/vehicles/<id>/events            Scalars over time: failures active, manual input (steps)
     log/vehicles/<id>                     TextLog over time
+    events/vehicles/<id>                  TextLog over time: "Failure: ..." and "Manual: ..." lines
+    map/vehicles/<id>/position            GeoPoints over time (one per trail point)
+    map/vehicles/<id>/track/<block>       GeoLineStrings over time (the trail's blocks, lat/lon)
+    map/vehicles/<id>/home                GeoPoints, static
+    map/vehicles/<id>/mission/waypoints   GeoPoints, static
+    map/vehicles/<id>/mission/path        GeoLineStrings, static
 
 Each vehicle's samples are kept by a :class:`~amgcs.view.track.Track`.
 The 3D frame is NED (m) from the first HOME_POSITION received, or the first
@@ -48,6 +56,7 @@ import numpy as np
 import rerun as rr
 
 from amgcs.telemetry import VehicleState
+from amgcs.view.events import EventKind, parse_event
 from amgcs.view.geometry import mission_geometry, triangulate_polygon
 from amgcs.view.track import FLUSH_S, FLUSH_WALL_S, Track, times
 from amsim import viz_blueprint as vb
@@ -77,6 +86,7 @@ _HOME_COLOR = (40, 200, 80)
 # sizes in UI points (Rerun reads a negative radius so): they stay visible at any zoom,
 # from a 1 m hop to a lake 200 m across
 _PATH_R, _WAYPOINT_R, _HOME_R, _CURRENT_R = -1.5, -5.0, -7.0, -8.0
+_WAYPOINT_COLOR = (250, 200, 0)
 _LEVELS = {mavlink.MAV_SEVERITY_EMERGENCY: "CRITICAL", mavlink.MAV_SEVERITY_ALERT: "CRITICAL",
            mavlink.MAV_SEVERITY_CRITICAL: "CRITICAL", mavlink.MAV_SEVERITY_ERROR: "ERROR",
            mavlink.MAV_SEVERITY_WARNING: "WARN", mavlink.MAV_SEVERITY_NOTICE: "INFO",
@@ -190,6 +200,7 @@ class LiveViewer:
         v.t, v.t_ms = t, state.time_boot_ms
         if first:
             v.flushed_t, v.flushed_wall = t, self._wall()
+            v.add("events", *v.events.values())  # the marker series starts at 0, 0
             early, v.early = v.early, []
             for s, k in early:
                 self._handle(self._handlers[k], v, s, t)
@@ -266,12 +277,15 @@ class LiveViewer:
         v = Track(sysid, len(self._vehicles), ent, series, paths)
         self._vehicles[sysid] = v
         color = vb.vehicle_color(v.index)
-        vb.log_vehicle_geometry(self._rec, prefix, self._params, color=color)
+        vb.log_vehicle_geometry(self._rec, prefix, self._params, color=color, label=str(sysid))
         vb.log_group_styles(self._rec, prefix, vb.LIVE_SERIES)
         self._rec.log(f"{ent.mission}/current",
-                      rr.Points3D.from_fields(colors=[(250, 200, 0)], radii=_CURRENT_R), static=True)
+                      rr.Points3D.from_fields(colors=[_WAYPOINT_COLOR], radii=_CURRENT_R), static=True)
+        self._rec.log(f"{ent.map}/position", rr.GeoPoints.from_fields(colors=[color], radii=_CURRENT_R),
+                      static=True)
         self._rec.send_blueprint(vb.build_blueprint([vehicle_prefix(s) for s in self._vehicles],
-                                                    series=vb.LIVE_SERIES, plot_window_s=PLOT_WINDOW_S))
+                                                    series=vb.LIVE_SERIES, plot_window_s=PLOT_WINDOW_S,
+                                                    live=True))
         return v
 
     def _set_origin(self, lat: float, lon: float, alt: float) -> None:
@@ -289,8 +303,9 @@ class LiveViewer:
             self._set_origin(lat, lon, alt)
         assert self._origin is not None
         v.last_gpi_t = t
-        v.position(self._rec, t, *self._origin.ned_from_lla(lat, lon, alt))
-        v.add("altitude", alt, s.alt_rel_m)
+        v.position(self._rec, t, *self._origin.ned_from_lla(lat, lon, alt), lat_lon_deg=(lat, lon))
+        v.add("altitude_amsl", alt)
+        v.add("altitude_home", s.alt_rel_m)
         v.add("velocity", *s.velocity_ned_m_s)
 
     def _local_position(self, v: Track, s: VehicleState, t: float) -> None:
@@ -301,7 +316,11 @@ class LiveViewer:
             hn, he, hd = self._origin.ned_from_lla(*v.home)
             off = (hn - v.home_local[0], he - v.home_local[1], hd - v.home_local[2])
         x, y, z = s.local_position_ned_m
-        v.position(self._rec, t, off[0] + x, off[1] + y, off[2] + z)
+        n, e, d = off[0] + x, off[1] + y, off[2] + z
+        ll = (math.nan, math.nan)
+        if self._origin is not None:
+            ll = self._origin.lla_from_ned(n, e, d)[:2]
+        v.position(self._rec, t, n, e, d, lat_lon_deg=ll)
         v.add("velocity", *s.local_velocity_ned_m_s)
 
     def _attitude_sample(self, v: Track, s: VehicleState) -> None:
@@ -371,7 +390,18 @@ class LiveViewer:
 
     def _statustext(self, v: Track, s: VehicleState, t: float) -> None:
         text = s.texts[-1]
-        v.say(text.text.strip(), _LEVELS.get(text.severity, "INFO"))
+        level = _LEVELS.get(text.severity, "INFO")
+        v.say(text.text.strip(), level)
+        event = parse_event(text.text)
+        if event is None:
+            return
+        if event.kind is EventKind.FAILURE and event.begins and level in ("INFO", "DEBUG", "WARN"):
+            level = "ERROR"  # a failure is an error in the events log, whatever its severity
+        v.event(event.text, level)
+        before = v.events.values()
+        if v.events.apply(event):  # a step: the old value and the new one, at this time
+            v.add("events", *before)
+            v.add("events", *v.events.values())
 
     def _item_reached(self, v: Track, s: VehicleState, t: float) -> None:
         seq = s.mission_reached
@@ -398,9 +428,12 @@ class LiveViewer:
     def _draw_home(self, v: Track) -> None:
         if self._origin is None or v.home is None:
             return
+        label = " · ".join((f"home {v.sysid}", *v.at_home))
         self._rec.log(v.entities.home, rr.Points3D([self._origin.ned_from_lla(*v.home)], radii=_HOME_R,
-                                                   colors=[_HOME_COLOR], labels=[f"home {v.sysid}"],
+                                                   colors=[_HOME_COLOR], labels=[label],
                                                    show_labels=True), static=True)
+        self._rec.log(f"{v.entities.map}/home",
+                      rr.GeoPoints(lat_lon=[v.home[:2]], radii=_HOME_R, colors=[_HOME_COLOR]), static=True)
 
     def _draw_mission(self, v: Track) -> None:
         if self._origin is None or v.plan is None:
@@ -408,12 +441,23 @@ class LiveViewer:
         g = mission_geometry(v.plan, self._origin, v.home)
         v.geometry = g
         color = vb.vehicle_color(v.index)
+        marks = g.marks(None if v.home is None else self._origin.ned_from_lla(*v.home))
         self._rec.log(f"{v.entities.mission}/waypoints",
-                      rr.Points3D(g.points, radii=_WAYPOINT_R, colors=[(250, 200, 0)], labels=list(g.labels),
-                                  show_labels=True), static=True)
+                      rr.Points3D(marks.points, radii=_WAYPOINT_R, colors=[_WAYPOINT_COLOR],
+                                  labels=list(marks.labels), show_labels=True), static=True)
         self._rec.log(f"{v.entities.mission}/path",
                       rr.LineStrips3D([g.path] if len(g.path) > 1 else [], colors=[(*color, 160)],
                                       radii=_PATH_R), static=True)
+        lla = self._origin.lla_from_ned
+        self._rec.log(f"{v.entities.map}/mission/waypoints",
+                      rr.GeoPoints(lat_lon=[lla(*p)[:2] for p in g.points], radii=_WAYPOINT_R,
+                                   colors=[_WAYPOINT_COLOR]), static=True)
+        self._rec.log(f"{v.entities.map}/mission/path",
+                      rr.GeoLineStrings(lat_lon=[[lla(*p)[:2] for p in g.path]] if len(g.path) > 1 else [],
+                                        radii=_PATH_R, colors=[(*color, 160)]), static=True)
+        if marks.at_home != v.at_home:
+            v.at_home = marks.at_home
+            self._draw_home(v)
 
     def _draw_world(self) -> None:
         if self._origin is None or self._world is None or self._world_logged:

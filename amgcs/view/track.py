@@ -1,6 +1,7 @@
-"""One vehicle's part of the live recording: its samples buffered per entity, its trail, its
-log, and their flush to Rerun as columns (:class:`Track`). :class:`~amgcs.view.scene.LiveViewer`
-keeps a track per system id and fills it from the vehicle's states."""
+"""One vehicle's part of the live recording: its samples buffered per entity, its trail (in
+3D and on the map), its logs, and their flush to Rerun as columns (:class:`Track`).
+:class:`~amgcs.view.scene.LiveViewer` keeps a track per system id and fills it from the
+vehicle's states."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import rerun as rr
 
+from amgcs.view.events import EventState
 from amgcs.view.geometry import MissionGeometry
 from amsim import viz_blueprint as vb
 from amsim.mission_files import MissionPlan
@@ -63,6 +65,9 @@ class Track:
     block_start: float | None = None
     trail_pts: list[tuple[float, float, float]] = field(default_factory=list)
     trail_env: list[str] = field(default_factory=list)
+    trail_ll: list[tuple[float, float]] = field(default_factory=list)  # lat, lon of trail_pts
+    geo_t: list[int] = field(default_factory=list)  # the map position, one per trail point
+    geo_ll: list[tuple[float, float]] = field(default_factory=list)
     trail_last_ms: int = 0
     trail_dirty: bool = False
     # events
@@ -74,6 +79,11 @@ class Track:
     mission_seq: int | None = None
     plan: MissionPlan | None = None
     geometry: MissionGeometry | None = None
+    at_home: tuple[str, ...] = ()  # labels of the mission items at home
+    events: EventState = field(default_factory=EventState)
+    ev_t: list[int] = field(default_factory=list)
+    ev_text: list[str] = field(default_factory=list)
+    ev_level: list[str] = field(default_factory=list)
     log_t: list[int] = field(default_factory=list)
     log_text: list[str] = field(default_factory=list)
     log_level: list[str] = field(default_factory=list)
@@ -91,6 +101,12 @@ class Track:
         self.log_text.append(text)
         self.log_level.append(level)
 
+    def event(self, text: str, level: str) -> None:
+        """A line of the events log (failures, manual input) now."""
+        self.ev_t.append(self.t_ms)
+        self.ev_text.append(text)
+        self.ev_level.append(level)
+
     def fresh(self, since_t: float, t: float) -> bool:
         """Whether a source last seen at ``since_t`` is still present at ``t``."""
         return t - since_t < SOURCE_TIMEOUT_S and t >= since_t
@@ -101,8 +117,10 @@ class Track:
         self.body_pos.append(self.pos)
         self.body_quat.append(self.quat)
 
-    def position(self, rec: rr.RecordingStream, t: float, n: float, e: float, d: float) -> None:
-        """A position sample (NED m) now: the position series, the pose, the trail."""
+    def position(self, rec: rr.RecordingStream, t: float, n: float, e: float, d: float,
+                 lat_lon_deg: tuple[float, float] = (math.nan, math.nan)) -> None:
+        """A position sample (NED m; lat/lon deg for the map, NaN when unknown) now: the
+        position series, the pose, the trail and the map."""
         if not all(math.isfinite(c) for c in (n, e, d)):
             raise ValueError("position not finite")
         self.pos = (n, e, d)
@@ -118,10 +136,15 @@ class Track:
             self.block_start = t
             self.trail_pts = self.trail_pts[-1:]
             self.trail_env = self.trail_env[-1:]
+            self.trail_ll = self.trail_ll[-1:]
         dt_ms = self.t_ms - self.trail_last_ms
         if not self.trail_pts or dt_ms >= _TRAIL_DT_MS or dt_ms < 0 or self.trail_env[-1] != env:
             self.trail_pts.append(self.pos)
             self.trail_env.append(env)
+            self.trail_ll.append(lat_lon_deg)
+            if all(math.isfinite(c) for c in lat_lon_deg):
+                self.geo_t.append(self.t_ms)
+                self.geo_ll.append(lat_lon_deg)
             self.trail_last_ms = self.t_ms
             self.trail_dirty = True
 
@@ -131,20 +154,30 @@ class Track:
             return
         self.trail_dirty = False
         strips: list[list[tuple[float, float, float]]] = []
+        geo: list[list[tuple[float, float]]] = []
         colors: list[vb.RGB] = []
         start = 0
         envs = self.trail_env
         for k in range(1, len(envs) + 1):
             if k == len(envs) or envs[k] != envs[start]:
                 # each run of one environment, joined to the next run's first point
-                strips.append(self.trail_pts[start:min(k + 1, len(envs))])
+                end = min(k + 1, len(envs))
+                strips.append(self.trail_pts[start:end])
+                geo.append([ll for ll in self.trail_ll[start:end] if all(math.isfinite(c) for c in ll)])
                 colors.append(vb.ENVIRONMENT_COLORS.get(envs[start], vb.ENVIRONMENT_COLORS["unknown"]))
                 start = k
+        index = [times([self.trail_last_ms])]
         rec.send_columns(
-            self.entities.trail_block(self.block),
-            indexes=[times([self.trail_last_ms])],
+            self.entities.trail_block(self.block), indexes=index,
             columns=rr.LineStrips3D.columns(strips=strips, colors=colors,
                                             radii=[_TRAIL_R] * len(strips)).partition([len(strips)]))
+        kept = [k for k, g in enumerate(geo) if g]
+        if kept:
+            rec.send_columns(
+                self.entities.map_track_block(self.block), indexes=index,
+                columns=rr.GeoLineStrings.columns(line_strings=[geo[k] for k in kept],
+                                                  colors=[colors[k] for k in kept],
+                                                  radii=[_TRAIL_R] * len(kept)).partition([len(kept)]))
 
     def flush(self, rec: rr.RecordingStream, wall_s: float) -> None:
         """Send every buffered sample (``wall_s``: the wall clock now)."""
@@ -160,6 +193,14 @@ class Track:
                                                             quaternion=self.body_quat))
             self.body_t, self.body_pos, self.body_quat = [], [], []
         self.send_trail(rec)
+        if self.geo_t:
+            rec.send_columns(f"{self.entities.map}/position", indexes=[times(self.geo_t)],
+                             columns=rr.GeoPoints.columns(positions=self.geo_ll))
+            self.geo_t, self.geo_ll = [], []
+        if self.ev_t:
+            rec.send_columns(self.entities.events, indexes=[times(self.ev_t)],
+                             columns=rr.TextLog.columns(text=self.ev_text, level=self.ev_level))
+            self.ev_t, self.ev_text, self.ev_level = [], [], []
         if self.log_t:
             rec.send_columns(self.entities.log, indexes=[times(self.log_t)],
                              columns=rr.TextLog.columns(text=self.log_text, level=self.log_level))
