@@ -133,7 +133,7 @@ def test_waypoint_labels_do_not_pile_up(recording):
     pts = static_rows(chunks[f"{v.mission}/waypoints"], "Points3D:positions")[-1]
     assert labels == ["0 TAKEOFF", "1 WP · 2 LOITER"]
     np.testing.assert_allclose(pts, [[0, 0, -4], [20, 5, -4]], atol=0.01)
-    assert static_rows(chunks[v.home], "Points3D:labels")[-1] == ["home 1 · 4 LAND · 5 RTL"]
+    assert static_rows(chunks[v.home], "Points3D:labels") == [["home 1 · 4 LAND · 5 RTL"]]  # drawn once
     # MISSION_CURRENT still points at the item itself
     _, cur = temporal_rows(chunks[f"{v.mission}/current"], "Points3D:positions")
     np.testing.assert_allclose(cur[0][0], [0, 0, -4], atol=0.01)

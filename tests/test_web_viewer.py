@@ -160,7 +160,7 @@ class Feeder:
         self.viewer = viewer
         self.fleet = Fleet()
         self.count: dict[str, int] = defaultdict(int)
-        self.boot_ms: list[int] = []  # time_boot_ms of the messages the view reads
+        self.boot_ms: list[int] = []  # the vehicle's time_boot_ms at each message the view reads
         self.logged_ms: list[int] = []  # ... of those it always logs (not fallbacks)
         self.last: dict[str, object] = {}
 
@@ -177,8 +177,10 @@ class Feeder:
             kind = m.get_type()
             self.count[kind] += 1
             self.last[kind] = m
-            if "time_boot_ms" in d and kind in lv.MESSAGE_TYPES:
-                self.boot_ms.append(d["time_boot_ms"])
+            if kind in lv.MESSAGE_TYPES and state is not None and state.time_boot_ms is not None:
+                # the time the view logs it at: the vehicle's latest time_boot_ms, which may come
+                # from a message the view does not draw (SCALED_IMU, SYSTEM_TIME, ...)
+                self.boot_ms.append(state.time_boot_ms)
             if kind in ("ATTITUDE", "GLOBAL_POSITION_INT"):
                 self.logged_ms.append(d["time_boot_ms"])
 

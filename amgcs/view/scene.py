@@ -200,7 +200,6 @@ class LiveViewer:
         v.t, v.t_ms = t, state.time_boot_ms
         if first:
             v.flushed_t, v.flushed_wall = t, self._wall()
-            v.add("events", *v.events.values())  # the marker series starts at 0, 0
             early, v.early = v.early, []
             for s, k in early:
                 self._handle(self._handlers[k], v, s, t)
@@ -226,7 +225,8 @@ class LiveViewer:
         """
         v = self._vehicles.get(int(sysid)) or self._add_vehicle(int(sysid))
         v.plan = plan
-        self._draw_mission(v)
+        if self._draw_mission(v):
+            self._draw_home(v)
 
     def log_world(self, world: Any) -> None:
         """Draw the world's water bodies (``World.water_bodies``) at their level (static).
@@ -291,9 +291,8 @@ class LiveViewer:
     def _set_origin(self, lat: float, lon: float, alt: float) -> None:
         self._origin = Home(lat, lon, alt)
         for v in self._vehicles.values():
-            if v.home is not None:
-                self._draw_home(v)
-            self._draw_mission(v)
+            self._draw_mission(v)  # first: it finds the items at home, which the home's label names
+            self._draw_home(v)
         self._draw_world()
 
     # ------------------------------------------------------------------ handlers
@@ -303,6 +302,7 @@ class LiveViewer:
             self._set_origin(lat, lon, alt)
         assert self._origin is not None
         v.last_gpi_t = t
+        v.start_events()
         v.position(self._rec, t, *self._origin.ned_from_lla(lat, lon, alt), lat_lon_deg=(lat, lon))
         v.add("altitude_amsl", alt)
         v.add("altitude_home", s.alt_rel_m)
@@ -317,6 +317,7 @@ class LiveViewer:
             off = (hn - v.home_local[0], he - v.home_local[1], hd - v.home_local[2])
         x, y, z = s.local_position_ned_m
         n, e, d = off[0] + x, off[1] + y, off[2] + z
+        v.start_events()
         ll = (math.nan, math.nan)
         if self._origin is not None:
             ll = self._origin.lla_from_ned(n, e, d)[:2]
@@ -385,8 +386,8 @@ class LiveViewer:
         if self._origin is None:
             self._set_origin(*home)
         else:
-            self._draw_home(v)
             self._draw_mission(v)
+            self._draw_home(v)
 
     def _statustext(self, v: Track, s: VehicleState, t: float) -> None:
         text = s.texts[-1]
@@ -398,6 +399,7 @@ class LiveViewer:
         if event.kind is EventKind.FAILURE and event.begins and level in ("INFO", "DEBUG", "WARN"):
             level = "ERROR"  # a failure is an error in the events log, whatever its severity
         v.event(event.text, level)
+        v.start_events()
         before = v.events.values()
         if v.events.apply(event):  # a step: the old value and the new one, at this time
             v.add("events", *before)
@@ -435,9 +437,10 @@ class LiveViewer:
         self._rec.log(f"{v.entities.map}/home",
                       rr.GeoPoints(lat_lon=[v.home[:2]], radii=_HOME_R, colors=[_HOME_COLOR]), static=True)
 
-    def _draw_mission(self, v: Track) -> None:
+    def _draw_mission(self, v: Track) -> bool:
+        """Draw the mission; whether the labels of the items at home changed (redraw home)."""
         if self._origin is None or v.plan is None:
-            return
+            return False
         g = mission_geometry(v.plan, self._origin, v.home)
         v.geometry = g
         color = vb.vehicle_color(v.index)
@@ -455,9 +458,8 @@ class LiveViewer:
         self._rec.log(f"{v.entities.map}/mission/path",
                       rr.GeoLineStrings(lat_lon=[[lla(*p)[:2] for p in g.path]] if len(g.path) > 1 else [],
                                         radii=_PATH_R, colors=[(*color, 160)]), static=True)
-        if marks.at_home != v.at_home:
-            v.at_home = marks.at_home
-            self._draw_home(v)
+        changed, v.at_home = marks.at_home != v.at_home, marks.at_home
+        return changed
 
     def _draw_world(self) -> None:
         if self._origin is None or self._world is None or self._world_logged:

@@ -81,6 +81,7 @@ class Track:
     geometry: MissionGeometry | None = None
     at_home: tuple[str, ...] = ()  # labels of the mission items at home
     events: EventState = field(default_factory=EventState)
+    events_started: bool = False
     ev_t: list[int] = field(default_factory=list)
     ev_text: list[str] = field(default_factory=list)
     ev_level: list[str] = field(default_factory=list)
@@ -100,6 +101,12 @@ class Track:
         self.log_t.append(self.t_ms)
         self.log_text.append(text)
         self.log_level.append(level)
+
+    def start_events(self) -> None:
+        """The marker series' first sample, (0, 0), at the first position (or event) once."""
+        if not self.events_started:
+            self.events_started = True
+            self.add("events", *self.events.values())
 
     def event(self, text: str, level: str) -> None:
         """A line of the events log (failures, manual input) now."""
