@@ -59,7 +59,7 @@ def test_pymavlink_gps_loss_lands_and_a_dead_rotor_is_an_emergency():
                  == M.MAV_LANDED_STATE_ON_GROUND, timeout=TIMEOUT_S)
         assert command(conn, INJECT, M.FAILURE_UNIT_SENSOR_GPS, M.FAILURE_TYPE_OK, 0) == \
             M.MAV_RESULT_ACCEPTED
-        _text(conn, "Failure cleared: GPS")
+        _text(conn, "Failure: GPS cleared")
         wait_for(conn, "SYS_STATUS", lambda m: m.onboard_control_sensors_health
                  & M.MAV_SYS_STATUS_SENSOR_GPS)
         # rotor A off in the air: EMERGENCY, and it comes down

@@ -172,7 +172,7 @@ def test_bad_sensor_data_is_flagged_unhealthy_and_cleared(unit, bit, kind):
     assert r.inject(unit, M.FAILURE_TYPE_OK) == M.MAV_RESULT_ACCEPTED
     r.run(1.1)
     assert r.last("SYS_STATUS").onboard_control_sensors_health & bit
-    assert any(t.startswith("Failure cleared") for t in r.texts())
+    assert any(t.startswith("Failure: ") and t.endswith(" cleared") for t in r.texts())
 
 
 def test_sensor_failures_change_the_readings():

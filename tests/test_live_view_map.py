@@ -178,6 +178,21 @@ def test_parse_event_prefixes():
     assert state.apply(parse_event("Manual: on")) and state.values() == (1.0, 1.0)
 
 
+def test_the_vehicles_own_failure_and_manual_texts_mark_periods():
+    """What the vehicle says (amsim.autopilot.failure_reactions, amsim.autopilot.manual) opens
+    and closes the periods: the failed part names the failure, the manual texts begin and end."""
+    state = EventState()
+    for text, values in (("Failure: rotor A failed (off): cannot hold attitude", (1.0, 0.0)),
+                         ("Failure: GPS failed (off): holding altitude, landing", (2.0, 0.0)),
+                         ("Failure: rotor A cleared", (1.0, 0.0)),
+                         ("Manual: sticks in control", (1.0, 1.0)),
+                         ("Manual: input lost: no input for 2 s, sticks centred", (1.0, 0.0)),
+                         ("Manual: input regained", (1.0, 1.0)),
+                         ("Failure: GPS cleared", (0.0, 1.0))):
+        state.apply(parse_event(text))
+        assert state.values() == values, text
+
+
 def test_map_without_a_home_from_local_position_only(tmp_path: Path):
     """LOCAL_POSITION_NED alone: the map track still follows once the frame is known."""
     msgs = feed(2, 1.0, skip=("GLOBAL_POSITION_INT",))

@@ -147,15 +147,15 @@ def test_stale_input_counts_as_centred_and_the_loss_action_follows(action, mode)
     _run(v, 1.0, Sticks(x=1.0))
     _run(v, 0.4)  # silent but not yet stale: still flying forward
     assert v.velocity_ned_m_s[0] > 1.0
-    assert not any(t.startswith("Manual control lost") for t in _texts(v))
+    assert not any(t.startswith("Manual: input lost") for t in _texts(v))
     _run(v, 0.3)
-    assert "Manual control lost: no input for 0.5 s, sticks centred" in _texts(v)
+    assert "Manual: input lost: no input for 0.5 s, sticks centred" in _texts(v)
     assert v.mode is mode
     if mode is Mode.FLY:
         _run(v, 5)
         assert math.hypot(*v.velocity_ned_m_s[:2]) < 0.2  # centred: it holds
     _run(v, 0.2, Sticks())
-    assert "Manual control regained" in _texts(v)
+    assert "Manual: input regained" in _texts(v)
 
 
 def test_sticks_are_ignored_outside_fly_drive_and_sail():

@@ -76,7 +76,7 @@ def test_pymavlink_manual_control_drives_holds_and_goes_stale(sitl10):
         held = _drive(conn, throttle(500), lambda m: True, "hold", kind="SIM_STATE")
     assert _metres(held, stopped) < 0.3
     # silence: after MAN_TIMEOUT (stretched by the speed-up) the input is stale
-    _drive(conn, None, lambda m: any(t.startswith("Manual control lost") for t in _texts(conn)),
+    _drive(conn, None, lambda m: any(t.startswith("Manual: input lost") for t in _texts(conn)),
            "stale text")
     assert wait_for(conn, "HEARTBEAT", lambda m: m.get_srcSystem() == 1).custom_mode == 16 << 16
 

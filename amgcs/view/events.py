@@ -6,12 +6,16 @@ view can mark them on the timeline (``docs/viewer.md``, "Events")::
 
     Failure: <what>               a failure of <what> begins (e.g. "Failure: gps off")
     Failure: <what> cleared       it ends (also "... ended", "... recovered", "... ok")
-    Manual: <anything>            manual input begins (e.g. "Manual: on", "Manual: RC in control")
-    Manual: off                   it ends (also "Manual: ended", "... stopped", "... lost",
-                                  "... released", "... timeout")
+    Failure: <part> failed (<kind>): <reaction>   the vehicle's own form (docs/failures.md)
+    Failure: <part> cleared                        ends it
+    Manual: <anything>            manual input begins (the vehicle: "Manual: sticks in
+                                  control", "Manual: input regained")
+    Manual: off                   it ends: any of the words off, ended, stopped, lost,
+                                  released, timeout (the vehicle: "Manual: input lost: …")
 
 The prefixes are matched case-insensitively; the text after the prefix, without the ending
-word, names the failure (``gps off`` and ``gps off cleared`` are the same failure). A failure
+word and before `` failed`` or a colon, names the failure (``gps off`` and ``gps off cleared``
+are the same failure, so are ``GPS failed (off): landing`` and ``GPS cleared``). A failure
 that ends without having begun ends nothing. :class:`EventState` keeps what is active.
 """
 
@@ -54,6 +58,19 @@ def _split_end(rest: str, ends: tuple[str, ...]) -> tuple[str, bool]:
     return rest, False
 
 
+def _failed_part(subject: str) -> str:
+    """The failed part a failure text names: ``rotor A`` of the vehicle's ``rotor A failed
+    (off): cannot hold attitude`` (the text before `` failed`` or a colon), so that its
+    ``rotor A cleared`` ends it."""
+    return subject.split(" failed", 1)[0].split(":", 1)[0].strip()
+
+
+def _manual_ended(rest: str) -> bool:
+    """Manual input ends on any ending word (``input lost: no input for 2 s, sticks
+    centred``)."""
+    return any(w.lower().strip(".,:!") in _MANUAL_ENDS for w in rest.split())
+
+
 def parse_event(text: str) -> Event | None:
     """The event a STATUSTEXT announces, or None when it has neither prefix."""
     stripped = text.strip()
@@ -62,10 +79,10 @@ def parse_event(text: str) -> Event | None:
                                (MANUAL_PREFIX, EventKind.MANUAL, _MANUAL_ENDS)):
         if low.startswith(prefix.lower()):
             rest = stripped[len(prefix):].strip()
-            subject, ended = _split_end(rest, ends)
             if kind is EventKind.MANUAL:
-                subject = ""
-            return Event(kind, not ended, subject.lower(), stripped)
+                return Event(kind, not _manual_ended(rest), "", stripped)
+            subject, ended = _split_end(rest, ends)
+            return Event(kind, not ended, _failed_part(subject).lower(), stripped)
     return None
 
 

@@ -32,9 +32,9 @@ class FailureReactions:
     def _react(self, unit: Unit, instance: int, kind: Kind) -> None:
         part = describe(unit, instance)
         if kind is Kind.OK:
-            self.say(f"Failure cleared: {part}", Severity.NOTICE)
+            self.say(f"Failure: {part} cleared", Severity.NOTICE)
             return
-        what = f"{part} failed ({kind.name.lower()})"
+        what = f"Failure: {part} failed ({kind.name.lower()})"  # the prefix the view marks
         flying = self.armed and self.airborne
         rotor = unit is Unit.MOTOR and instance <= 4
         if rotor and kind is Kind.SLOW and flying:

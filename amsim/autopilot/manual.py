@@ -109,6 +109,7 @@ class ManualControl:
         self.sticks = CENTRED
         self.heard_s: float | None = None
         self.stale = False
+        self._announced = False  # "sticks in control" said
         self.time_scale = 1.0
         self._held = {"h": True, "v": True}  # axis groups holding a captured target
         self._psi_rad: float | None = None  # the heading the yaw stick steers
@@ -130,14 +131,17 @@ class ManualControl:
         if self.heard_s is None:
             return
         if self.live(ap.time_s, mp.timeout_s):
+            if not self._announced:  # "Manual:": the prefix the Rerun view marks
+                self._announced = True
+                ap.say("Manual: sticks in control", Severity.INFO)
             if self.stale:
                 self.stale = False
-                ap.say("Manual control regained", Severity.NOTICE)
+                ap.say("Manual: input regained", Severity.NOTICE)
             return
         if not self.stale:
             self.stale = True
             self.sticks = CENTRED
-            ap.say(f"Manual control lost: no input for {mp.timeout_s:g} s, sticks centred",
+            ap.say(f"Manual: input lost: no input for {mp.timeout_s:g} s, sticks centred",
                    Severity.WARNING)
             if ap.armed and ap.mode in MANUAL_MODES:
                 ap.failsafe_action(int(mp.loss_action))
