@@ -20,6 +20,8 @@ from amsim.params import Params
 from amsim.vehicle import LandedState, Result, Vehicle
 from amsim.world import default_world, load_world
 from tests.helpers.sitl import ROOT
+from tests.helpers.vehicle import run as _run
+from tests.helpers.vehicle import texts as _texts
 
 HOME = Home()
 LAKE_WEST_SHORE_E_M = 20.0  # on the n = 0 line
@@ -28,19 +30,6 @@ LAKE_EAST_SHORE_E_M = 100.0
 
 def _vehicle(params: Params | None = None, world=None) -> Vehicle:
     return Vehicle(params or Params(), HOME, world or default_world(HOME))
-
-
-def _run(v: Vehicle, seconds: float, until=lambda v: False, each=lambda v: None) -> bool:
-    for _ in range(round(seconds * 50)):
-        v.advance()
-        each(v)
-        if until(v):
-            return True
-    return False
-
-
-def _texts(v: Vehicle) -> list[str]:
-    return [e.text for e in v.events]
 
 
 def _airborne_at(v: Vehicle, alt_m: float = 2.5) -> None:

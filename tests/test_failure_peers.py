@@ -4,13 +4,13 @@
 from __future__ import annotations
 
 import math
-import time
 
 import pytest
 
 from amsim.mavlink.dialect import mavlink
 from amsim.mavlink.modes import Mode
 from tests.helpers.mav import TIMEOUT_S, command, connect, wait_for
+from tests.helpers.peers import poll
 from tests.helpers.sitl import start_sitl, stop_sitl
 
 M = mavlink
@@ -90,17 +90,6 @@ from mavsdk.plugins.failure import Failure, FailureType, FailureUnit  # noqa: E4
 from mavsdk.plugins.telemetry import FlightMode, Telemetry  # noqa: E402
 
 
-def _poll(fn, pred, what: str):
-    deadline = time.monotonic() + TIMEOUT_S
-    value = fn()
-    while time.monotonic() < deadline:
-        value = fn()
-        if pred(value):
-            return value
-        time.sleep(0.2)
-    raise AssertionError(f"{what}: last value {value}")
-
-
 def test_mavsdk_failure_plugin_gps_off_in_flight_lands():
     """MAVSDK's ``failure.inject`` (as a user calls it): GPS off while flying; the vehicle
     lands (FlightMode.LAND, then on the ground) and its health says the GPS is gone; an
@@ -112,15 +101,15 @@ def test_mavsdk_failure_plugin_gps_off_in_flight_lands():
             system = m.first_autopilot(15.0)
             assert system is not None, "MAVSDK discovered no autopilot"
             t, action, failure = Telemetry(system), Action(system), Failure(system)
-            _poll(t.health_all_ok, bool, "health_all_ok")
+            poll(t.health_all_ok, bool, TIMEOUT_S, "health_all_ok")
             action.set_takeoff_altitude(4.0)
             action.arm()
             action.takeoff()
-            _poll(t.position, lambda p: p.relative_altitude_m > 3.5, "climb")
+            poll(t.position, lambda p: p.relative_altitude_m > 3.5, TIMEOUT_S, "climb")
             failure.inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
-            _poll(t.flight_mode, lambda f: f is FlightMode.LAND, "LAND after the GPS loss")
-            _poll(t.health, lambda h: not h.is_global_position_ok, "GPS health")
-            _poll(t.in_air, lambda a: not a, "landed")
+            poll(t.flight_mode, lambda f: f is FlightMode.LAND, TIMEOUT_S, "LAND after the GPS loss")
+            poll(t.health, lambda h: not h.is_global_position_ok, TIMEOUT_S, "GPS health")
+            poll(t.in_air, lambda a: not a, TIMEOUT_S, "landed")
             with pytest.raises(Exception, match="UNSUPPORTED"):
                 failure.inject(FailureUnit.SENSOR_AIRSPEED, FailureType.OFF, 0)  # none here
         assert sitl.proc.poll() is None, "amsim exited during the test"

@@ -18,6 +18,7 @@ from amsim.params import Params
 from amsim.physics import state as ix
 from amsim.vehicle import Vehicle
 from amsim.world import default_world
+from tests.helpers.vehicle import texts as _texts
 
 HOME = Home()
 
@@ -37,10 +38,6 @@ def _run(v: Vehicle, seconds: float, sticks: Sticks | None = None, until=lambda 
         if until(v):
             return True
     return False
-
-
-def _texts(v: Vehicle) -> list[str]:
-    return [e.text for e in v.events]
 
 
 def _flying(v: Vehicle) -> None:

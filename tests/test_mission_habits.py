@@ -23,6 +23,8 @@ from amsim.vehicle import (
     Result,
     Vehicle,
 )
+from tests.helpers.vehicle import run as _run
+from tests.helpers.vehicle import texts as _texts
 
 HOME = Home()
 REL = 3  # MAV_FRAME_GLOBAL_RELATIVE_ALT
@@ -33,19 +35,6 @@ def _item(seq: int, command: int, north_m: float = 0.0, east_m: float = 0.0, alt
     lat, lon, _ = HOME.lla_from_ned(north_m, east_m, 0.0)
     return MissionItem(seq=seq, frame=REL, command=command, x=round(lat * 1e7),
                        y=round(lon * 1e7), z=alt_m, param1=p1, param3=p3)
-
-
-def _run(v: Vehicle, seconds: float, until=lambda v: False, each=lambda v: None) -> bool:
-    for _ in range(round(seconds * 50)):
-        v.advance()
-        each(v)
-        if until(v):
-            return True
-    return False
-
-
-def _texts(v: Vehicle) -> list[str]:
-    return [e.text for e in v.events]
 
 
 def _circle_run(p3: float) -> tuple[Vehicle, list[float], float]:

@@ -23,6 +23,8 @@ from amsim.params import Params, with_values
 from amsim.sensors import SensorConfig
 from amsim.vehicle import NAV_TAKEOFF, NAV_WAYPOINT, LandedState, Result, Vehicle
 from amsim.world import default_world
+from tests.helpers.vehicle import run as _run
+from tests.helpers.vehicle import texts as _texts
 
 HOME = Home()
 LAKE_EAST_M = 50.0  # the default world's lake lies 20–100 m east of home
@@ -31,19 +33,6 @@ DT = 0.02
 
 def _vehicle(params: Params | None = None, seed: int = 0) -> Vehicle:
     return Vehicle(params or Params(), HOME, default_world(HOME), sensors=SensorConfig(seed=seed))
-
-
-def _run(v: Vehicle, seconds: float, until=lambda v: False, each=lambda v: None) -> bool:
-    for _ in range(round(seconds / DT)):
-        v.advance()
-        each(v)
-        if until(v):
-            return True
-    return False
-
-
-def _texts(v: Vehicle) -> list[str]:
-    return [e.text for e in v.events]
 
 
 def _hovering(east_m: float = 0.0, params: Params | None = None, seed: int = 0) -> Vehicle:
