@@ -32,6 +32,7 @@ from amsim.world_file import (
     MAX_DISTANCE_M,
     CurrentConfig,
     HeightGrid,
+    NoFlyArea,
     Reader,
     WaterBody,
     WaveConfig,
@@ -41,7 +42,7 @@ from amsim.world_file import (
 )
 
 __all__ = [  # with the world file's types (amsim.world_file): importers use amsim.world
-    "CONNECTED_STEP_M", "MAX_DISTANCE_M", "CurrentConfig", "HeightGrid", "SurfaceKind",
+    "CONNECTED_STEP_M", "MAX_DISTANCE_M", "CurrentConfig", "HeightGrid", "NoFlyArea", "SurfaceKind",
     "WaterBody", "WaveConfig", "WindConfig", "World", "WorldError", "default_world",
     "default_world_path", "dryden_longitudinal", "dryden_low_altitude", "dryden_transverse",
     "jonswap", "load_world", "world_from_mapping",
@@ -78,6 +79,8 @@ class World:
     grid : HeightGrid, optional
         Ground heights over part of the world; the flat ground elsewhere.
     water_bodies : tuple of WaterBody
+    no_fly : tuple of NoFlyArea
+        Areas barred to flight.
     wind, current, waves : WindConfig, CurrentConfig, WaveConfig, optional
         Disturbances; the defaults are calm.
     seed : int
@@ -92,11 +95,13 @@ class World:
                  grid: HeightGrid | None = None, water_bodies: tuple[WaterBody, ...] = (),
                  wind: WindConfig | None = None, current: CurrentConfig | None = None,
                  waves: WaveConfig | None = None, seed: int = 0, name: str = "flat",
-                 note: str = "") -> None:
+                 note: str = "", no_fly: tuple[NoFlyArea, ...] = ()) -> None:
         self.origin = origin
         self.ground_alt_m = origin.alt_m if ground_alt_m is None else float(ground_alt_m)
         self.grid = grid
         self.water_bodies = tuple(water_bodies)
+        #: areas barred to flight (``[[no_fly]]``); driving and sailing through is allowed
+        self.no_fly: tuple[NoFlyArea, ...] = tuple(no_fly)
         self.wind = wind or WindConfig()
         self.current = current or CurrentConfig()
         self.waves = waves or WaveConfig()
@@ -156,6 +161,21 @@ class World:
         for body in self.water_bodies:
             wet |= body.contains_many(n, e)
         return wet
+
+    def in_no_fly(self, n_m: float, e_m: float) -> NoFlyArea | None:
+        """The no-fly area over (n, e), or None where flying is allowed."""
+        for area in self.no_fly:
+            if area.contains(n_m, e_m):
+                return area
+        return None
+
+    def no_fly_many(self, n_m: np.ndarray, e_m: np.ndarray) -> np.ndarray:
+        """Whether each of the points (n, e) is in a no-fly area."""
+        n, e = np.asarray(n_m, dtype=float), np.asarray(e_m, dtype=float)
+        barred = np.zeros(n.shape, dtype=bool)
+        for area in self.no_fly:
+            barred |= area.contains_many(n, e)
+        return barred
 
     def connected(self, a: tuple[float, float], b: tuple[float, float]) -> bool:
         """Whether the straight segment from ``a`` to ``b`` (n, e in m) is all one kind,
@@ -370,6 +390,7 @@ def world_from_mapping(data: dict[str, Any], origin: Home, seed: int = 0, source
     world = World(origin, **r.top(data), seed=seed, name=name or source)
     bodies = r.water(data.get("water", []), base_dir or Path("."), world.ground_height_alt_m(0.0, 0.0))
     world.water_bodies = tuple(bodies)
+    world.no_fly = tuple(r.no_fly(data.get("no_fly", []), base_dir or Path(".")))
     return world
 
 

@@ -109,11 +109,36 @@ class WaterBody:
         return self._region.contains_many(n_m, e_m)
 
 
+@dataclass(frozen=True, eq=False)
+class NoFlyArea:
+    """An area the robot must not fly over (it may drive or sail through): one polygon.
+
+    ``rings_lat_lon_deg`` and ``rings_ne_m`` as :class:`WaterBody`'s (holes may be flown).
+    """
+
+    name: str
+    rings_lat_lon_deg: tuple[np.ndarray, ...]
+    rings_ne_m: tuple[np.ndarray, ...]
+    _region: EvenOddRegion = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_region", EvenOddRegion(self.rings_ne_m))
+
+    def contains(self, n_m: float, e_m: float) -> bool:
+        """Whether (n, e) is inside this area."""
+        return self._region.contains(n_m, e_m)
+
+    def contains_many(self, n_m: np.ndarray, e_m: np.ndarray) -> np.ndarray:
+        """:meth:`contains` for arrays of points."""
+        return self._region.contains_many(n_m, e_m)
+
+
 # ---------------------------------------------------------------------------------- the schema
-_TOP_KEYS = ("description", "ground", "water", "wind", "current", "waves")
+_TOP_KEYS = ("description", "ground", "water", "wind", "current", "waves", "no_fly")
 _GROUND_KEYS = ("altitude_m", "grid")
 _GRID_KEYS = ("sw_lat_deg", "sw_lon_deg", "spacing_m", "heights_alt_m")
 _WATER_KEYS = ("name", "level_alt_m", "geometry", "geojson", "current")
+_NO_FLY_KEYS = ("name", "geometry", "geojson")
 _WIND_KEYS = ("speed_m_s", "from_deg", "gust_sigma_m_s", "gust_alt_m")
 _CURRENT_KEYS = ("speed_m_s", "toward_deg")
 _WAVE_KEYS = ("significant_height_m", "peak_period_s", "from_deg", "gamma")
@@ -283,6 +308,66 @@ class Reader:
                            for lat, lon in ring])
             rings_ne.append(ne)
         return WaterBody(name, rings_ll, level_alt_m, tuple(rings_ne), current)
+
+    def rings_ne(self, rings_ll: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
+        return tuple(np.array([self.origin.ned_from_lla(lat, lon, self.origin.alt_m)[:2]
+                               for lat, lon in ring]) for ring in rings_ll)
+
+    def no_fly(self, entries: Any, base_dir: Path) -> list[NoFlyArea]:
+        """``[[no_fly]]``: each a ``geometry`` (GeoJSON Polygon or MultiPolygon) or a
+        ``geojson`` FeatureCollection file; a MultiPolygon gives one area per polygon."""
+        if isinstance(entries, dict):
+            entries = [entries]
+        if not isinstance(entries, list):
+            raise self.fail("no_fly", "must be a list of tables ([[no_fly]] in TOML)")
+        areas: list[NoFlyArea] = []
+        for i, entry in enumerate(entries):
+            where = f"no_fly[{i}]"
+            t = self.table(entry, where, _NO_FLY_KEYS)
+            name = self.text(t, "name", where, f"no_fly{i + 1}")
+            if ("geometry" in t) == ("geojson" in t):
+                raise self.fail(where, "needs exactly one of 'geometry' (a GeoJSON Polygon or "
+                                "MultiPolygon) or 'geojson' (a file)")
+            if "geometry" in t:
+                polys = [(name, p) for p in self.geometry(t["geometry"], f"{where}.geometry")]
+                reader = self
+            else:
+                reader, features = self.feature_collection(t["geojson"], where, base_dir)
+                polys = [(reader.text(props, "name", f"features[{f}].properties", f"{name}#{f + 1}"), p)
+                         for f, props, p in features]
+            for k, (label, rings) in enumerate(polys):
+                label = label if len(polys) == 1 else f"{label}#{k + 1}"
+                areas.append(NoFlyArea(label, rings, reader.rings_ne(rings)))
+        return areas
+
+    def feature_collection(self, rel: Any, where: str, base_dir: Path
+                           ) -> tuple[Reader, list[tuple[int, dict[str, Any], tuple[np.ndarray, ...]]]]:
+        """A GeoJSON FeatureCollection file: its reader and (feature index, properties,
+        rings) for every polygon."""
+        if not isinstance(rel, str):
+            raise self.fail(f"{where}.geojson", f"must be a file name, got {rel!r}")
+        path = base_dir / rel
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except OSError as exc:
+            raise self.fail(f"{where}.geojson", f"cannot read {path}: {exc.strerror}") from None
+        except json.JSONDecodeError as exc:
+            raise WorldError(f"{path}: line {exc.lineno} column {exc.colno}: invalid JSON: "
+                             f"{exc.msg}") from None
+        sub = Reader(str(path), self.origin)
+        if not isinstance(data, dict) or data.get("type") != "FeatureCollection" \
+                or not isinstance(data.get("features"), list):
+            raise sub.fail("type", "must be a GeoJSON FeatureCollection with a 'features' list")
+        out = []
+        for f, feat in enumerate(data["features"]):
+            fw = f"features[{f}]"
+            if not isinstance(feat, dict) or not isinstance(feat.get("geometry"), dict):
+                raise sub.fail(fw, "must be a Feature with a geometry")
+            props = feat.get("properties") or {}
+            if not isinstance(props, dict):
+                raise sub.fail(f"{fw}.properties", "must be an object")
+            out.extend((f, props, rings) for rings in sub.geometry(feat["geometry"], f"{fw}.geometry"))
+        return sub, out
 
     def water(self, entries: Any, base_dir: Path, default_level_alt_m: float) -> list[WaterBody]:
         if isinstance(entries, dict):

@@ -96,7 +96,8 @@ def build_world(world: WorldSource, home: Home, seed: int) -> World:
         raise SimulationError(f"world: its origin {world.origin} is not home {home}")
     return World(world.origin, ground_alt_m=world.ground_alt_m, grid=world.grid,
                  water_bodies=world.water_bodies, wind=world.wind, current=world.current,
-                 waves=world.waves, seed=seed, name=world.name, note=world.note)
+                 waves=world.waves, seed=seed, name=world.name, note=world.note,
+                 no_fly=world.no_fly)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,235 @@
+"""What a metre and a transition cost, measured on the vehicle's own models.
+
+Each figure comes from short headless runs of :class:`amsim.api.Simulation` (the same
+``Vehicle`` that ``amsim run`` serves), two lengths per environment, cruise speed and heading,
+fitted as ``cost(L) = fixed + per_metre * L``:
+
+* air: a hop (NAV_TAKEOFF to the cruise altitude, NAV_WAYPOINT, NAV_LAND) from the ground,
+  so ``fixed`` is a takeoff from and a landing on the ground; one more hop on water gives
+  the takeoff from and landing on water;
+* ground: a drive from rest, on flat ground (the battery model has no slope term);
+* water: a sail from rest on a lake that covers the run.
+
+The runs take the world's mean wind (no gusts: their mean is zero) and current; where they
+matter the runs go north, east, south and west, and ``per_metre(theta) = a + b cos theta +
+c sin theta + d cos 2 theta`` through the four. Results are cached per parameter set under ``$XDG_CACHE_HOME/amsim/`` (else
+``~/.cache/amsim/``), keyed by a hash of the parameters, the weather and :data:`VERSION`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from amsim.api import Params, Simulation
+from amsim.geo import Home
+from amsim.mavlink.dialect import mavlink
+from amsim.mission_files import MissionItem, MissionPlan
+from amsim.params import flatten
+from amsim.world import CurrentConfig, WaterBody, WindConfig, World
+
+__all__ = ["ENVIRONMENTS", "VERSION", "CostModel", "Linear", "Weather", "cache_dir", "cost_model",
+           "measure"]
+
+VERSION = 2  # bump when the runs change: the cache key includes it
+ENVIRONMENTS = ("air", "ground", "water")
+CRUISE_ALT_M = 3.0  # air legs fly this high above home (GLOBAL_RELATIVE_ALT)
+LENGTHS_M = {"air": (10.0, 30.0), "ground": (10.0, 30.0), "water": (5.0, 15.0)}
+SPEEDS_M_S = {"air": (1.0, 1.5, 2.0), "ground": (1.0, 2.0), "water": (2.0,)}
+WATER_RADIUS_RADIUS = 1.0  # acceptance radius on water (as the shipped missions)
+REL = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
+
+
+@dataclass(frozen=True)
+class Linear:
+    """``fixed + per_m * L`` for time (s) and energy (Wh)."""
+
+    fixed_time_s: float
+    fixed_energy_wh: float
+    time_s_per_m: float
+    energy_wh_per_m: float
+
+
+@dataclass(frozen=True)
+class Weather:
+    """The world's mean wind and current (what the runs take into account)."""
+
+    wind_speed_m_s: float = 0.0
+    wind_from_deg: float = 0.0
+    current_speed_m_s: float = 0.0
+    current_toward_deg: float = 0.0
+
+    @classmethod
+    def of(cls, world: World) -> Weather:
+        return cls(world.wind.speed_m_s, world.wind.from_deg, world.current.speed_m_s,
+                   world.current.toward_deg)
+
+    def depends_on_heading(self, env: str) -> bool:
+        """Whether the environment's costs depend on the heading (wind in the air; wind
+        and current on water; nothing on the ground)."""
+        if env == "air":
+            return self.wind_speed_m_s > 0
+        return env == "water" and (self.wind_speed_m_s > 0 or self.current_speed_m_s > 0)
+
+
+@dataclass(frozen=True)
+class CostModel:
+    """Measured costs: ``runs[env][speed]`` the :class:`Linear` fits heading north, east,
+    south and west (one entry where the heading does not matter), ``water_hop_fixed`` the
+    air hop's fixed cost from and onto water (time s, energy Wh)."""
+
+    weather: Weather
+    runs: dict[str, dict[float, tuple[Linear, ...]]]
+    water_hop_fixed: tuple[float, float]
+
+    def speeds(self, env: str) -> tuple[float, ...]:
+        return tuple(sorted(self.runs[env]))
+
+    def per_metre(self, env: str, speed: float, heading_deg: float) -> tuple[float, float]:
+        """(time s/m, energy Wh/m) at cruise ``speed`` on ``heading_deg`` (from north)."""
+        lins = self.runs[env][speed]
+        if len(lins) == 1:
+            return lins[0].time_s_per_m, lins[0].energy_wh_per_m
+        th = math.radians(heading_deg)
+        out = []
+        for f in ("time_s_per_m", "energy_wh_per_m"):
+            n, e, s, w = (getattr(x, f) for x in lins)
+            # f(theta) = a + b cos theta + c sin theta + d cos 2 theta through the four runs
+            a, b, c, d = (n + e + s + w) / 4.0, (n - s) / 2.0, (e - w) / 2.0, (n + s - e - w) / 4.0
+            out.append(max(1e-6, a + b * math.cos(th) + c * math.sin(th) + d * math.cos(2 * th)))
+        return out[0], out[1]
+
+    def fixed(self, env: str, speed: float) -> tuple[float, float]:
+        """A leg's fixed (time s, energy Wh): for air a takeoff from and landing on ground."""
+        lin = self.runs[env][speed]
+        return (float(np.mean([x.fixed_time_s for x in lin])),
+                float(np.mean([x.fixed_energy_wh for x in lin])))
+
+    def hop_end(self, surface: str) -> tuple[float, float]:
+        """Half an air hop's fixed cost: one takeoff from, or one landing on, ``surface``."""
+        if surface == "water":
+            return self.water_hop_fixed[0] / 2.0, self.water_hop_fixed[1] / 2.0
+        t, e = self.fixed("air", max(self.runs["air"]))
+        return t / 2.0, e / 2.0
+
+    def to_json(self) -> dict:
+        return {"weather": dataclasses.asdict(self.weather),
+                "runs": {env: {str(v): [dataclasses.asdict(x) for x in lins]
+                               for v, lins in by.items()} for env, by in self.runs.items()},
+                "water_hop_fixed": list(self.water_hop_fixed)}
+
+    @classmethod
+    def from_json(cls, data: dict) -> CostModel:
+        runs = {env: {float(v): tuple(Linear(**x) for x in lins) for v, lins in by.items()}
+                for env, by in data["runs"].items()}
+        return cls(Weather(**data["weather"]), runs, tuple(data["water_hop_fixed"]))
+
+
+# ---------------------------------------------------------------------------------- runs
+def _item(sim: Simulation, cmd: int, n: float, e: float, alt: float, radius: float = 0.0) -> MissionItem:
+    lat, lon, _ = sim.home.lla_from_ned(n, e, 0.0)
+    return MissionItem.from_params(cmd, REL, (0.0, radius, 0.0, math.nan, lat, lon, alt))
+
+
+def _speed_item(speed: float) -> MissionItem:
+    return MissionItem.from_params(mavlink.MAV_CMD_DO_CHANGE_SPEED, mavlink.MAV_FRAME_MISSION,
+                                   (1.0, speed, -1.0, 0.0, 0.0, 0.0, 0.0))
+
+
+def _world(weather: Weather, wet: bool) -> World:
+    home = Home()
+    bodies: tuple[WaterBody, ...] = ()
+    if wet:
+        r = 200.0
+        ne = np.array([[-r, -r], [-r, r], [r, r], [r, -r], [-r, -r]])
+        ll = np.array([home.lla_from_ned(n, e, 0.0)[:2] for n, e in ne])
+        bodies = (WaterBody("measure", (ll,), home.alt_m, (ne,)),)
+    return World(home, water_bodies=bodies,
+                 wind=WindConfig(weather.wind_speed_m_s, weather.wind_from_deg),
+                 current=CurrentConfig(weather.current_speed_m_s, weather.current_toward_deg))
+
+
+def run_once(params: Params, weather: Weather, env: str, speed: float, length_m: float,
+             heading_deg: float, wet: bool) -> tuple[float, float]:
+    """One measured run: (time s, energy Wh) from the start to the end of the mission."""
+    sim = Simulation(params, _world(weather, wet), perfect_sensors=True)
+    a = math.radians(heading_deg)
+    n, e = length_m * math.cos(a), length_m * math.sin(a)
+    if env == "air":
+        items = (_speed_item(speed), _item(sim, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, CRUISE_ALT_M),
+                 _item(sim, mavlink.MAV_CMD_NAV_WAYPOINT, n, e, CRUISE_ALT_M),
+                 _item(sim, mavlink.MAV_CMD_NAV_LAND, n, e, 0.0))
+    else:
+        radius = WATER_RADIUS_RADIUS if env == "water" else 0.0
+        items = (_speed_item(speed), _item(sim, mavlink.MAV_CMD_NAV_WAYPOINT, n, e, 0.0, radius))
+    sim.load_plan(MissionPlan(items=items))
+    sim.arm()
+    sim.start_mission()
+    outcome = sim.run_mission(timeout_s=600.0)
+    if not outcome.ok:
+        raise RuntimeError(f"cost run {env} {speed} m/s {length_m} m: {outcome.result.name} "
+                           f"{outcome.reason}")
+    return outcome.elapsed_s, sum(leg.energy_wh for leg in outcome.legs)
+
+
+def _fit(params: Params, weather: Weather, env: str, speed: float, heading: float) -> Linear:
+    l1, l2 = LENGTHS_M[env]
+    wet = env == "water"
+    t1, e1 = run_once(params, weather, env, speed, l1, heading, wet)
+    t2, e2 = run_once(params, weather, env, speed, l2, heading, wet)
+    dt, de = (t2 - t1) / (l2 - l1), (e2 - e1) / (l2 - l1)
+    return Linear(t1 - dt * l1, e1 - de * l1, dt, de)
+
+
+def measure(params: Params, weather: Weather) -> CostModel:
+    """Run every measurement (a few seconds of wall time per environment and heading)."""
+    runs: dict[str, dict[float, tuple[Linear, ...]]] = {}
+    for env in ENVIRONMENTS:
+        speeds = SPEEDS_M_S[env]
+        if env == "air":
+            speeds = tuple(sorted({min(v, params.nav.fly_speed_m_s) for v in speeds}))
+        runs[env] = {}
+        for v in speeds:
+            headings = (0.0, 90.0, 180.0, 270.0) if weather.depends_on_heading(env) else (0.0,)
+            runs[env][v] = tuple(_fit(params, weather, env, v, h) for h in headings)
+    top = max(runs["air"])
+    per_t, per_e = CostModel(weather, runs, (0.0, 0.0)).per_metre("air", top, 90.0)
+    length = LENGTHS_M["air"][0]
+    t, e = run_once(params, weather, "air", top, length, 90.0, True)
+    return CostModel(weather, runs, (t - per_t * length, e - per_e * length))
+
+
+# ---------------------------------------------------------------------------------- cache
+def cache_dir() -> Path:
+    """``$XDG_CACHE_HOME/amsim/`` (else ``~/.cache/amsim/``)."""
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "amsim"
+
+
+def cache_key(params: Params, weather: Weather) -> str:
+    text = json.dumps({"version": VERSION, "params": flatten(params),
+                       "weather": dataclasses.asdict(weather)}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def cost_model(params: Params, world: World) -> CostModel:
+    """The measured costs for ``params`` in ``world``'s weather, from the cache when there."""
+    weather = Weather.of(world)
+    path = cache_dir() / f"planner-costs-{cache_key(params, weather)}.json"
+    try:
+        return CostModel.from_json(json.loads(path.read_text(encoding="utf-8")))
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    model = measure(params, weather)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(model.to_json(), indent=1), encoding="utf-8")
+    os.replace(tmp, path)
+    return model

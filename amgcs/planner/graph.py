@@ -1,0 +1,266 @@
+"""The planner's graph and search: a grid over the world, one layer per environment.
+
+Cells of ``spacing_m`` cover the box around start and goal (with a margin). A cell's centre
+is ground or water (:meth:`amsim.world.World.surface_at`); each cell has a surface node
+(``"ground"`` or ``"water"``) and, where flight is allowed (not in a no-fly area, the terrain
+below the cruise altitude's clearance), an ``"air"`` node. Edges join the 8 neighbours of a
+layer (ground ones within the slope limit; ground to water across a shore, half the length
+priced in each), and a surface node to the air node above it (a takeoff) and back (a
+landing). Each edge carries ``time`` (s) and ``energy`` (Wh) from :mod:`.costs`; the search
+is ``networkx``'s Dijkstra on the objective. The 8-neighbour grid makes a path at most
+``1 / cos(22.5 deg) = 1.082`` times the straight one (the discretisation bound);
+:func:`simplify` then pulls each leg straight where the world allows.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+
+from amgcs.planner.costs import CRUISE_ALT_M, CostModel
+from amsim.world import SurfaceKind, World
+
+__all__ = ["MAX_SLOPE", "Grid", "Leg", "build_graph", "leg_cost", "search", "simplify"]
+
+MAX_SLOPE = 0.25  # rise over run the rover is allowed to drive (planner assumption)
+MARGIN_M = 3.0  # a straightened leg keeps this far from another environment or a no-fly area
+CLEARANCE_M = 1.0  # terrain must stay this far under the cruise altitude
+STEPS = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One environment's stretch: ``points_ne`` from its first point to its last (m)."""
+
+    environment: str
+    points_ne: tuple[tuple[float, float], ...]
+    speed_m_s: float
+
+    @property
+    def distance_m(self) -> float:
+        p = np.asarray(self.points_ne)
+        return float(np.sum(np.hypot(*np.diff(p, axis=0).T))) if len(p) > 1 else 0.0
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Cell centres ``n0 + i * spacing``, ``e0 + j * spacing``; surface kind per cell."""
+
+    n0_m: float
+    e0_m: float
+    spacing_m: float
+    shape: tuple[int, int]
+    wet: np.ndarray  # (rows, cols) bool
+    ground_d_m: np.ndarray  # surface height, NED down
+    flyable: np.ndarray  # (rows, cols) bool
+    barred: np.ndarray  # in a no-fly area
+    too_high: np.ndarray  # terrain above the ceiling
+    shore: np.ndarray  # dry cells next to water: no driving from one to another (the rover
+    # cuts corners: a path along the shore would dip into the water)
+
+    def ne(self, i: int, j: int) -> tuple[float, float]:
+        return self.n0_m + i * self.spacing_m, self.e0_m + j * self.spacing_m
+
+    def cell(self, n: float, e: float) -> tuple[int, int]:
+        i = round((n - self.n0_m) / self.spacing_m)
+        j = round((e - self.e0_m) / self.spacing_m)
+        return min(max(i, 0), self.shape[0] - 1), min(max(j, 0), self.shape[1] - 1)
+
+
+def make_grid(world: World, start: tuple[float, float], goal: tuple[float, float],
+              spacing_m: float | None = None) -> Grid:
+    """The grid over start, goal and a margin of a quarter of their distance (at least 30 m)."""
+    dist = math.hypot(goal[0] - start[0], goal[1] - start[1])
+    margin = max(30.0, 0.25 * dist)
+    lo = np.minimum(start, goal) - margin
+    hi = np.maximum(start, goal) + margin
+    span = float(np.max(hi - lo))
+    h = spacing_m or min(10.0, max(2.0, span / 60.0))
+    rows, cols = int(math.ceil((hi[0] - lo[0]) / h)) + 1, int(math.ceil((hi[1] - lo[1]) / h)) + 1
+    n = lo[0] + h * np.arange(rows)[:, None] + 0.0 * np.arange(cols)[None, :]
+    e = lo[1] + h * np.arange(cols)[None, :] + 0.0 * np.arange(rows)[:, None]
+    wet = world.is_water_many(n.ravel(), e.ravel()).reshape(n.shape)
+    barred = world.no_fly_many(n.ravel(), e.ravel()).reshape(n.shape)
+    d = np.array([[world.surface_at(a, b)[1] for a, b in zip(rn, re, strict=True)]
+                  for rn, re in zip(n, e, strict=True)])
+    too_high = -d > CRUISE_ALT_M - CLEARANCE_M
+    near = wet.copy()
+    for di, dj in STEPS:
+        near |= np.roll(np.roll(wet, di, axis=0), dj, axis=1)
+    return Grid(float(lo[0]), float(lo[1]), h, (rows, cols), wet, d, ~barred & ~too_high,
+                barred, too_high, near & ~wet)
+
+
+def _speed(model: CostModel, env: str, objective: str) -> float:
+    """The cruise speed that minimises the objective per metre (heading north: in wind the
+    choice is per leg by :func:`leg_cost`'s caller)."""
+    key = 0 if objective == "time" else 1
+    return min(model.speeds(env), key=lambda v: model.per_metre(env, v, 0.0)[key])
+
+
+def _cost(model: CostModel, env: str, speed: float, a: tuple[float, float], b: tuple[float, float]
+          ) -> tuple[float, float]:
+    dn, de = b[0] - a[0], b[1] - a[1]
+    length = math.hypot(dn, de)
+    if length == 0.0:
+        return 0.0, 0.0
+    t, e = model.per_metre(env, speed, math.degrees(math.atan2(de, dn)))
+    return t * length, e * length
+
+
+def build_graph(grid: Grid, model: CostModel, modes: frozenset[str], objective: str,
+                ends: tuple[tuple[int, int], tuple[int, int]] | None = None) -> nx.DiGraph:
+    """The layered graph; ``ends`` (start and goal cells) keep their takeoff and landing
+    edges even when only ``air`` is allowed on the surface (the air-only alternative)."""
+    g = nx.DiGraph()
+    speeds = {env: _speed(model, env, objective) for env in ("air", "ground", "water")}
+    rows, cols = grid.shape
+    surface_ok = {"ground": "ground" in modes, "water": "water" in modes}
+    for i in range(rows):
+        for j in range(cols):
+            kind = "water" if grid.wet[i, j] else "ground"
+            here = grid.ne(i, j)
+            is_end = ends is not None and (i, j) in ends
+            for di, dj in STEPS:
+                k, m = i + di, j + dj
+                if not (0 <= k < rows and 0 <= m < cols):
+                    continue
+                there = grid.ne(k, m)
+                other = "water" if grid.wet[k, m] else "ground"
+                if surface_ok[kind] and surface_ok[other] and _driveable(grid, i, j, k, m):
+                    mid = ((here[0] + there[0]) / 2, (here[1] + there[1]) / 2)
+                    t1, e1 = _cost(model, kind, speeds[kind], here, mid)
+                    t2, e2 = _cost(model, other, speeds[other], mid, there)
+                    g.add_edge((kind, i, j), (other, k, m), time=t1 + t2, energy=e1 + e2)
+                if "air" in modes and grid.flyable[i, j] and grid.flyable[k, m]:
+                    t, e = _cost(model, "air", speeds["air"], here, there)
+                    g.add_edge(("air", i, j), ("air", k, m), time=t, energy=e)
+            if "air" in modes and grid.flyable[i, j] and (surface_ok[kind] or is_end):
+                t, e = model.hop_end(kind)
+                g.add_edge((kind, i, j), ("air", i, j), time=t, energy=e)
+                g.add_edge(("air", i, j), (kind, i, j), time=t, energy=e)
+    return g
+
+
+def _driveable(grid: Grid, i: int, j: int, k: int, m: int) -> bool:
+    if grid.wet[i, j] or grid.wet[k, m]:
+        return True
+    if grid.shore[i, j] and grid.shore[k, m]:
+        return False
+    run = grid.spacing_m * math.hypot(k - i, m - j)
+    return abs(grid.ground_d_m[k, m] - grid.ground_d_m[i, j]) / run <= MAX_SLOPE
+
+
+def search(g: nx.DiGraph, source: tuple, target: tuple, objective: str) -> list[tuple] | None:
+    """Dijkstra (networkx) on ``objective`` (``"time"`` or ``"energy"``); None: no path."""
+    try:
+        return nx.dijkstra_path(g, source, target, weight=objective)
+    except (nx.NetworkXNoPath, nx.NodeNotFound):
+        return None
+
+
+def path_cost(g: nx.DiGraph, path: list[tuple], objective: str) -> float:
+    return float(sum(g.edges[a, b][objective] for a, b in zip(path, path[1:], strict=False)))
+
+
+def legs_of(path: list[tuple], grid: Grid, model: CostModel, objective: str,
+            start: tuple[float, float], goal: tuple[float, float]) -> list[Leg]:
+    """Cut the node path into legs at each change of layer (air versus surface); the first
+    and last points are the exact start and goal."""
+    legs: list[tuple[str, list[tuple[float, float]]]] = []
+    for layer, i, j in path:
+        env = "air" if layer == "air" else "surface"
+        p = grid.ne(i, j)
+        if legs and legs[-1][0] == env:
+            legs[-1][1].append(p)
+        else:
+            legs.append((env, [legs[-1][1][-1]] if legs else [p]))
+            if legs[-1][1][-1] != p:
+                legs[-1][1].append(p)
+    legs[0][1][0] = start
+    legs[-1][1][-1] = goal
+    out = []
+    for env, pts in legs:
+        if env == "surface":
+            out.extend(_split_surface(pts, grid, model, objective))
+        elif len(pts) > 1:
+            out.append(Leg("air", tuple(pts), _speed(model, "air", objective)))
+    return [leg for leg in out if leg.distance_m > 0 or leg.environment == "air"]
+
+
+def _split_surface(pts: list[tuple[float, float]], grid: Grid, model: CostModel, objective: str
+                   ) -> list[Leg]:
+    """A surface stretch as ground and water legs (cut where the cell kind changes)."""
+    out: list[tuple[str, list[tuple[float, float]]]] = []
+    for p in pts:
+        i, j = grid.cell(*p)
+        env = "water" if grid.wet[i, j] else "ground"
+        if out and out[-1][0] == env:
+            out[-1][1].append(p)
+        else:
+            out.append((env, [out[-1][1][-1]] if out else []))
+            out[-1][1].append(p)
+    return [Leg(env, tuple(p), _speed(model, env, objective)) for env, p in out if len(p) > 1]
+
+
+def simplify(leg: Leg, world: World, grid: Grid) -> Leg:
+    """Pull a leg straight: drop every point whose neighbours see each other (the same
+    surface all along for ground and water; no no-fly area and terrain under the ceiling for
+    air), greedily from the first point."""
+    pts = list(leg.points_ne)
+    out = [pts[0]]
+    k = 0
+    while k < len(pts) - 1:
+        nxt = k + 1
+        for m in range(len(pts) - 1, k + 1, -1):
+            if _clear(leg.environment, pts[k], pts[m], world, grid):
+                nxt = m
+                break
+        out.append(pts[nxt])
+        k = nxt
+    return Leg(leg.environment, tuple(out), leg.speed_m_s)
+
+
+def _clear(env: str, a: tuple[float, float], b: tuple[float, float], world: World, grid: Grid) -> bool:
+    """Whether the straight segment and its sides (:data:`MARGIN_M` either way: the vehicle
+    cuts corners) stay in one environment."""
+    length = math.hypot(b[0] - a[0], b[1] - a[1])
+    if length == 0.0:
+        return True
+    s = np.linspace(0.0, 1.0, max(2, math.ceil(length / 0.5) + 1))
+    side = np.array([-(b[1] - a[1]), b[0] - a[0]]) / length
+    n = np.concatenate([a[0] + s * (b[0] - a[0]) + k * MARGIN_M * side[0] for k in (0, -1, 1)])
+    e = np.concatenate([a[1] + s * (b[1] - a[1]) + k * MARGIN_M * side[1] for k in (0, -1, 1)])
+    if env == "air":
+        if world.no_fly_many(n, e).any():
+            return False
+        d = np.array([world.surface_at(x, y)[1] for x, y in zip(n, e, strict=True)])
+        return bool((-d <= CRUISE_ALT_M - CLEARANCE_M).all())
+    wet = world.is_water_many(n, e)
+    if env == "water":
+        return bool(wet.all())
+    if wet.any():
+        return False
+    d = np.array([world.surface_at(x, y)[1] for x, y in zip(n, e, strict=True)])
+    step = length / (len(s) - 1)
+    return bool((np.abs(np.diff(d[:len(s)])) <= MAX_SLOPE * step + 1e-9).all())
+
+
+def leg_cost(leg: Leg, model: CostModel) -> tuple[float, float]:
+    """Predicted (time s, energy Wh) of a leg as flown: per metre along each segment, plus
+    the fixed part (an air leg's takeoff and landing, from and onto what is below)."""
+    t = e = 0.0
+    for a, b in zip(leg.points_ne, leg.points_ne[1:], strict=False):
+        dt, de = _cost(model, leg.environment, leg.speed_m_s, a, b)
+        t, e = t + dt, e + de
+    if leg.environment == "air":
+        return t, e
+    ft, fe = model.fixed(leg.environment, leg.speed_m_s)
+    return t + max(ft, 0.0), e + max(fe, 0.0)
+
+
+def surface_of(world: World, p: tuple[float, float]) -> str:
+    return "water" if world.surface_at(*p)[0] is SurfaceKind.WATER else "ground"
