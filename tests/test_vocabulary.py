@@ -186,7 +186,8 @@ def test_fence_from_bad_items(items, message):
 
 ALLOWED_FROM_AMSIM = {"amsim.mavlink.dialect", "amsim.mavlink.modes", "amsim.mavlink.mission_items",
                       "amsim.geofence", "amsim.geo", "amsim.mavlink.signing", "amsim.world",
-                      "amsim.viz_blueprint", "amsim.params", "amsim.legs", "amsim.mission_files"}
+                      "amsim.viz_blueprint", "amsim.params", "amsim.legs", "amsim.mission_files",
+                      "amsim.api", "amsim.battery"}  # the planner's cost runs and pack size
 
 
 def _allowed(name: str) -> bool:

@@ -7,7 +7,7 @@ command group: :mod:`~amgcs.cli.app` (the group, global options, errors as one l
 
 from __future__ import annotations
 
-from amgcs.cli import control, fly, mission, params, replay, status  # noqa: F401 (they add their commands)
+from amgcs.cli import control, fly, mission, params, plan, replay, status  # noqa: F401 (they add their commands)
 from amgcs.cli.app import main
 
 __all__ = ["main"]

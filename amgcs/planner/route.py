@@ -82,6 +82,9 @@ def _solve(world: World, model: CostModel, start, goal, objective: str, modes: f
 def _why(world: World, model: CostModel, start, goal, objective: str, modes: frozenset[str],
          spacing_m: float | None) -> str:
     """Why there is no route: what lifting one restriction would change."""
+    for p, what in ((start, "start"), (goal, "goal")):
+        if "air" not in modes and gr.surface_of(world, p) not in modes:
+            return f"the {what} is on {gr.surface_of(world, p)}, not in --modes"
     if "air" not in modes and _solve(world, model, start, goal, objective, modes | {"air"}, spacing_m):
         return ("unreachable without flight (an island or water between): allow air "
                 "(--modes)")
@@ -93,9 +96,6 @@ def _why(world: World, model: CostModel, start, goal, objective: str, modes: fro
         flat = World(world.origin, ground_alt_m=world.ground_alt_m, water_bodies=world.water_bodies)
         if _solve(flat, model, start, goal, objective, modes, spacing_m):
             return f"the ceiling ({CRUISE_ALT_M:g} m above home) is below the terrain"
-    for p, what in ((start, "start"), (goal, "goal")):
-        if gr.surface_of(world, p) not in modes | {"air"}:
-            return f"the {what} is on {gr.surface_of(world, p)}, not in --modes"
     return "no route within --modes"
 
 
