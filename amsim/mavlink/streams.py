@@ -14,7 +14,7 @@ from types import MappingProxyType
 
 from amsim.mavlink.dialect import mavlink
 
-__all__ = ["DATA_STREAM_GROUPS", "DEFAULT_INTERVALS_S", "StreamScheduler"]
+__all__ = ["DATA_STREAM_GROUPS", "DEFAULT_INTERVALS_S", "ON_REQUEST", "StreamScheduler", "default_intervals"]
 
 
 def _hz(rate_hz: float) -> float:
@@ -83,6 +83,36 @@ MAV_DATA_STREAM_ALL (0) means every group.  HEARTBEAT, HOME_POSITION and
 CURRENT_MODE belong to no group, as in ArduPilot.
 """
 
+ON_REQUEST: frozenset[int] = frozenset({
+    mavlink.MAVLINK_MSG_ID_SIM_STATE,
+    mavlink.MAVLINK_MSG_ID_HIL_STATE_QUATERNION,
+})
+"""Messages streamed only when asked for (SET_MESSAGE_INTERVAL): the truth (DESIGN §9)."""
+
+
+def default_intervals(params) -> dict[int, float]:
+    """Default stream intervals (s) from the SR_* parameters (0 Hz = not streamed)."""
+    sr = params.streams
+    M = mavlink
+    groups = (
+        (sr.position_hz, (M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED)),
+        (sr.attitude_hz, (M.MAVLINK_MSG_ID_ATTITUDE, M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION)),
+        (sr.status_hz, (M.MAVLINK_MSG_ID_SYS_STATUS, M.MAVLINK_MSG_ID_BATTERY_STATUS,
+                        M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, M.MAVLINK_MSG_ID_MISSION_CURRENT,
+                        M.MAVLINK_MSG_ID_CURRENT_MODE, M.MAVLINK_MSG_ID_SYSTEM_TIME)),
+        (sr.sensors_hz, (M.MAVLINK_MSG_ID_SCALED_IMU, M.MAVLINK_MSG_ID_SCALED_PRESSURE,
+                         M.MAVLINK_MSG_ID_VFR_HUD, M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW)),
+        (sr.gps_hz, (M.MAVLINK_MSG_ID_GPS_RAW_INT,)),
+    )
+    # AVAILABLE_MODES_MONITOR at a low rate, as the standard-modes protocol asks: its seq
+    # tells a GCS when to re-read AVAILABLE_MODES
+    out = {M.MAVLINK_MSG_ID_HEARTBEAT: 1.0, M.MAVLINK_MSG_ID_HOME_POSITION: 2.0,
+           M.MAVLINK_MSG_ID_AVAILABLE_MODES_MONITOR: 5.0}
+    for rate_hz, ids in groups:
+        if rate_hz > 0:
+            out.update(dict.fromkeys(ids, 1.0 / rate_hz))
+    return out
+
 
 class StreamScheduler:
     """Decides which telemetry messages are due, on sim time.
@@ -93,8 +123,8 @@ class StreamScheduler:
         Message id -> default interval in seconds (default
         :data:`DEFAULT_INTERVALS_S`).
     supported : iterable of int, optional
-        Message ids the vehicle can stream; default: those of ``defaults_s`` and
-        of :data:`DATA_STREAM_GROUPS`.  Messages in a group but absent from
+        Message ids the vehicle can stream; default: those of ``defaults_s``, of
+        :data:`DATA_STREAM_GROUPS` and :data:`ON_REQUEST`.  Messages in a group but absent from
         ``supported`` are skipped.
     min_interval_s : float
         Shortest interval accepted (faster requests are clamped).
@@ -108,7 +138,7 @@ class StreamScheduler:
     ) -> None:
         self._defaults_s = dict(DEFAULT_INTERVALS_S if defaults_s is None else defaults_s)
         if supported is None:
-            ids = set(self._defaults_s)
+            ids = set(self._defaults_s) | ON_REQUEST
             for group in DATA_STREAM_GROUPS.values():
                 ids.update(group)
             supported = ids
