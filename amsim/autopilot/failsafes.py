@@ -1,5 +1,5 @@
 """Failsafes (DESIGN §6, docs/environments.md): the battery's low and critical levels and the
-geofence with its altitude ceiling, each announced once and acted on by its action.
+geofence with its altitude ceiling and the world's no-fly areas (in the air only), each announced once and acted on by its action.
 
 A mixin of :class:`amsim.autopilot.Autopilot`; the fence is tested on the estimate, the
 battery read from its monitor (the plant's pack, as a power module reports it).
@@ -47,6 +47,8 @@ class Failsafes:
             ceiling_m = self.params.limits.altitude_max_m + fs.fence_alt_margin_m
             if not reason and self.home_ned[2] - xe[ix.D] > ceiling_m:
                 reason = f"above the {ceiling_m:g} m ceiling"
+        if not reason and self.armed:  # the world's no-fly areas hold whatever FENCE_ENABLE says
+            reason = self._no_fly_breach(float(self.xe[ix.N]), float(self.xe[ix.E]))
         if reason and not self.fence_breach:
             self.fence_breach = reason
             self.say(f"Failsafe: geofence breach: {reason}", Severity.CRITICAL)
@@ -55,6 +57,13 @@ class Failsafes:
         elif not reason and self.fence_breach:
             self.fence_breach = ""
             self.say("Geofence breach cleared", Severity.NOTICE)
+
+    def _no_fly_breach(self, n_m: float, e_m: float) -> str:
+        """The world's no-fly areas bar flight only: driving or sailing through is allowed."""
+        if not self.airborne or not self.world.no_fly:
+            return ""
+        area = self.world.in_no_fly(n_m, e_m)
+        return "" if area is None else f"in the no-fly area {area.name}"
 
     def _battery_failsafe(self) -> None:
         fs, pct = self.params.failsafe, self.battery.remaining_pct
