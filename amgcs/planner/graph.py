@@ -3,7 +3,7 @@
 Cells of ``spacing_m`` cover the box around start and goal (with a margin). A cell's centre
 is ground or water (:meth:`amsim.world.World.surface_at`); each cell has a surface node
 (``"ground"`` or ``"water"``) and, where flight is allowed (not in a no-fly area, the terrain
-below the cruise altitude's clearance), an ``"air"`` node. Edges join the 8 neighbours of a
+below the cruise altitude's clearance, no neighbour in a no-fly area), an ``"air"`` node. Edges join the 8 neighbours of a
 layer (ground ones within the slope limit; ground to water across a shore, half the length
 priced in each), and a surface node to the air node above it (a takeoff) and back (a
 landing). Each edge carries ``time`` (s) and ``energy`` (Wh) from :mod:`.costs`; the search
@@ -27,7 +27,9 @@ __all__ = ["MAX_SLOPE", "Grid", "Leg", "build_graph", "leg_cost", "search", "sim
 
 MAX_SLOPE = 0.25  # rise over run the rover is allowed to drive (planner assumption)
 MARGIN_M = 3.0  # a straightened leg keeps this far from another environment or a no-fly area
-CLEARANCE_M = 1.0  # terrain must stay this far under the cruise altitude
+CLEARANCE_M = 1.0
+RECUT_STEP_M = 0.25
+MAX_GROW_M = 500.0  # how far the grid grows round a lake or no-fly area  # terrain must stay this far under the cruise altitude
 STEPS = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))
 
 
@@ -77,6 +79,7 @@ def make_grid(world: World, start: tuple[float, float], goal: tuple[float, float
     margin = max(30.0, 0.25 * dist)
     lo = np.minimum(start, goal) - margin
     hi = np.maximum(start, goal) + margin
+    lo, hi = _around_features(world, lo, hi)
     span = float(np.max(hi - lo))
     h = spacing_m or min(10.0, max(2.0, span / 60.0))
     rows, cols = int(math.ceil((hi[0] - lo[0]) / h)) + 1, int(math.ceil((hi[1] - lo[1]) / h)) + 1
@@ -87,14 +90,28 @@ def make_grid(world: World, start: tuple[float, float], goal: tuple[float, float
     d = np.array([[world.surface_at(a, b)[1] for a, b in zip(rn, re, strict=True)]
                   for rn, re in zip(n, e, strict=True)])
     too_high = -d > CRUISE_ALT_M - CLEARANCE_M
-    near = wet.copy()
-    for di, dj in STEPS:
+    near, keep_off = wet.copy(), barred.copy()
+    for di, dj in STEPS:  # a cell's neighbours (np.roll wraps, harmless at the box's edge)
         near |= np.roll(np.roll(wet, di, axis=0), dj, axis=1)
-    return Grid(float(lo[0]), float(lo[1]), h, (rows, cols), wet, d, ~barred & ~too_high,
+        keep_off |= np.roll(np.roll(barred, di, axis=0), dj, axis=1)
+    return Grid(float(lo[0]), float(lo[1]), h, (rows, cols), wet, d, ~keep_off & ~too_high,
                 barred, too_high, near & ~wet)
 
 
-def _speed(model: CostModel, env: str, objective: str) -> float:
+def _around_features(world: World, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Grow the box over every water body and no-fly area it touches (so a route may go
+    round them), plus :data:`MARGIN_M` and a cell, at most :data:`MAX_GROW_M` each way."""
+    lo0, hi0 = lo.copy(), hi.copy()
+    for feature in (*world.water_bodies, *world.no_fly):
+        ring = feature.rings_ne_m[0]
+        f_lo, f_hi = ring.min(axis=0), ring.max(axis=0)
+        if (f_lo <= hi0).all() and (f_hi >= lo0).all():
+            lo = np.minimum(lo, f_lo - 2 * MARGIN_M)
+            hi = np.maximum(hi, f_hi + 2 * MARGIN_M)
+    return np.maximum(lo, lo0 - MAX_GROW_M), np.minimum(hi, hi0 + MAX_GROW_M)
+
+
+def cruise_speed(model: CostModel, env: str, objective: str) -> float:
     """The cruise speed that minimises the objective per metre (heading north: in wind the
     choice is per leg by :func:`leg_cost`'s caller)."""
     key = 0 if objective == "time" else 1
@@ -116,42 +133,61 @@ def build_graph(grid: Grid, model: CostModel, modes: frozenset[str], objective: 
     """The layered graph; ``ends`` (start and goal cells) keep their takeoff and landing
     edges even when only ``air`` is allowed on the surface (the air-only alternative)."""
     g = nx.DiGraph()
-    speeds = {env: _speed(model, env, objective) for env in ("air", "ground", "water")}
+    speeds = {env: cruise_speed(model, env, objective) for env in ("air", "ground", "water")}
     rows, cols = grid.shape
-    surface_ok = {"ground": "ground" in modes, "water": "water" in modes}
-    for i in range(rows):
-        for j in range(cols):
-            kind = "water" if grid.wet[i, j] else "ground"
-            here = grid.ne(i, j)
-            is_end = ends is not None and (i, j) in ends
-            for di, dj in STEPS:
-                k, m = i + di, j + dj
-                if not (0 <= k < rows and 0 <= m < cols):
+    kind = np.where(grid.wet, "water", "ground")
+    ok = {"ground": "ground" in modes, "water": "water" in modes}
+    for di, dj in STEPS:
+        length = grid.spacing_m * math.hypot(di, dj)
+        heading = math.degrees(math.atan2(dj, di))
+        pm = {env: model.per_metre(env, speeds[env], heading) for env in speeds}
+        i0, i1 = max(0, -di), rows - max(0, di)
+        j0, j1 = max(0, -dj), cols - max(0, dj)
+        src = (slice(i0, i1), slice(j0, j1))
+        dst = (slice(i0 + di, i1 + di), slice(j0 + dj, j1 + dj))
+        ii, jj = np.mgrid[i0:i1, j0:j1]
+        drive = _driveable_many(grid, src, dst, length)
+        for a in ("ground", "water"):
+            for b in ("ground", "water"):
+                if not (ok[a] and ok[b]):
                     continue
-                there = grid.ne(k, m)
-                other = "water" if grid.wet[k, m] else "ground"
-                if surface_ok[kind] and surface_ok[other] and _driveable(grid, i, j, k, m):
-                    mid = ((here[0] + there[0]) / 2, (here[1] + there[1]) / 2)
-                    t1, e1 = _cost(model, kind, speeds[kind], here, mid)
-                    t2, e2 = _cost(model, other, speeds[other], mid, there)
-                    g.add_edge((kind, i, j), (other, k, m), time=t1 + t2, energy=e1 + e2)
-                if "air" in modes and grid.flyable[i, j] and grid.flyable[k, m]:
-                    t, e = _cost(model, "air", speeds["air"], here, there)
-                    g.add_edge(("air", i, j), ("air", k, m), time=t, energy=e)
-            if "air" in modes and grid.flyable[i, j] and (surface_ok[kind] or is_end):
-                t, e = model.hop_end(kind)
-                g.add_edge((kind, i, j), ("air", i, j), time=t, energy=e)
-                g.add_edge(("air", i, j), (kind, i, j), time=t, energy=e)
+                mask = (kind[src] == a) & (kind[dst] == b) & drive
+                t = length / 2 * (pm[a][0] + pm[b][0])
+                e = length / 2 * (pm[a][1] + pm[b][1])
+                g.add_edges_from(((a, i, j), (b, i + di, j + dj), {"time": t, "energy": e})
+                                 for i, j in zip(ii[mask].tolist(), jj[mask].tolist(), strict=True))
+        if "air" in modes:
+            mask = grid.flyable[src] & grid.flyable[dst]
+            t, e = length * pm["air"][0], length * pm["air"][1]
+            g.add_edges_from((("air", i, j), ("air", i + di, j + dj), {"time": t, "energy": e})
+                             for i, j in zip(ii[mask].tolist(), jj[mask].tolist(), strict=True))
+    if "air" in modes:
+        _vertical(g, grid, model, kind, ok, ends)
     return g
 
 
-def _driveable(grid: Grid, i: int, j: int, k: int, m: int) -> bool:
-    if grid.wet[i, j] or grid.wet[k, m]:
-        return True
-    if grid.shore[i, j] and grid.shore[k, m]:
-        return False
-    run = grid.spacing_m * math.hypot(k - i, m - j)
-    return abs(grid.ground_d_m[k, m] - grid.ground_d_m[i, j]) / run <= MAX_SLOPE
+def _vertical(g: nx.DiGraph, grid: Grid, model: CostModel, kind: np.ndarray, ok: dict[str, bool],
+              ends: tuple[tuple[int, int], tuple[int, int]] | None) -> None:
+    """Takeoff and landing edges between a cell's surface node and its air node."""
+    for surface in ("ground", "water"):
+        allowed = grid.flyable & (kind == surface)
+        if not ok[surface]:
+            allowed = np.zeros_like(allowed)
+            for i, j in ends or ():
+                allowed[i, j] = grid.flyable[i, j] and kind[i, j] == surface
+        t, e = model.hop_end(surface)
+        for i, j in zip(*np.nonzero(allowed), strict=True):
+            i, j = int(i), int(j)
+            g.add_edge((surface, i, j), ("air", i, j), time=t, energy=e)
+            g.add_edge(("air", i, j), (surface, i, j), time=t, energy=e)
+
+
+def _driveable_many(grid: Grid, src: tuple[slice, slice], dst: tuple[slice, slice], run_m: float
+                    ) -> np.ndarray:
+    wet = grid.wet[src] | grid.wet[dst]
+    shore = grid.shore[src] & grid.shore[dst]
+    slope = np.abs(grid.ground_d_m[dst] - grid.ground_d_m[src]) / run_m
+    return wet | (~shore & (slope <= MAX_SLOPE))
 
 
 def search(g: nx.DiGraph, source: tuple, target: tuple, objective: str) -> list[tuple] | None:
@@ -187,7 +223,7 @@ def legs_of(path: list[tuple], grid: Grid, model: CostModel, objective: str,
         if env == "surface":
             out.extend(_split_surface(pts, grid, model, objective))
         elif len(pts) > 1:
-            out.append(Leg("air", tuple(pts), _speed(model, "air", objective)))
+            out.append(Leg("air", tuple(pts), cruise_speed(model, "air", objective)))
     return [leg for leg in out if leg.distance_m > 0 or leg.environment == "air"]
 
 
@@ -203,7 +239,7 @@ def _split_surface(pts: list[tuple[float, float]], grid: Grid, model: CostModel,
         else:
             out.append((env, [out[-1][1][-1]] if out else []))
             out[-1][1].append(p)
-    return [Leg(env, tuple(p), _speed(model, env, objective)) for env, p in out if len(p) > 1]
+    return [Leg(env, tuple(p), cruise_speed(model, env, objective)) for env, p in out if len(p) > 1]
 
 
 def simplify(leg: Leg, world: World, grid: Grid) -> Leg:
@@ -247,6 +283,53 @@ def _clear(env: str, a: tuple[float, float], b: tuple[float, float], world: Worl
     d = np.array([world.surface_at(x, y)[1] for x, y in zip(n, e, strict=True)])
     step = length / (len(s) - 1)
     return bool((np.abs(np.diff(d[:len(s)])) <= MAX_SLOPE * step + 1e-9).all())
+
+
+def recut(legs: list[Leg], world: World, speeds: dict[str, float]) -> list[Leg]:
+    """Merge neighbouring surface legs and cut them again where the straight segments
+    actually cross a shoreline (sampled every :data:`RECUT_STEP_M`), so each leg is priced by
+    the surface it is on."""
+    out: list[Leg] = []
+    for leg in legs:
+        if leg.environment == "air":
+            out.append(leg)
+            continue
+        pts = list(leg.points_ne)
+        if out and out[-1].environment != "air":
+            pts = [*_pop_surface(out), *pts[1:]]
+        out.extend(_cut_at_shores(pts, world, speeds))
+    return out
+
+
+def _pop_surface(out: list[Leg]) -> list[tuple[float, float]]:
+    """The points of the trailing surface legs (removed from ``out``), in order."""
+    pts: list[tuple[float, float]] = []
+    while out and out[-1].environment != "air":
+        leg = out.pop()
+        pts = [*leg.points_ne, *pts[1:]] if pts else list(leg.points_ne)
+    return pts
+
+
+def _cut_at_shores(pts: list[tuple[float, float]], world: World, speeds: dict[str, float]) -> list[Leg]:
+    legs: list[tuple[str, list[tuple[float, float]]]] = []
+    for a, b in zip(pts, pts[1:], strict=False):
+        length = math.hypot(b[0] - a[0], b[1] - a[1])
+        k = max(2, math.ceil(length / RECUT_STEP_M) + 1)
+        s = np.linspace(0.0, 1.0, k)
+        n, e = a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])
+        wet = world.is_water_many(n, e)
+        for m in range(k):
+            env = "water" if wet[m] else "ground"
+            p = (float(n[m]), float(e[m]))
+            if not legs:
+                legs.append((env, [p]))
+            elif legs[-1][0] != env:  # the shoreline, to RECUT_STEP_M: the new leg starts here
+                if legs[-1][1][-1] != p:
+                    legs[-1][1].append(p)
+                legs.append((env, [p]))
+            elif m == k - 1 and legs[-1][1][-1] != p:
+                legs[-1][1].append(p)
+    return [Leg(env, tuple(p), speeds[env]) for env, p in legs if len(p) > 1]
 
 
 def leg_cost(leg: Leg, model: CostModel) -> tuple[float, float]:

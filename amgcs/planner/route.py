@@ -76,6 +76,8 @@ def _solve(world: World, model: CostModel, start, goal, objective: str, modes: f
     if path is None:
         return None
     legs = [gr.simplify(leg, world, grid) for leg in gr.legs_of(path, grid, model, objective, start, goal)]
+    speeds = {env: gr.cruise_speed(model, env, objective) for env in ("air", "ground", "water")}
+    legs = gr.recut(legs, world, speeds)
     return _predict(legs, world, model)
 
 
@@ -136,13 +138,27 @@ def _speed(v: float) -> MissionItem:
                                    (1.0, v, -1.0, 0.0, 0.0, 0.0, 0.0))
 
 
+def _thinned(leg: gr.Leg) -> gr.Leg:
+    """Without points closer than a metre to the one before (a shore cut next to a corner);
+    the last point stays."""
+    pts = [leg.points_ne[0]]
+    for p in leg.points_ne[1:]:
+        if math.dist(p, pts[-1]) >= 1.0:
+            pts.append(p)
+    if len(pts) > 1 and pts[-1] != leg.points_ne[-1]:
+        pts[-1] = leg.points_ne[-1]
+    elif len(pts) == 1:
+        pts.append(leg.points_ne[-1])
+    return gr.Leg(leg.environment, tuple(pts), leg.speed_m_s)
+
+
 def mission_of(route: Route, world: World) -> MissionPlan:
     """The route as ordinary items: per leg DO_CHANGE_SPEED, then for air NAV_TAKEOFF,
     waypoints at the cruise altitude and NAV_LAND; for ground and water NAV_WAYPOINTs (the
     vehicle crosses shorelines itself, NAV_SHORE = 1)."""
     items: list[MissionItem] = []
     for lp in route.legs:
-        leg = lp.leg
+        leg = _thinned(lp.leg)
         items.append(_speed(leg.speed_m_s))
         if leg.environment == "air":
             items.append(_at(world, mavlink.MAV_CMD_NAV_TAKEOFF, leg.points_ne[0], CRUISE_ALT_M))
