@@ -9,16 +9,17 @@ import math
 from pathlib import Path
 
 import networkx as nx
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
 from amgcs.cli import main
 from amgcs.planner import graph as gr
 from amgcs.planner.costs import cost_model
-from amgcs.planner.route import Infeasible, mission_of, plan_route
+from amgcs.planner.route import Infeasible, alternatives, mission_of, plan_route
 from amsim.api import Params, Simulation
 from amsim.geo import Home
-from amsim.world import WorldError, default_world, load_world
+from amsim.world import NoFlyArea, World, WorldError, default_world, load_world
 
 ROOT = Path(__file__).resolve().parents[1]
 LAKE_EAST = "47.3977420,8.5469187"  # the default world's lake, east end
@@ -43,7 +44,7 @@ def test_dijkstra_equals_exhaustive_search_on_small_graphs():
         for k in range(len(inner) + 1):
             for mid in itertools.permutations(inner, k):
                 p = (0, *mid, 6)
-                if all(g.has_edge(u, v) for u, v in zip(p, p[1:], strict=False)):
+                if all(g.has_edge(u, v) for u, v in itertools.pairwise(p)):
                     best = min(best, gr.path_cost(g, list(p), "energy"))
         path = gr.search(g, 0, 6, "energy")
         if best == math.inf:
@@ -77,6 +78,7 @@ def test_cli_json_shape_and_plan(cache, tmp_path):
 
 ISLAND = "47.3981917,8.5462563"  # hills_ponds.toml's island in the north pond
 HILLS = str(ROOT / "missions/worlds/hills_ponds.toml")
+HILLTOP = "{:.7f},{:.7f}".format(*Home().lla_from_ned(60.0, -60.0, 0.0)[:2])  # 8 m above home
 
 
 @pytest.mark.parametrize(("args", "reason"), [
@@ -84,6 +86,8 @@ HILLS = str(ROOT / "missions/worlds/hills_ponds.toml")
     (["home", ISLAND, "--world", HILLS, "--modes", "ground"], "unreachable without flight"),
     (["home", "47.3978,8.5466", "--battery-reserve", "99.5"], "battery: the route needs"),
     (["home", "nowhere"], "TO: expected LAT,LON or home"),
+    (["home", HILLTOP, "--world", HILLS, "--modes", "air"],
+     "the ceiling (3 m above home) is below the terrain"),
 ])
 def test_cli_refuses_with_the_reason(cache, tmp_path, args, reason):
     res = CliRunner().invoke(main, ["plan", *args, "-o", str(tmp_path / "x.plan")])
@@ -91,27 +95,83 @@ def test_cli_refuses_with_the_reason(cache, tmp_path, args, reason):
     assert reason in res.output and len(res.output.strip().splitlines()) == 1
 
 
-def test_no_fly_river_bars_flight_over_it(cache):
+def _band(east_m: tuple[float, float], north_m: float) -> NoFlyArea:
+    ne = np.array([[-north_m, east_m[0]], [-north_m, east_m[1]], [north_m, east_m[1]],
+                   [north_m, east_m[0]], [-north_m, east_m[0]]])
+    ll = np.array([Home().lla_from_ned(n, e, 0.0)[:2] for n, e in ne])
+    return NoFlyArea("band", (ll,), (ne,))
+
+
+def test_air_routes_keep_out_of_no_fly_areas(cache):
     world = load_world(ROOT / "missions/worlds/no_fly_river.toml", Home())
     model = cost_model(Params(), world)
-    with pytest.raises(Infeasible, match="no-fly area"):
-        plan_route(world, model, (0.0, 0.0), (0.0, 120.0), "energy", frozenset({"air"}))
-    route = plan_route(world, model, (0.0, 0.0), (0.0, 120.0), "energy")
+    route = plan_route(world, model, (0.0, 0.0), (0.0, 120.0), "time", frozenset({"air"}))
+    assert route.totals["distance_m"] > 600.0  # round the 600 m band, not over it
     for lp in route.legs:
-        if lp.leg.environment == "air":
-            assert not any(world.in_no_fly(*p) for p in lp.leg.points_ne)
+        pts = np.asarray(lp.leg.points_ne)
+        s = np.linspace(0.0, 1.0, 200)[:, None]
+        for a, b in itertools.pairwise(pts):
+            line = a + s * (b - a)
+            assert not world.no_fly_many(line[:, 0], line[:, 1]).any()
 
 
-def test_time_plan_flown_matches_prediction(cache):
-    world = default_world(Home())
+def test_a_no_fly_band_too_long_to_fly_round_is_refused(cache):
+    world = World(Home(), no_fly=(_band((40.0, 60.0), 5000.0),))
     model = cost_model(Params(), world)
-    route = plan_route(world, model, (0.0, 0.0), (0.0, 110.0), "time")
+    with pytest.raises(Infeasible, match="a no-fly area bars every route by air"):
+        plan_route(world, model, (0.0, 0.0), (0.0, 100.0), "energy", frozenset({"air"}))
+    assert plan_route(world, model, (0.0, 0.0), (0.0, 100.0), "energy").legs[0].leg.environment == "ground"
+
+
+def _fly(world, route):
     sim = Simulation(world=world)
     sim.load_plan(mission_of(route, world))
     sim.arm()
     sim.start_mission()
-    outcome = sim.run_mission(timeout_s=600)
-    assert outcome.ok, outcome.reason
-    energy = sum(leg.energy_wh for leg in outcome.legs)
-    assert outcome.elapsed_s == pytest.approx(route.totals["time_s"], rel=0.15)
-    assert energy == pytest.approx(route.totals["energy_wh"], rel=0.15)
+    outcome = sim.run_mission(timeout_s=900)
+    assert outcome.ok, (outcome.result, outcome.reason)
+    return outcome.elapsed_s, sum(leg.energy_wh for leg in outcome.legs)
+
+
+#: every shipped world with a short route across it (north, east m from home)
+WORLDS = {
+    "default": (None, (0.0, 110.0)),  # across the lake
+    "breezy_lake.toml": ("breezy_lake.toml", (0.0, 110.0)),  # the same in wind and current
+    "hills_ponds.toml": ("hills_ponds.toml", (50.0, 50.0)),  # onto the pond's island
+    "no_fly_river.toml": ("no_fly_river.toml", (0.0, 120.0)),  # over a river that is barred
+    "wide_river.toml": ("wide_river.toml", (0.0, 160.0)),  # where mixing wins
+}
+
+
+def _world(name):
+    file, _ = WORLDS[name]
+    return default_world(Home()) if file is None else load_world(ROOT / "missions/worlds" / file, Home())
+
+
+def test_every_shipped_world_has_a_route_here():
+    shipped = {p.name for p in (ROOT / "missions/worlds").glob("*.toml")}
+    assert shipped <= set(WORLDS)
+
+
+@pytest.mark.parametrize("objective", ["energy", "time"])
+@pytest.mark.parametrize("name", sorted(WORLDS))
+def test_plan_flown_matches_prediction(cache, name, objective):
+    world = _world(name)
+    route = plan_route(world, cost_model(Params(), world), (0.0, 0.0), WORLDS[name][1], objective)
+    time_s, energy_wh = _fly(world, route)
+    assert time_s == pytest.approx(route.totals["time_s"], rel=0.15)
+    assert energy_wh == pytest.approx(route.totals["energy_wh"], rel=0.15)
+
+
+def test_energy_plan_beats_air_only_and_surface_only_in_flight(cache):
+    """wide_river.toml: flying most of the river, sailing the rest under the no-fly bank and
+    driving on is strictly cheaper, flown, than flying round or sailing across."""
+    world = _world("wide_river.toml")
+    model = cost_model(Params(), world)
+    goal = WORLDS["wide_river.toml"][1]
+    route = plan_route(world, model, (0.0, 0.0), goal, "energy")
+    assert {lp.leg.environment for lp in route.legs} == {"ground", "air", "water"}
+    alts = alternatives(world, model, (0.0, 0.0), goal, "energy", frozenset({"air", "ground", "water"}))
+    _, mixed = _fly(world, route)
+    flown = {k: _fly(world, r)[1] for k, r in alts.items()}
+    assert mixed < 0.95 * min(flown.values()), (mixed, flown)

@@ -12,7 +12,8 @@ fitted as ``cost(L) = fixed + per_metre * L``:
 
 The runs take the world's mean wind (no gusts: their mean is zero) and current; where they
 matter the runs go north, east, south and west, and ``per_metre(theta) = a + b cos theta +
-c sin theta + d cos 2 theta`` through the four. Results are cached per parameter set under ``$XDG_CACHE_HOME/amsim/`` (else
+c sin theta + d cos 2 theta`` through the four. Results are cached per parameter set
+under ``$XDG_CACHE_HOME/amsim/`` (else
 ``~/.cache/amsim/``), keyed by a hash of the parameters, the weather and :data:`VERSION`.
 """
 

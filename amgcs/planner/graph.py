@@ -1,9 +1,10 @@
 """The planner's graph and search: a grid over the world, one layer per environment.
 
-Cells of ``spacing_m`` cover the box around start and goal (with a margin). A cell's centre
-is ground or water (:meth:`amsim.world.World.surface_at`); each cell has a surface node
-(``"ground"`` or ``"water"``) and, where flight is allowed (not in a no-fly area, the terrain
-below the cruise altitude's clearance, no neighbour in a no-fly area), an ``"air"`` node. Edges join the 8 neighbours of a
+Cells of ``spacing_m`` cover the box around start and goal (with a margin, grown over the
+lakes and no-fly areas it touches). A cell's centre is ground or water
+(:meth:`amsim.world.World.surface_at`); each cell has a surface node (``"ground"`` or
+``"water"``) and, where flight is allowed (no neighbour in a no-fly area, the terrain below
+the cruise altitude's clearance), an ``"air"`` node. Edges join the 8 neighbours of a
 layer (ground ones within the slope limit; ground to water across a shore, half the length
 priced in each), and a surface node to the air node above it (a takeoff) and back (a
 landing). Each edge carries ``time`` (s) and ``energy`` (Wh) from :mod:`.costs`; the search
@@ -14,6 +15,7 @@ is ``networkx``'s Dijkstra on the objective. The 8-neighbour grid makes a path a
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -27,9 +29,9 @@ __all__ = ["MAX_SLOPE", "Grid", "Leg", "build_graph", "leg_cost", "search", "sim
 
 MAX_SLOPE = 0.25  # rise over run the rover is allowed to drive (planner assumption)
 MARGIN_M = 3.0  # a straightened leg keeps this far from another environment or a no-fly area
-CLEARANCE_M = 1.0
-RECUT_STEP_M = 0.25
-MAX_GROW_M = 500.0  # how far the grid grows round a lake or no-fly area  # terrain must stay this far under the cruise altitude
+CLEARANCE_M = 1.0  # terrain must stay this far under the cruise altitude
+RECUT_STEP_M = 0.25  # legs are cut at shorelines found to this step
+MAX_GROW_M = 500.0  # how far the grid grows round a lake or no-fly area
 STEPS = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))
 
 
@@ -82,7 +84,7 @@ def make_grid(world: World, start: tuple[float, float], goal: tuple[float, float
     lo, hi = _around_features(world, lo, hi)
     span = float(np.max(hi - lo))
     h = spacing_m or min(10.0, max(2.0, span / 60.0))
-    rows, cols = int(math.ceil((hi[0] - lo[0]) / h)) + 1, int(math.ceil((hi[1] - lo[1]) / h)) + 1
+    rows, cols = math.ceil((hi[0] - lo[0]) / h) + 1, math.ceil((hi[1] - lo[1]) / h) + 1
     n = lo[0] + h * np.arange(rows)[:, None] + 0.0 * np.arange(cols)[None, :]
     e = lo[1] + h * np.arange(cols)[None, :] + 0.0 * np.arange(rows)[:, None]
     wet = world.is_water_many(n.ravel(), e.ravel()).reshape(n.shape)
@@ -199,7 +201,7 @@ def search(g: nx.DiGraph, source: tuple, target: tuple, objective: str) -> list[
 
 
 def path_cost(g: nx.DiGraph, path: list[tuple], objective: str) -> float:
-    return float(sum(g.edges[a, b][objective] for a, b in zip(path, path[1:], strict=False)))
+    return float(sum(g.edges[a, b][objective] for a, b in itertools.pairwise(path)))
 
 
 def legs_of(path: list[tuple], grid: Grid, model: CostModel, objective: str,
@@ -312,7 +314,7 @@ def _pop_surface(out: list[Leg]) -> list[tuple[float, float]]:
 
 def _cut_at_shores(pts: list[tuple[float, float]], world: World, speeds: dict[str, float]) -> list[Leg]:
     legs: list[tuple[str, list[tuple[float, float]]]] = []
-    for a, b in zip(pts, pts[1:], strict=False):
+    for a, b in itertools.pairwise(pts):
         length = math.hypot(b[0] - a[0], b[1] - a[1])
         k = max(2, math.ceil(length / RECUT_STEP_M) + 1)
         s = np.linspace(0.0, 1.0, k)

@@ -21,7 +21,7 @@ GROUND_RADIUS_M = 1.0
 SURFACE = frozenset({"ground", "water"})
 
 
-class Infeasible(ValueError):
+class Infeasible(ValueError):  # noqa: N818 (a verdict, not a fault)
     """No route; the message says why (battery, island, no-fly area, ceiling)."""
 
 

@@ -1,5 +1,6 @@
 """Failsafes (DESIGN §6, docs/environments.md): the battery's low and critical levels and the
-geofence with its altitude ceiling and the world's no-fly areas (in the air only), each announced once and acted on by its action.
+geofence with its altitude ceiling and the world's no-fly areas (in the air only), each
+announced once and acted on by its action.
 
 A mixin of :class:`amsim.autopilot.Autopilot`; the fence is tested on the estimate, the
 battery read from its monitor (the plant's pack, as a power module reports it).
