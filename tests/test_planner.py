@@ -15,7 +15,7 @@ from click.testing import CliRunner
 
 from amgcs.cli import main
 from amgcs.planner import graph as gr
-from amgcs.planner.costs import cost_model
+from amgcs.planner.costs import cost_model, run_shore
 from amgcs.planner.route import Infeasible, alternatives, mission_of, plan_route
 from amsim.api import Params, Simulation
 from amsim.geo import Home
@@ -175,3 +175,12 @@ def test_energy_plan_beats_air_only_and_surface_only_in_flight(cache):
     _, mixed = _fly(world, route)
     flown = {k: _fly(world, r)[1] for k, r in alts.items()}
     assert mixed < 0.95 * min(flown.values()), (mixed, flown)
+
+
+def test_shore_crossings_cost_no_more_than_their_metres(cache):
+    """Entering the water and beaching, measured: the robot carries its driving speed into
+    the water, so the pair costs no more than the metres driven and sailed (the planner
+    prices a shore crossing at its metres alone)."""
+    model = cost_model(Params(), World(Home()))
+    time_s, energy_wh = run_shore(Params(), model.weather, model)
+    assert time_s < 1.0 and energy_wh < 0.1

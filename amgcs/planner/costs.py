@@ -45,6 +45,8 @@ CRUISE_ALT_M = 3.0  # air legs fly this high above home (GLOBAL_RELATIVE_ALT)
 LENGTHS_M = {"air": (10.0, 30.0), "ground": (10.0, 30.0), "water": (5.0, 15.0)}
 SPEEDS_M_S = {"air": (1.0, 1.5, 2.0), "ground": (1.0, 2.0), "water": (2.0,)}
 WATER_RADIUS_RADIUS = 1.0  # acceptance radius on water (as the shipped missions)
+SHORE_STRIP_E_M = (10.0, 30.0)  # the shore run's strip of water, east of home
+SHORE_AFTER_M = 15.0  # driven on after beaching
 REL = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
 
 
@@ -144,12 +146,13 @@ def _speed_item(speed: float) -> MissionItem:
                                    (1.0, speed, -1.0, 0.0, 0.0, 0.0, 0.0))
 
 
-def _world(weather: Weather, wet: bool) -> World:
+def _world(weather: Weather, wet: bool, strip_e_m: tuple[float, float] | None = None) -> World:
     home = Home()
     bodies: tuple[WaterBody, ...] = ()
     if wet:
         r = 200.0
-        ne = np.array([[-r, -r], [-r, r], [r, r], [r, -r], [-r, -r]])
+        e0, e1 = strip_e_m or (-r, r)
+        ne = np.array([[-r, e0], [-r, e1], [r, e1], [r, e0], [-r, e0]])
         ll = np.array([home.lla_from_ned(n, e, 0.0)[:2] for n, e in ne])
         bodies = (WaterBody("measure", (ll,), home.alt_m, (ne,)),)
     return World(home, water_bodies=bodies,
@@ -178,6 +181,28 @@ def run_once(params: Params, weather: Weather, env: str, speed: float, length_m:
         raise RuntimeError(f"cost run {env} {speed} m/s {length_m} m: {outcome.result.name} "
                            f"{outcome.reason}")
     return outcome.elapsed_s, sum(leg.energy_wh for leg in outcome.legs)
+
+
+def run_shore(params: Params, weather: Weather, model: CostModel) -> tuple[float, float]:
+    """A drive east across a :data:`SHORE_STRIP_E_M` strip of water (entering the water, then
+    beaching): what the two crossings cost beyond the metres driven and sailed (time s,
+    energy Wh), both at the fastest cruise speed."""
+    sim = Simulation(params, _world(weather, True, SHORE_STRIP_E_M), perfect_sensors=True)
+    e_end = SHORE_STRIP_E_M[1] + SHORE_AFTER_M
+    v_g, v_w = max(model.runs["ground"]), max(model.runs["water"])
+    items = (_speed_item(v_g), _item(sim, mavlink.MAV_CMD_NAV_WAYPOINT, 0.0, e_end, 0.0))
+    sim.load_plan(MissionPlan(items=items))
+    sim.arm()
+    sim.start_mission()
+    outcome = sim.run_mission(timeout_s=600.0)
+    if not outcome.ok:
+        raise RuntimeError(f"shore run: {outcome.result.name} {outcome.reason}")
+    energy = sum(leg.energy_wh for leg in outcome.legs)
+    dry = e_end - (SHORE_STRIP_E_M[1] - SHORE_STRIP_E_M[0])
+    wet = SHORE_STRIP_E_M[1] - SHORE_STRIP_E_M[0]
+    tg, eg = model.per_metre("ground", v_g, 90.0)
+    tw, ew = model.per_metre("water", v_w, 90.0)
+    return outcome.elapsed_s - tg * dry - tw * wet, energy - eg * dry - ew * wet
 
 
 def _fit(params: Params, weather: Weather, env: str, speed: float, heading: float) -> Linear:
