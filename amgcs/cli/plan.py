@@ -74,11 +74,11 @@ def plan(from_: str, to: str, world_file: str | None, objective: str, modes_text
     start, goal = _point(from_, world, "FROM"), _point(to, world, "TO")
     modes = _modes(modes_text)
     model = cost_model(Params(), world)
+    alts = alternatives(world, model, start, goal, objective, modes)
     try:
-        route = plan_route(world, model, start, goal, objective, modes, reserve_pct)
+        route = plan_route(world, model, start, goal, objective, modes, reserve_pct, alts=alts)
     except Infeasible as exc:
         raise click.ClickException(f"no route: {exc}") from None
-    alts = alternatives(world, model, start, goal, objective, modes)
     save(mission_of(route, world), output)
     if as_json:
         echo_json({"legs": [lp.to_dict() for lp in route.legs], "total": route.totals,

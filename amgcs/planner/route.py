@@ -103,11 +103,23 @@ def _why(world: World, model: CostModel, start, goal, objective: str, modes: fro
 
 def plan_route(world: World, model: CostModel, start: tuple[float, float], goal: tuple[float, float],
                objective: str = "energy", modes: frozenset[str] = frozenset({"air", "ground", "water"}),
-               reserve_pct: float = 20.0, spacing_m: float | None = None) -> Route:
-    """The best route by ``objective``; raises :class:`Infeasible` with the reason."""
+               reserve_pct: float = 20.0, spacing_m: float | None = None,
+               alts: dict[str, Route | None] | None = None) -> Route:
+    """The best route by ``objective``; raises :class:`Infeasible` with the reason.
+
+    The grid's best path, straightened, is compared with the air-only and surface-only
+    routes (``alts``, from :func:`alternatives` when not given) as predicted: the grid's
+    discretisation may rank a near tie the wrong way, the straightened legs do not.
+    """
     route = _solve(world, model, start, goal, objective, modes, spacing_m)
     if route is None:
         raise Infeasible(_why(world, model, start, goal, objective, modes, spacing_m))
+    key = "time_s" if objective == "time" else "energy_wh"
+    if alts is None:
+        alts = alternatives(world, model, start, goal, objective, modes, spacing_m)
+    for alt in alts.values():
+        if alt is not None and alt.totals[key] < route.totals[key]:
+            route = alt
     usable = capacity_wh() * (1.0 - reserve_pct / 100.0)
     need = route.totals["energy_wh"]
     if need > usable:
