@@ -18,7 +18,8 @@ from amsim.world import World, default_world, load_world
 
 ROOT = Path(__file__).resolve().parents[1]
 ROUTES = {"default": (0.0, 110.0), "breezy_lake.toml": (0.0, 110.0),
-          "hills_ponds.toml": (50.0, 50.0), "no_fly_river.toml": (0.0, 120.0), "wide_river.toml": (0.0, 160.0)}
+          "hills_ponds.toml": (50.0, 50.0), "no_fly_river.toml": (0.0, 120.0),
+          "wide_river.toml": (0.0, 160.0)}
 ALL = frozenset({"air", "ground", "water"})
 
 
