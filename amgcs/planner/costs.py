@@ -44,7 +44,7 @@ ENVIRONMENTS = ("air", "ground", "water")
 CRUISE_ALT_M = 3.0  # air legs fly this high above home (GLOBAL_RELATIVE_ALT)
 LENGTHS_M = {"air": (10.0, 30.0), "ground": (10.0, 30.0), "water": (5.0, 15.0)}
 SPEEDS_M_S = {"air": (1.0, 1.5, 2.0), "ground": (1.0, 2.0), "water": (2.0,)}
-WATER_RADIUS_RADIUS = 1.0  # acceptance radius on water (as the shipped missions)
+WATER_RADIUS_M = 1.0  # acceptance radius on water (as the shipped missions)
 SHORE_STRIP_E_M = (10.0, 30.0)  # the shore run's strip of water, east of home
 SHORE_AFTER_M = 15.0  # driven on after beaching
 REL = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
@@ -171,7 +171,7 @@ def run_once(params: Params, weather: Weather, env: str, speed: float, length_m:
                  _item(sim, mavlink.MAV_CMD_NAV_WAYPOINT, n, e, CRUISE_ALT_M),
                  _item(sim, mavlink.MAV_CMD_NAV_LAND, n, e, 0.0))
     else:
-        radius = WATER_RADIUS_RADIUS if env == "water" else 0.0
+        radius = WATER_RADIUS_M if env == "water" else 0.0
         items = (_speed_item(speed), _item(sim, mavlink.MAV_CMD_NAV_WAYPOINT, n, e, 0.0, radius))
     sim.load_plan(MissionPlan(items=items))
     sim.arm()
