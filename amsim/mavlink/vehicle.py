@@ -15,6 +15,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from types import MappingProxyType
 
+from amsim.autopilot.manual import sticks_from_manual_control, sticks_from_rc
 from amsim.mavlink import command_table, telemetry
 from amsim.mavlink.commands import Arrival, Command, CommandDedup, Heard, command_ack
 from amsim.mavlink.dialect import (
@@ -23,6 +24,7 @@ from amsim.mavlink.dialect import (
     mavlink,
     statustext_messages,
 )
+from amsim.mavlink.log_services import LOG_SERVICE_MESSAGES
 from amsim.mavlink.mission_items import MissionItem
 from amsim.mavlink.mission_protocol import MissionServer, mission_item_reached_message
 from amsim.mavlink.modes import Mode, available_modes_messages, available_modes_monitor_message
@@ -129,6 +131,23 @@ def _set_mode(mv: MavlinkVehicle, msg: MAVLinkMessage, _heard: Heard, _now: floa
     return []
 
 
+def _manual_control(mv: MavlinkVehicle, msg: MAVLinkMessage, _heard: Heard, _now: float) -> list:
+    """MANUAL_CONTROL (QGC's joystick, MAVSDK ``manual_control``): the sticks (DESIGN §8)."""
+    if int(msg.target) in (0, mv.system_id):
+        mv.vehicle.autopilot.manual.time_scale = mv.time_scale
+        mv.vehicle.manual_input(sticks_from_manual_control(msg.x, msg.y, msg.z, msg.r))
+    return []
+
+
+def _rc_override(mv: MavlinkVehicle, msg: MAVLinkMessage, _heard: Heard, _now: float) -> list:
+    """RC_CHANNELS_OVERRIDE (MAVProxy ``rc 3 1700``): channels 1-4 as the sticks."""
+    if mv.for_me(msg):
+        mv.vehicle.autopilot.manual.time_scale = mv.time_scale
+        mv.vehicle.manual_input(sticks_from_rc(msg.chan1_raw, msg.chan2_raw, msg.chan3_raw,
+                                               msg.chan4_raw))
+    return []
+
+
 def _family(prefix: str, handler: MessageHandler) -> dict[str, MessageHandler]:
     """``handler`` for every message of the dialect whose name starts with ``prefix``."""
     return {cls.msgname: handler for cls in M.mavlink_map.values()
@@ -147,6 +166,8 @@ MESSAGES: Mapping[str, MessageHandler] = MappingProxyType({
     "REQUEST_DATA_STREAM": _request_data_stream,
     "TIMESYNC": _timesync,
     "SET_MODE": _set_mode,
+    "MANUAL_CONTROL": _manual_control,
+    "RC_CHANNELS_OVERRIDE": _rc_override,
 })
 """Message type → its handler: what the vehicle answers; every other message is ignored.
 Adding a message is one entry here (or in :attr:`MavlinkVehicle.handlers` at run time)."""
@@ -201,6 +222,7 @@ class MavlinkVehicle:
         self._gcs_lost = False
         self.commands_handled = 0
         self.signing: SigningState | None = None  # set by the Sitl; while on, see _unsigned_refused
+        self.log_services = None  # set by the Sitl: LOG_* and FTP (amsim.mavlink.log_services)
 
     @property
     def gcs_lost(self) -> bool:
@@ -225,6 +247,8 @@ class MavlinkVehicle:
         now = self._wall()
         heard = self.dedup.hear((peer, msg.get_srcSystem(), msg.get_srcComponent()),
                                 msg.get_seq(), bytes(msg.get_msgbuf()), now)
+        if kind in LOG_SERVICE_MESSAGES and self.log_services is not None:
+            return self.log_services.handle(msg, peer, now)  # onboard logs, MAVLink FTP
         handler = self.handlers.get(kind)
         return [] if handler is None else handler(self, msg, heard, now)
 
@@ -294,6 +318,8 @@ class MavlinkVehicle:
         self._gcs_failsafe()
         out += self.missions.tick(wall)
         out += self.param_server.tick(wall)
+        if self.log_services is not None:
+            out += self.log_services.tick(wall)  # LOG_DATA, FTP bursts
         for mid in self.streams.due(v.time_s):
             msg = self.build(mid)
             if msg is not None:
@@ -336,7 +362,8 @@ class MavlinkVehicle:
             M.MAVLINK_MSG_ID_HEARTBEAT: lambda v: telemetry.heartbeat(v, self._gcs_lost),
             **telemetry.VEHICLE_BUILDERS,
             M.MAVLINK_MSG_ID_SYSTEM_TIME: lambda v: telemetry.system_time(v, time.time()),
-            M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: lambda _v: telemetry.autopilot_version(self.system_id),
+            M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: lambda _v: telemetry.autopilot_version(
+                self.system_id, ftp=self.log_services is not None),
             MSG_ID_PROTOCOL_VERSION: lambda _v: telemetry.protocol_version(),
             M.MAVLINK_MSG_ID_AVAILABLE_MODES: lambda _v: available_modes_messages(),
             M.MAVLINK_MSG_ID_AVAILABLE_MODES_MONITOR:
