@@ -1,0 +1,186 @@
+"""amgcs plan (issue 15, DESIGN §12): the search against exhaustive enumeration, the world's
+no-fly key, the CLI's JSON and refusals, and a plan flown headless against its prediction."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from amgcs.cli import main
+from amgcs.planner import graph as gr
+from amgcs.planner.costs import cost_model, run_shore
+from amgcs.planner.route import Infeasible, alternatives, mission_of, plan_route
+from amsim.api import Params, Simulation
+from amsim.geo import Home
+from amsim.world import NoFlyArea, World, WorldError, default_world, load_world
+
+ROOT = Path(__file__).resolve().parents[1]
+LAKE_EAST = "47.3977420,8.5469187"  # the default world's lake, east end
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    """One measured cost cache for the module (the runs take ~20 s once)."""
+    mp = pytest.MonkeyPatch()
+    mp.setenv("XDG_CACHE_HOME", str(tmp_path_factory.mktemp("cache")))
+    yield
+    mp.undo()
+
+
+def test_dijkstra_equals_exhaustive_search_on_small_graphs():
+    for seed in range(20):
+        g = nx.gnp_random_graph(7, 0.5, seed=seed, directed=True)
+        for a, b in g.edges:
+            g.edges[a, b]["energy"] = ((a * 7 + b * 3 + seed) % 11) + 0.5
+        best = math.inf
+        inner = [n for n in g.nodes if n not in (0, 6)]
+        for k in range(len(inner) + 1):
+            for mid in itertools.permutations(inner, k):
+                p = (0, *mid, 6)
+                if all(g.has_edge(u, v) for u, v in itertools.pairwise(p)):
+                    best = min(best, gr.path_cost(g, list(p), "energy"))
+        path = gr.search(g, 0, 6, "energy")
+        if best == math.inf:
+            assert path is None
+        else:
+            assert gr.path_cost(g, path, "energy") == pytest.approx(best)
+
+
+def test_no_fly_key_is_read_and_queried(tmp_path):
+    world = load_world(ROOT / "missions/worlds/no_fly_river.toml", Home())
+    assert world.no_fly and world.in_no_fly(0.0, 60.0) is not None
+    assert world.in_no_fly(0.0, 0.0) is None
+    bad = tmp_path / "w.toml"
+    bad.write_text('[[no_fly]]\nname = "x"\n')
+    with pytest.raises(WorldError, match=r"no_fly\[0\]: needs exactly one of 'geometry'"):
+        load_world(bad, Home())
+
+
+def test_cli_json_shape_and_plan(cache, tmp_path):
+    out = tmp_path / "r.plan"
+    res = CliRunner().invoke(main, ["plan", "home", LAKE_EAST, "-o", str(out), "--json",
+                                    "--objective", "time"])
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.output)
+    assert set(data) == {"legs", "total", "air_only", "surface_only"}
+    assert all(set(leg) == {"environment", "distance_m", "time_s", "energy_wh"} for leg in data["legs"])
+    assert set(data["total"]) == {"distance_m", "time_s", "energy_wh"}
+    assert data["total"]["time_s"] <= data["surface_only"]["time_s"]
+    assert json.loads(out.read_text())["fileType"] == "Plan"
+
+
+ISLAND = "47.3981917,8.5462563"  # hills_ponds.toml's island in the north pond
+HILLS = str(ROOT / "missions/worlds/hills_ponds.toml")
+HILLTOP = "{:.7f},{:.7f}".format(*Home().lla_from_ned(60.0, -60.0, 0.0)[:2])  # 8 m above home
+
+
+@pytest.mark.parametrize(("args", "reason"), [
+    (["home", "47.3978,8.5466", "--modes", "ground"], "the goal is on water, not in --modes"),
+    (["home", ISLAND, "--world", HILLS, "--modes", "ground"], "unreachable without flight"),
+    (["home", "47.3978,8.5466", "--battery-reserve", "99.5"], "battery: the route needs"),
+    (["home", "nowhere"], "TO: expected LAT,LON or home"),
+    (["home", HILLTOP, "--world", HILLS, "--modes", "air"],
+     "the ceiling (3 m above home) is below the terrain"),
+])
+def test_cli_refuses_with_the_reason(cache, tmp_path, args, reason):
+    res = CliRunner().invoke(main, ["plan", *args, "-o", str(tmp_path / "x.plan")])
+    assert res.exit_code == 1
+    assert reason in res.output and len(res.output.strip().splitlines()) == 1
+
+
+def _band(east_m: tuple[float, float], north_m: float) -> NoFlyArea:
+    ne = np.array([[-north_m, east_m[0]], [-north_m, east_m[1]], [north_m, east_m[1]],
+                   [north_m, east_m[0]], [-north_m, east_m[0]]])
+    ll = np.array([Home().lla_from_ned(n, e, 0.0)[:2] for n, e in ne])
+    return NoFlyArea("band", (ll,), (ne,))
+
+
+def test_air_routes_keep_out_of_no_fly_areas(cache):
+    world = load_world(ROOT / "missions/worlds/no_fly_river.toml", Home())
+    model = cost_model(Params(), world)
+    route = plan_route(world, model, (0.0, 0.0), (0.0, 120.0), "time", frozenset({"air"}))
+    assert route.totals["distance_m"] > 600.0  # round the 600 m band, not over it
+    for lp in route.legs:
+        pts = np.asarray(lp.leg.points_ne)
+        s = np.linspace(0.0, 1.0, 200)[:, None]
+        for a, b in itertools.pairwise(pts):
+            line = a + s * (b - a)
+            assert not world.no_fly_many(line[:, 0], line[:, 1]).any()
+
+
+def test_a_no_fly_band_too_long_to_fly_round_is_refused(cache):
+    world = World(Home(), no_fly=(_band((40.0, 60.0), 5000.0),))
+    model = cost_model(Params(), world)
+    with pytest.raises(Infeasible, match="a no-fly area bars every route by air"):
+        plan_route(world, model, (0.0, 0.0), (0.0, 100.0), "energy", frozenset({"air"}))
+    assert plan_route(world, model, (0.0, 0.0), (0.0, 100.0), "energy").legs[0].leg.environment == "ground"
+
+
+def _fly(world, route):
+    sim = Simulation(world=world)
+    sim.load_plan(mission_of(route, world))
+    sim.arm()
+    sim.start_mission()
+    outcome = sim.run_mission(timeout_s=900)
+    assert outcome.ok, (outcome.result, outcome.reason)
+    return outcome.elapsed_s, sum(leg.energy_wh for leg in outcome.legs)
+
+
+#: every shipped world with a short route across it (north, east m from home)
+WORLDS = {
+    "default": (None, (0.0, 110.0)),  # across the lake
+    "breezy_lake.toml": ("breezy_lake.toml", (0.0, 110.0)),  # the same in wind and current
+    "hills_ponds.toml": ("hills_ponds.toml", (50.0, 50.0)),  # onto the pond's island
+    "no_fly_river.toml": ("no_fly_river.toml", (0.0, 120.0)),  # over a river that is barred
+    "wide_river.toml": ("wide_river.toml", (0.0, 160.0)),  # where mixing wins
+}
+
+
+def _world(name):
+    file, _ = WORLDS[name]
+    return default_world(Home()) if file is None else load_world(ROOT / "missions/worlds" / file, Home())
+
+
+def test_every_shipped_world_has_a_route_here():
+    shipped = {p.name for p in (ROOT / "missions/worlds").glob("*.toml")}
+    assert shipped <= set(WORLDS)
+
+
+@pytest.mark.parametrize("objective", ["energy", "time"])
+@pytest.mark.parametrize("name", sorted(WORLDS))
+def test_plan_flown_matches_prediction(cache, name, objective):
+    world = _world(name)
+    route = plan_route(world, cost_model(Params(), world), (0.0, 0.0), WORLDS[name][1], objective)
+    time_s, energy_wh = _fly(world, route)
+    assert time_s == pytest.approx(route.totals["time_s"], rel=0.15)
+    assert energy_wh == pytest.approx(route.totals["energy_wh"], rel=0.15)
+
+
+def test_energy_plan_beats_air_only_and_surface_only_in_flight(cache):
+    """wide_river.toml: flying most of the river, sailing the rest under the no-fly bank and
+    driving on is strictly cheaper, flown, than flying round or sailing across."""
+    world = _world("wide_river.toml")
+    model = cost_model(Params(), world)
+    goal = WORLDS["wide_river.toml"][1]
+    route = plan_route(world, model, (0.0, 0.0), goal, "energy")
+    assert {lp.leg.environment for lp in route.legs} == {"ground", "air", "water"}
+    alts = alternatives(world, model, (0.0, 0.0), goal, "energy", frozenset({"air", "ground", "water"}))
+    _, mixed = _fly(world, route)
+    flown = {k: _fly(world, r)[1] for k, r in alts.items()}
+    assert mixed < 0.95 * min(flown.values()), (mixed, flown)
+
+
+def test_shore_crossings_cost_no_more_than_their_metres(cache):
+    """Entering the water and beaching, measured: the robot carries its driving speed into
+    the water, so the pair costs no more than the metres driven and sailed (the planner
+    prices a shore crossing at its metres alone)."""
+    model = cost_model(Params(), World(Home()))
+    time_s, energy_wh = run_shore(Params(), model.weather, model)
+    assert time_s < 1.0 and energy_wh < 0.1
