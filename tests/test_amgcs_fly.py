@@ -70,7 +70,7 @@ def test_rejected_upload_names_the_item_and_the_reason(ground, tmp_path):
     bad = tmp_path / "bad.waypoints"
     bad.write_text("QGC WPL 110\n"
                    "0\t1\t3\t22\t0\t0\t0\tnan\t47.397742\t8.545594\t3\t1\n"
-                   "1\t0\t3\t17\t0\t0\t0\tnan\t47.3977959\t8.545594\t3\t1\n")
+                   "1\t0\t3\t82\t0\t0\t0\tnan\t47.3977959\t8.545594\t3\t1\n")
     line = fails(amgcs("mission", "upload", str(bad), sitl=ground))
     assert "rejected" in line and "item 1" in line and "UNSUPPORTED" in line
 
@@ -80,11 +80,11 @@ def test_validate_names_the_line_and_item(tmp_path):
     bad = tmp_path / "bad.waypoints"
     bad.write_text("QGC WPL 110\n# comment\n"
                    "0\t1\t3\t22\t0\t0\t0\tnan\t47.397742\t8.545594\t3\t1\n\n"
-                   "1\t0\t3\t17\t0\t0\t0\tnan\t47.3977959\t8.545594\t3\t1\n"
+                   "1\t0\t3\t82\t0\t0\t0\tnan\t47.3977959\t8.545594\t3\t1\n"
                    "2\t0\t2\t177\t7\t1\t0\t0\t0\t0\t0\t1\n")
     result = amgcs("mission", "validate", str(bad))
     line = fails(result)
-    assert f"{bad}:5: seq 1: command 17 unsupported" in result.stderr
+    assert f"{bad}:5: seq 1: command 82 unsupported" in result.stderr
     assert f"{bad}:6: seq 2: DO_JUMP to missing item" in result.stderr
     assert "and 1 more" in line
     data = json.loads(amgcs("mission", "validate", "--json", str(bad)).stdout)
@@ -213,7 +213,7 @@ def test_fly_fails_when_the_vehicle_times_out(fresh):
 
 def test_fly_unsupported_item_is_refused_before_connecting(tmp_path):
     bad = tmp_path / "bad.waypoints"
-    bad.write_text("QGC WPL 110\n0\t1\t3\t17\t0\t0\t0\tnan\t47.397742\t8.545594\t3\t1\n")
-    assert "command 17 unsupported" in fails(amgcs("--timeout", "1", "fly", str(bad)))
+    bad.write_text("QGC WPL 110\n0\t1\t3\t82\t0\t0\t0\tnan\t47.397742\t8.545594\t3\t1\n")
+    assert "command 82 unsupported" in fails(amgcs("--timeout", "1", "fly", str(bad)))
 
 
