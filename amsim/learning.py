@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -21,15 +21,16 @@ import numpy as np
 from amsim.api import Environment, Mode, Simulation, State, SurfaceKind
 from amsim.autopilot.manual import Sticks
 
-__all__ = ["AmsimEnv", "EnvConfig", "OBSERVATION_NAMES", "StepInfo", "default_reward"]
+__all__ = ["ACTION_NAMES", "OBSERVATION_NAMES", "STATE_NAMES", "AmsimEnv", "EnvConfig", "StepInfo",
+           "default_reward"]
 
 STATE_NAMES = ("north_m", "east_m", "down_m", "v_north_m_s", "v_east_m_s", "v_down_m_s",
                "roll_rad", "pitch_rad", "yaw_rad", "p_rad_s", "q_rad_s", "r_rad_s",
                "height_above_surface_m")
 """One state's entries in the observation (local NED from home, body rates)."""
 
-OBSERVATION_NAMES = STATE_NAMES + ("env_air", "env_ground", "env_water", "battery_fraction",
-                                   "goal_north_m", "goal_east_m")
+OBSERVATION_NAMES = (*STATE_NAMES, "env_air", "env_ground", "env_water", "battery_fraction",
+                     "goal_north_m", "goal_east_m")
 """The estimate's observation, in order; with ``observe_truth`` the truth's
 :data:`STATE_NAMES` follow (prefixed ``truth_``). ``goal_*`` is the goal minus the estimate."""
 
@@ -118,7 +119,7 @@ class AmsimEnv(gym.Env):
         ``world``, ``home``, ``perfect_sensors``), not ``seed``: that comes from ``reset``.
     """
 
-    metadata = {"render_modes": []}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
 
     def __init__(self, config: EnvConfig | None = None, *, observe_truth: bool = False,
                  reward_fn: Callable[[StepInfo, EnvConfig], float] | None = None,

@@ -13,11 +13,11 @@ from amsim.learning import AmsimEnv
 def main(seed: int = 3, max_steps: int = 300) -> list[str]:
     env = AmsimEnv()
     env.action_space.seed(seed)
-    obs, info = env.reset(seed=seed)
+    _, info = env.reset(seed=seed)
     environments = [info["environment"]]
     total = 0.0
     for _ in range(max_steps):
-        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        _, reward, terminated, truncated, info = env.step(env.action_space.sample())
         total += reward
         if info["environment"] != environments[-1]:
             environments.append(info["environment"])

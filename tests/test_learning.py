@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+import re
 import runpy
 from pathlib import Path
 
@@ -58,19 +60,30 @@ def test_starts_flying_over_the_lake_and_truncates_at_the_time_limit():
     assert steps == 20  # 2 s of sim time, 0.1 s a step
 
 
-def test_land_action_ends_on_water_and_the_goal_terminates():
-    env = AmsimEnv()
-    env.reset(seed=2)
-    land = np.array([0, 0, 0, 0, 1], dtype=np.float32)
-    sail_east = np.array([0, 0, 1, 0, -1], dtype=np.float32)
-    info = {}
-    for k in range(300):
-        _, reward, terminated, truncated, info = env.step(land if k < 100 and info.get(
-            "environment") != "WATER" else sail_east)
+def _steer_to_goal(obs):
+    """Land, then sail toward the goal: yaw stick on the bearing error, throttle when aligned."""
+    if obs[OBSERVATION_NAMES.index("env_water")] < 0.5:
+        return np.array([0, 0, 0, 0, 1], dtype=np.float32)
+    dn, de = obs[OBSERVATION_NAMES.index("goal_north_m")], obs[OBSERVATION_NAMES.index("goal_east_m")]
+    error = (math.atan2(de, dn) - obs[STATE_NAMES.index("yaw_rad")] + math.pi) % (2 * math.pi) - math.pi
+    return np.array([0, 0, 1.0 if abs(error) < 0.5 else 0.2, np.clip(2 * error, -1, 1), -1],
+                    dtype=np.float32)
+
+
+def test_land_action_ends_on_water_and_a_steered_boat_reaches_the_goal():
+    env = AmsimEnv(EnvConfig(goal_ne_m=(0.0, 34.0), time_limit_s=60.0))
+    obs, info = env.reset(seed=2)
+    environments, total = [info["environment"]], 0.0
+    for _ in range(600):
+        obs, reward, terminated, truncated, info = env.step(_steer_to_goal(obs))
+        total += reward
+        if info["environment"] != environments[-1]:
+            environments.append(info["environment"])
         if terminated or truncated:
             break
-    assert terminated and info["at_goal"] and info["environment"] == "WATER"
-    assert info["mode"] == "SAIL"
+    assert terminated and not truncated and info["at_goal"] and not info["crashed"]
+    assert environments == ["AIR", "WATER"] and info["mode"] == "SAIL"
+    assert total > 10.0  # the goal bonus, plus progress, minus the energy
 
 
 def test_random_policy_example_goes_from_air_to_water(capsys):
@@ -78,3 +91,11 @@ def test_random_policy_example_goes_from_air_to_water(capsys):
     environments = module["main"]()
     assert environments[0] == "AIR" and "WATER" in environments
     assert "AIR -> WATER" in capsys.readouterr().out
+
+
+def test_the_docs_example_prints_what_the_docs_say(capsys):
+    text = (ROOT / "docs" / "learning.md").read_text()
+    code = re.search(r"```python\n(.*?)```", text, re.S).group(1)
+    expected = re.search(r"prints\n\n```text\n(.*?)```", text, re.S).group(1)
+    exec(compile(code, "docs/learning.md", "exec"), {})
+    assert capsys.readouterr().out == expected
