@@ -99,3 +99,16 @@ def test_the_docs_example_prints_what_the_docs_say(capsys):
     expected = re.search(r"prints\n\n```text\n(.*?)```", text, re.S).group(1)
     exec(compile(code, "docs/learning.md", "exec"), {})
     assert capsys.readouterr().out == expected
+
+
+def test_a_disarm_in_the_air_terminates_with_the_crash_penalty():
+    def custom(info, config):
+        return -100.0 * info.disarmed
+
+    for reward_fn, penalty in ((None, -SHORT.crash_penalty), (custom, -100.0)):
+        env = AmsimEnv(SHORT, reward_fn=reward_fn)
+        env.reset(seed=6)
+        env.sim.disarm(force=True)  # the rotors stop: it falls toward the lake
+        _, reward, terminated, truncated, _ = env.step(np.zeros(5, dtype=np.float32))
+        assert terminated and not truncated and not env.sim.armed
+        assert reward == pytest.approx(penalty, abs=0.5)
