@@ -159,21 +159,22 @@ class AmsimEnv(gym.Env):
         if sim is None:
             raise RuntimeError("step before reset")
         a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
-        before = self._goal_distance_m()
+        before = self._goal_distance_m(sim.estimate)
         if a[4] > 0.5 and sim.mode is Mode.FLY and sim.truth.height_above_surface_m > 0.05:
             sim.land()
         sim.vehicle.manual_input(Sticks(float(a[0]), float(a[1]), float(a[2]), float(a[3])))
         first = len(sim.events)
         sim.step(cfg.periods_per_step)
-        used = self._energy_used_wh()
+        est, used = sim.estimate, self._energy_used_wh()
         crashed = any("hard touchdown" in e.text.lower() for e in sim.events[first:])
-        info = StepInfo(before, self._goal_distance_m(), used - self._energy_wh,
-                        self._at_goal(), crashed, not sim.armed)
+        after = self._goal_distance_m(est)
+        at_goal = after <= cfg.goal_radius_m and cfg.goal_environment in (None, est.environment)
+        info = StepInfo(before, after, used - self._energy_wh, at_goal, crashed, not sim.armed)
         self._energy_wh = used
         reward = float(self.reward_fn(info, cfg))
         terminated = info.at_goal or info.crashed or info.disarmed
         truncated = not terminated and sim.time_s - self._t0_s >= cfg.time_limit_s - 1e-9
-        return self._observation(), reward, terminated, truncated, self._info(info)
+        return self._observation(est), reward, terminated, truncated, self._info(info)
 
     # ----------------------------------------------------------------- helpers
     def _fly_to_start(self, sim: Simulation) -> None:
@@ -192,18 +193,12 @@ class AmsimEnv(gym.Env):
     def _energy_used_wh(self) -> float:
         return float(sum(leg.energy_wh for leg in self.sim.legs))
 
-    def _goal_distance_m(self) -> float:
-        p = self.sim.estimate.position
+    def _goal_distance_m(self, est: State) -> float:
         gn, ge = self.config.goal_ne_m
-        return math.hypot(gn - p.north_m, ge - p.east_m)
+        return math.hypot(gn - est.position.north_m, ge - est.position.east_m)
 
-    def _at_goal(self) -> bool:
-        want = self.config.goal_environment
-        return (self._goal_distance_m() <= self.config.goal_radius_m
-                and (want is None or self.sim.environment is want))
-
-    def _observation(self) -> np.ndarray:
-        est = self.sim.estimate
+    def _observation(self, est: State | None = None) -> np.ndarray:
+        est = self.sim.estimate if est is None else est
         gn, ge = self.config.goal_ne_m
         obs = _state_vector(est)
         obs += [1.0 if est.environment is env else 0.0 for env in _ENVS]
@@ -215,10 +210,10 @@ class AmsimEnv(gym.Env):
 
     def _info(self, step: StepInfo | None = None) -> dict[str, Any]:
         sim = self.sim
+        surface = sim.truth.surface
         info: dict[str, Any] = {"time_s": sim.time_s, "mode": sim.mode.name,
-                                "environment": sim.environment.name,
-                                "surface": sim.truth.surface.name,
-                                "over_water": sim.truth.surface is SurfaceKind.WATER}
+                                "environment": sim.environment.name, "surface": surface.name,
+                                "over_water": surface is SurfaceKind.WATER}
         if step is not None:
             info["energy_wh"] = step.energy_wh
             info["at_goal"], info["crashed"] = step.at_goal, step.crashed
