@@ -112,3 +112,15 @@ def test_a_disarm_in_the_air_terminates_with_the_crash_penalty():
         _, reward, terminated, truncated, _ = env.step(np.zeros(5, dtype=np.float32))
         assert terminated and not truncated and not env.sim.armed
         assert reward == pytest.approx(penalty, abs=0.5)
+
+
+def test_the_truth_follows_the_estimate_and_equals_it_with_perfect_sensors():
+    k, m = len(STATE_NAMES), len(OBSERVATION_NAMES)
+    for perfect in (True, False):
+        env = AmsimEnv(SHORT, observe_truth=True, perfect_sensors=perfect)
+        obs, _ = env.reset(seed=8)
+        obs, *_ = env.step(np.array([0.5, 0, 0, 0, -1], dtype=np.float32))
+        estimate, truth = obs[:k], obs[m:]
+        assert truth.shape == estimate.shape
+        assert np.array_equal(estimate, truth) == perfect
+        assert np.allclose(estimate[:3], truth[:3], atol=2.0)  # the estimator is within metres
