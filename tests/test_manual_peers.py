@@ -200,3 +200,123 @@ def test_pymavlink_sticks_drive_into_the_lake_and_sail_on(sitl10):
     on = _drive(conn, sticks(1000, 0), lambda m: m.time_boot_ms - wet.time_boot_ms > 5000,
                 "sail on")
     assert on.y - wet.y > 1.0 and on.vy > 0.2  # east, along the heading
+
+
+# the default world's lake: an ellipse 20..100 m east of the default home, centred 60 m
+# east (amsim/data/default_world.toml); a home at its centre starts the vehicle afloat, SAIL
+LAKE_HOME = "47.3977420,8.5463888,488.0,0"
+
+
+@pytest.fixture
+def afloat10() -> Iterator[SitlProcess]:
+    s = start_sitl("--home", LAKE_HOME, speedup=10)
+    yield s
+    stop_sitl(s)
+
+
+def _speed(m) -> float:
+    """Horizontal speed of a SIM_STATE (m/s)."""
+    return math.hypot(m.vn, m.ve)
+
+
+def test_mavproxy_rc_override_sails_turns_and_stops(afloat10, tmp_path):
+    """Afloat in SAIL, MAVProxy's ``rc``: throttle is surge along the reported heading, yaw
+    turns it clockwise, release stops the pumps; motion is the truth's (SIM_STATE)."""
+    from tests.helpers.peers import MavProxy
+
+    watch = connect(afloat10.tcp_url)
+    hb = wait_for(watch, "HEARTBEAT", lambda m: m.get_srcSystem() == 1)
+    assert hb.type == M.MAV_TYPE_SURFACE_BOAT and hb.custom_mode == 17 << 16  # SAIL
+    assert command(watch, M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_SIM_STATE,
+                   100_000) == M.MAV_RESULT_ACCEPTED
+    mp = MavProxy(afloat10.tcp_url, tmp_path)
+    try:
+        mp.wait_for("SAIL>")
+        mark = mp.send("arm throttle")
+        mp.wait_for("COMPONENT_ARM_DISARM: ACCEPTED", start=mark)
+        start = _drive(watch, None, lambda m: True, "truth", kind="SIM_STATE")
+        assert _speed(start) < 0.05  # afloat on a calm lake
+        mp.send("rc 3 1800")  # throttle up: surge
+        far = _drive(watch, None, lambda m: _metres(m, start) > 1.5, "rc 3 1800 sails",
+                     kind="SIM_STATE")
+        yaw = wait_for(watch, "ATTITUDE").yaw  # the reported heading
+        assert _speed(far) > 0.2
+        assert abs(math.remainder(math.atan2(far.ve, far.vn) - yaw, math.tau)) < 0.4
+        mp.send("rc 4 1900")  # yaw right: the heading turns clockwise
+        yaw0 = wait_for(watch, "ATTITUDE").yaw
+        wait_for(watch, "ATTITUDE", lambda m: math.remainder(m.yaw - yaw0, math.tau) > 0.8)
+        mp.send("rc all 0")  # released: centred, the pumps stop
+        _drive(watch, None, lambda m: _speed(m) < 0.1, "released stops", kind="SIM_STATE")
+        while watch.recv_match(blocking=False) is not None:
+            pass  # what queued while it sailed
+        hb = wait_for(watch, "HEARTBEAT", lambda m: m.get_srcSystem() == 1)
+        assert hb.custom_mode == 17 << 16 and hb.type == M.MAV_TYPE_SURFACE_BOAT
+    finally:
+        mp.close()
+
+
+def test_mavsdk_manual_control_sails_turns_and_stops(afloat10):
+    """Afloat in SAIL, MAVSDK's ``manual_control``: no ``start_position_control`` (POSCTL is
+    our FLY: it would take off), the inputs alone steer SAIL (docs/manual.md); throttle
+    is surge along the reported heading, yaw turns it, centred it stops (the truth's)."""
+    mavsdk = pytest.importorskip("mavsdk")
+    from mavsdk.plugins.action import Action
+    from mavsdk.plugins.manual_control import ManualControl
+    from mavsdk.plugins.telemetry import Telemetry
+
+    from tests.helpers.peers import poll
+
+    def metres(a, b) -> tuple[float, float]:
+        """(north, east) from truth ``b`` to truth ``a`` (m)."""
+        return ((a.latitude_deg - b.latitude_deg) * 111_319.5,
+                (a.longitude_deg - b.longitude_deg) * 111_319.5 * math.cos(
+                    math.radians(a.latitude_deg)))
+
+    with mavsdk.Mavsdk(mavsdk.Configuration.create_with_component_type(
+            mavsdk.ComponentType.GROUND_STATION)) as m:
+        m.add_any_connection(f"tcpout://127.0.0.1:{afloat10.tcp_port}")
+        system = m.first_autopilot(15.0)
+        assert system is not None
+        telemetry, action, manual = Telemetry(system), Action(system), ManualControl(system)
+        poll(telemetry.health_all_ok, bool, 10.0, "health_all_ok")
+        telemetry.set_rate_ground_truth(10.0)
+        watch = connect(afloat10.tcp_url)
+        hb = wait_for(watch, "HEARTBEAT", lambda m: m.get_srcSystem() == 1)
+        assert hb.type == M.MAV_TYPE_SURFACE_BOAT and hb.custom_mode == 17 << 16  # SAIL
+        action.arm()
+
+        def sail(z: float, r: float, pred, what: str):
+            deadline, value = time.monotonic() + TIMEOUT_S, None
+            while time.monotonic() < deadline:
+                manual.set_manual_control_input(0.0, 0.0, z, r)
+                value = telemetry.ground_truth(), telemetry.attitude_euler().yaw_deg
+                if pred(*value):
+                    return value
+                time.sleep(0.05)
+            raise AssertionError(f"{what}: {value}")
+
+        start, _ = sail(0.5, 0.0, lambda t, y: True, "centred")
+        assert not telemetry.in_air()
+        far, yaw_deg = sail(1.0, 0.0, lambda t, y: math.hypot(*metres(t, start)) > 1.5,
+                            "full throttle sails")
+        dn, de = metres(far, start)
+        assert abs(math.remainder(math.atan2(de, dn) - math.radians(yaw_deg), math.tau)) < 0.4
+        sail(0.6, 1.0, lambda t, y: math.remainder(math.radians(y - yaw_deg), math.tau) > 0.8,
+             "yaw right turns clockwise")
+        # centred, the pumps stop: within a bound, a second of wall time (10 s of sim time
+        # at 10x, fewer on a loaded machine) in which the truth moves < 0.2 m
+        deadline, moved = time.monotonic() + TIMEOUT_S, math.inf
+        while time.monotonic() < deadline:
+            stop, _ = sail(0.5, 0.0, lambda t, y: True, "centred")
+            t_end = time.monotonic() + 1.0
+            while time.monotonic() < t_end:
+                held, _ = sail(0.5, 0.0, lambda t, y: True, "centred")
+            moved = math.hypot(*metres(held, stop))
+            if moved < 0.2:
+                break
+        assert moved < 0.2, f"still moving {moved:.2f} m per second of wall time"
+        assert not telemetry.in_air()
+        while watch.recv_match(blocking=False) is not None:
+            pass  # what queued while MAVSDK drove
+        hb = wait_for(watch, "HEARTBEAT", lambda m: m.get_srcSystem() == 1)
+        assert hb.custom_mode == 17 << 16 and hb.type == M.MAV_TYPE_SURFACE_BOAT  # still SAIL
