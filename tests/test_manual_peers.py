@@ -240,7 +240,7 @@ def test_mavproxy_rc_override_sails_turns_and_stops(afloat10, tmp_path):
         far = _drive(watch, None, lambda m: _metres(m, start) > 1.5, "rc 3 1800 sails",
                      kind="SIM_STATE")
         yaw = wait_for(watch, "ATTITUDE").yaw  # the reported heading
-        assert _speed(far) > 0.2
+        assert _speed(far) > 0.15  # up to speed: the P-only surge loop (eq. 47) settles ~0.2
         assert abs(math.remainder(math.atan2(far.ve, far.vn) - yaw, math.tau)) < 0.4
         mp.send("rc 4 1900")  # yaw right: the heading turns clockwise
         yaw0 = wait_for(watch, "ATTITUDE").yaw
