@@ -1,7 +1,9 @@
 """Manual control through real peers against a real ``amsim run`` (docs/manual.md): a
 pymavlink client's MANUAL_CONTROL, MAVSDK's ``manual_control`` plugin, MAVProxy's ``rc``
-command. Positions are read from the vehicle's own LOCAL_POSITION_NED; every wait is a
-generous bound on polling, never an assertion on speed."""
+command, in the air, on the ground and on water (a vehicle started afloat on the default
+lake, SAIL). Positions are read from the vehicle's own LOCAL_POSITION_NED, or, where holding
+or sailing is in question, from the truth (SIM_STATE, MAVSDK ground_truth); every wait is a
+generous bound on polling, never an assertion on wall-clock time."""
 
 from __future__ import annotations
 
