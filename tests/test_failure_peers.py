@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from amsim.mavlink.dialect import mavlink
+from amsim.mavlink.dialect import decode_param_value, mavlink
 from amsim.mavlink.modes import Mode
 from tests.helpers.mav import TIMEOUT_S, command, connect, wait_for
 from tests.helpers.peers import poll
@@ -22,6 +22,11 @@ def _take_off(conn, alt_m: float = 4.0) -> None:
     assert command(conn, M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, 0, 0, alt_m) == \
         M.MAV_RESULT_ACCEPTED
     wait_for(conn, "HEARTBEAT", lambda m: m.custom_mode == Mode.FLY.custom_mode)
+
+
+def _value(m) -> float:
+    """A PARAM_VALUE's number (SIM_FAIL_EN is an INT32 parameter, encoded bytewise)."""
+    return decode_param_value(m.param_value, m.param_type)
 
 
 def _text(conn, part: str) -> None:
@@ -40,11 +45,11 @@ def test_pymavlink_gps_loss_lands_and_a_dead_rotor_is_an_emergency():
         conn = connect(sitl.tcp_url)
         # the guard: SIM_FAIL_EN 0 refuses (DENIED), 1 allows
         conn.mav.param_set_send(1, 1, b"SIM_FAIL_EN", 0, M.MAV_PARAM_TYPE_REAL32)
-        wait_for(conn, "PARAM_VALUE", lambda m: m.param_id == "SIM_FAIL_EN" and m.param_value == 0)
+        wait_for(conn, "PARAM_VALUE", lambda m: m.param_id == "SIM_FAIL_EN" and _value(m) == 0)
         assert command(conn, INJECT, M.FAILURE_UNIT_SENSOR_GPS, M.FAILURE_TYPE_OFF) == \
             M.MAV_RESULT_DENIED
         conn.mav.param_set_send(1, 1, b"SIM_FAIL_EN", 1, M.MAV_PARAM_TYPE_REAL32)
-        wait_for(conn, "PARAM_VALUE", lambda m: m.param_id == "SIM_FAIL_EN" and m.param_value == 1)
+        wait_for(conn, "PARAM_VALUE", lambda m: m.param_id == "SIM_FAIL_EN" and _value(m) == 1)
         # GPS lost in the air: LAND on the barometer, CRITICAL, the GPS health bit cleared
         _take_off(conn)
         assert command(conn, INJECT, M.FAILURE_UNIT_SENSOR_GPS, M.FAILURE_TYPE_OFF, 0) == \

@@ -9,7 +9,7 @@ from collections.abc import Iterator
 import pytest
 from pymavlink import mavutil
 
-from amsim.mavlink.param_protocol import decode_param_value, encode_int32
+from amsim.mavlink.dialect import decode_param_value, encode_int32
 from amsim.params import INTEGER_PARAMS
 from tests.helpers.mav import command, connect, wait_for
 from tests.helpers.peers import MavProxy

@@ -12,7 +12,7 @@ import time
 import pytest
 from pymavlink import mavutil, mavwp
 
-from amsim.mavlink.param_protocol import decode_param_value
+from amsim.mavlink.dialect import decode_param_value
 from amsim.params import INTEGER_PARAMS
 from tests.helpers.mav import TIMEOUT_S, M, command, connect, custom_mode, upload_mission, wait_for
 from tests.helpers.sitl import ROOT, free_port, start_sitl, stop_sitl

@@ -10,8 +10,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from amgcs.link.errors import ParamError
-from amsim.mavlink.dialect import mavlink
-from amsim.mavlink.param_protocol import decode_param_value
+from amsim.mavlink.dialect import decode_param_value, mavlink
 
 __all__ = ["PARAM_RETRIES", "PARAM_RETRY_S", "ParamValue", "ParamsMixin"]
 

@@ -36,8 +36,8 @@ if TYPE_CHECKING:  # the signing module imports this one
     from amsim.mavlink.signing import SigningState
 
 __all__ = ["ARM_FORCE_MAGIC", "FAST_PACKER", "MAV_RESULT_CANCELLED", "STATUSTEXT_LEN", "Codec",
-           "MAVLinkMessage", "ProtocolVersionMessage", "encode_text", "enum_name", "mavlink",
-           "roundtrip", "statustext_messages"]
+           "MAVLinkMessage", "ProtocolVersionMessage", "decode_param_value", "encode_int32",
+           "encode_text", "enum_name", "mavlink", "roundtrip", "statustext_messages"]
 
 MAVLinkMessage = mavlink.MAVLink_message
 """Base class of every decoded or built message."""
@@ -530,3 +530,24 @@ def roundtrip(msg: MAVLinkMessage, src_system: int = 255, src_component: int = 1
     if len(decoded) != 1:
         raise ValueError(f"{msg.get_type()} did not survive encoding")
     return decoded[0]
+
+
+# ------------------------------------------------- parameter values (PARAM_VALUE, PARAM_SET)
+# bytewise: the integer's bytes, little-endian, at the start of the float's 4 bytes
+_BYTEWISE = {mavlink.MAV_PARAM_TYPE_UINT8: "<B3x", mavlink.MAV_PARAM_TYPE_INT8: "<b3x",
+             mavlink.MAV_PARAM_TYPE_UINT16: "<H2x", mavlink.MAV_PARAM_TYPE_INT16: "<h2x",
+             mavlink.MAV_PARAM_TYPE_UINT32: "<I", mavlink.MAV_PARAM_TYPE_INT32: "<i"}
+
+
+def encode_int32(value: float) -> float:
+    """``param_value`` of an INT32 parameter, bytewise: the float with the int32's bytes."""
+    return struct.unpack("<f", struct.pack("<i", round(value)))[0]
+
+
+def decode_param_value(param_value: float, param_type: int) -> float:
+    """The number a PARAM_VALUE or PARAM_SET carries: REAL32 (or a type amsim does not
+    encode) as it is, an 8/16/32-bit integer type from its bytes (bytewise encoding)."""
+    fmt = _BYTEWISE.get(int(param_type))
+    if fmt is None:
+        return float(param_value)
+    return float(struct.unpack(fmt, struct.pack("<f", param_value))[0])

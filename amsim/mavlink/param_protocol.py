@@ -13,14 +13,18 @@ A PARAM_REQUEST_LIST is answered in batches from
 from __future__ import annotations
 
 import math
-import struct
 from collections.abc import Callable, Collection
 from dataclasses import dataclass
 
-from amsim.mavlink.dialect import MAVLinkMessage, encode_text, mavlink
+from amsim.mavlink.dialect import (
+    MAVLinkMessage,
+    decode_param_value,
+    encode_int32,
+    encode_text,
+    mavlink,
+)
 
-__all__ = ["PARAM_ID_LEN", "ParamReply", "ParamServer", "SetValue", "check_param_name",
-           "decode_param_value", "encode_int32"]
+__all__ = ["PARAM_ID_LEN", "ParamReply", "ParamServer", "SetValue", "check_param_name"]
 
 PARAM_ID_LEN = 16
 """Longest parameter name (bytes of PARAM_VALUE.param_id)."""
@@ -30,26 +34,6 @@ SetValue = Callable[[str, float], tuple[bool, float, str]]
 
 _REAL32 = mavlink.MAV_PARAM_TYPE_REAL32
 _INT32 = mavlink.MAV_PARAM_TYPE_INT32
-# bytewise: the integer's bytes, little-endian, at the start of the float's 4 bytes
-_BYTEWISE = {mavlink.MAV_PARAM_TYPE_UINT8: "<B3x", mavlink.MAV_PARAM_TYPE_INT8: "<b3x",
-             mavlink.MAV_PARAM_TYPE_UINT16: "<H2x", mavlink.MAV_PARAM_TYPE_INT16: "<h2x",
-             mavlink.MAV_PARAM_TYPE_UINT32: "<I", mavlink.MAV_PARAM_TYPE_INT32: "<i"}
-
-
-def encode_int32(value: float) -> float:
-    """``param_value`` of an INT32 parameter, bytewise: the float with the int32's bytes."""
-    return struct.unpack("<f", struct.pack("<i", round(value)))[0]
-
-
-def decode_param_value(param_value: float, param_type: int) -> float:
-    """The number a PARAM_VALUE or PARAM_SET carries: REAL32 (or a type amsim does not
-    encode) as it is, an 8/16/32-bit integer type from its bytes (bytewise encoding)."""
-    fmt = _BYTEWISE.get(int(param_type))
-    if fmt is None:
-        return float(param_value)
-    return float(struct.unpack(fmt, struct.pack("<f", param_value))[0])
-
-
 def check_param_name(name: str) -> None:
     """Raise ValueError unless ``name`` fits a MAVLink param_id (1-16 ASCII chars)."""
     if not name or len(name) > PARAM_ID_LEN or not name.isascii() or "\x00" in name:

@@ -27,7 +27,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 
-from amsim.mavlink.dialect import mavlink
+from amsim.mavlink.dialect import decode_param_value, mavlink
 from amsim.mavlink.mission_items import MissionItem
 
 M = mavlink
@@ -204,7 +204,7 @@ class Gcs:
             m = self.wait(lambda m: m.get_type() == "PARAM_VALUE", 0.2)
             if m is not None:
                 count = m.param_count
-                seen[m.param_index] = (m.param_id, m.param_value)
+                seen[m.param_index] = (m.param_id, decode_param_value(m.param_value, m.param_type))
                 continue
             if count is None:
                 self.send(M.MAVLink_param_request_list_message(1, 1))
