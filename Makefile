@@ -36,8 +36,11 @@ demo: $(STAMP)
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
+# 4 processes on CI's 2 cores, a test file per process (module fixtures stay shared; most
+# tests wait on a simulation running at a speed-up, not on the CPU); TEST_JOBS=0 runs serially
+TEST_JOBS ?= 4
 test: $(STAMP) lint
-	$(VENV)/bin/pytest -q
+	$(VENV)/bin/pytest -q -n $(TEST_JOBS) --dist loadfile
 
 # the long runs: an hour of sim time at 50x with a looping mission (AMSIM_SOAK_SIM_S), 100
 # lossy-link trials at 30 % loss, 10^6 fuzzed frames, 200 kill -9 during state store writes
