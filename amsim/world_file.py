@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 import tomllib
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -395,36 +396,18 @@ class Reader:
 
     def geojson_file(self, rel: Any, where: str, base_dir: Path, name: str, level: float,
                      current: CurrentConfig | None) -> list[WaterBody]:
-        if not isinstance(rel, str):
-            raise self.fail(f"{where}.geojson", f"must be a file name, got {rel!r}")
-        path = base_dir / rel
-        try:
-            data = json.loads(path.read_text(encoding="utf-8"))
-        except OSError as exc:
-            raise self.fail(f"{where}.geojson", f"cannot read {path}: {exc.strerror}") from None
-        except json.JSONDecodeError as exc:
-            raise WorldError(f"{path}: line {exc.lineno} column {exc.colno}: invalid JSON: "
-                             f"{exc.msg}") from None
-        sub = Reader(str(path), self.origin)
-        if not isinstance(data, dict) or data.get("type") != "FeatureCollection" \
-                or not isinstance(data.get("features"), list):
-            raise sub.fail("type", "must be a GeoJSON FeatureCollection with a 'features' list")
+        sub, polygons = self.feature_collection(rel, where, base_dir)
+        per_feature = Counter(f for f, _, _ in polygons)
+        numbered: Counter[int] = Counter()
         bodies = []
-        for f, feat in enumerate(data["features"]):
-            fw = f"features[{f}]"
-            if not isinstance(feat, dict) or not isinstance(feat.get("geometry"), dict):
-                raise sub.fail(fw, "must be a Feature with a geometry")
-            props = feat.get("properties") or {}
-            if not isinstance(props, dict):
-                raise sub.fail(f"{fw}.properties", "must be an object")
-            fname = sub.text(props, "name", f"{fw}.properties", f"{name}#{f + 1}")
-            flevel = sub.number(props, "level_alt_m", f"{fw}.properties", level, -500.0, 9000.0)
-            polys = sub.geometry(feat["geometry"], f"{fw}.geometry")
-            for k, rings in enumerate(polys):
-                label = fname if len(polys) == 1 else f"{fname}#{k + 1}"
-                bodies.append(sub.body(label, rings, flevel, current))
+        for f, props, rings in polygons:
+            fw = f"features[{f}].properties"
+            fname = sub.text(props, "name", fw, f"{name}#{f + 1}")
+            flevel = sub.number(props, "level_alt_m", fw, level, -500.0, 9000.0)
+            numbered[f] += 1
+            label = fname if per_feature[f] == 1 else f"{fname}#{numbered[f]}"
+            bodies.append(sub.body(label, rings, flevel, current))
         return bodies
-
 
 def parse_file(path: Path) -> dict[str, Any]:
     suffix = path.suffix.lower()
