@@ -81,6 +81,12 @@ def flown() -> Iterator[tuple[SitlProcess, Client]]:
     client = Client(sitl)
     try:
         assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
+        # an armed HEARTBEAT comes from a control period after the arming: the log is open and
+        # has its first MODE (DRIVE) before the takeoff changes it
+        beat = client.recv("HEARTBEAT")
+        while beat is not None and not beat.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED:
+            beat = client.recv("HEARTBEAT")
+        assert beat is not None, "no armed HEARTBEAT"
         assert client.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 3) == M.MAV_RESULT_ACCEPTED
         time.sleep(1.5)  # 15 s of sim time
         assert client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 0, FORCE) == M.MAV_RESULT_ACCEPTED
