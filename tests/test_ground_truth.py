@@ -119,6 +119,9 @@ def test_mavsdk_ground_truth_is_the_vehicle_position():
             assert gt.longitude_deg == pytest.approx(HOME.lon_deg, abs=1.1e-7)
             assert gt.absolute_altitude_m == pytest.approx(HOME.alt_m, abs=0.01)
             est = t.position()
+            while math.isnan(est.latitude_deg) and time.monotonic() < deadline:
+                time.sleep(0.2)  # the estimate's first GLOBAL_POSITION_INT may come later
+                est = t.position()
             assert np.hypot(est.latitude_deg - gt.latitude_deg,
                             est.longitude_deg - gt.longitude_deg) < 1e-4  # within ~10 m
         assert sitl.proc.poll() is None, "amsim exited during the test"
