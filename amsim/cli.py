@@ -69,10 +69,20 @@ def paper(csv_dir: Path | None, rrd_path: Path | None, params_path: Path | None,
               help="TCP server for ground stations, or 'off'")
 @click.option("--sysid", type=click.IntRange(1, 255), default=1, show_default=True,
               help="MAVLink system id")
-@click.option("--count", type=click.IntRange(1, 1000), default=1, show_default=True,
-              help="vehicles in this process, one loop: vehicle i (0, 1, ...) has sysid SYSID+i, "
-                   "every --out and --tcp port +10*i (like ArduPilot's --instance i), home i*5 m "
-                   "east of --home and seed SEED+i")
+@click.option("--count", type=click.IntRange(1, 5000), default=1, show_default=True,
+              help="vehicles: vehicle i (0, 1, ...) is in MAVLink network i // S (S = --network-size) "
+                   "with sysid SYSID + i % S, has every --out and --tcp port +10*i (like ArduPilot's "
+                   "--instance i), home i*5 m east of --home and seed SEED+i (docs/swarms.md)")
+@click.option("--network-size", "network_size", type=click.IntRange(1, 255), default=None,
+              help="vehicles per MAVLink network (sysids SYSID..SYSID+S-1 in each)  [default: up to "
+                   "sysid 255, i.e. 255 with --sysid 1]; smaller for testing or to partition a swarm")
+@click.option("--instance-offset", "instance_offset", type=click.IntRange(min=0), default=0,
+              show_default=True, metavar="I",
+              help="this process runs vehicles I..I+COUNT-1 of the swarm's layout (like ArduPilot's -I): "
+                   "sysid, ports, home and seed as vehicle I of --count I+COUNT")
+@click.option("--processes", type=click.IntRange(1, 256), default=1, show_default=True,
+              help="split --count over this many processes (one per core): a supervisor starts them "
+                   "with --instance-offset, forwards Ctrl-C/SIGTERM and fails when one fails")
 @click.option("--home", "home_text", default="47.397742,8.545594,488.0,0", show_default=True,
               metavar="LAT,LON,ALT_M,HEADING_DEG", help="start position")
 @click.option("--speedup", type=click.FloatRange(min=0.0), default=1.0, show_default=True,
@@ -103,7 +113,9 @@ def paper(csv_dir: Path | None, rrd_path: Path | None, params_path: Path | None,
 @click.option("--max-tcp-clients", type=click.IntRange(1, 10000), default=64, show_default=True,
               help="TCP clients served at once (per vehicle); one more is refused (its connection "
                    "closed), with a log line and a STATUSTEXT")
-def run(outs: tuple[str, ...], tcp: str, sysid: int, count: int, home_text: str, speedup: float,
+@click.pass_context
+def run(ctx: click.Context, outs: tuple[str, ...], tcp: str, sysid: int, count: int,
+        network_size: int | None, instance_offset: int, processes: int, home_text: str, speedup: float,
         params_path: Path | None, state: str | None, wipe: bool, duration: float | None,
         world_path: Path | None, seed: int, perfect_sensors: bool,
         signing_key_path: str | None, max_tcp_clients: int) -> None:
@@ -138,10 +150,13 @@ def run(outs: tuple[str, ...], tcp: str, sysid: int, count: int, home_text: str,
     config = SitlConfig(urls=urls, system_id=sysid, home=home, speedup=speedup, params=params,
                         params_path=params_path, duration_s=duration, world_path=world_path,
                         seed=seed, perfect_sensors=perfect_sensors, signing_key=signing_key,
-                        max_tcp_clients=max_tcp_clients, state_dir=state_dir, wipe_state=wipe)
+                        max_tcp_clients=max_tcp_clients, state_dir=state_dir, wipe_state=wipe,
+                        network_size=network_size)
+    if processes > 1:
+        sys.exit(_supervise(ctx, config, count, processes))
     raise_open_file_limit()  # a fleet and its TCP clients may need more than 1024 descriptors
-    if count > 1:
-        _run_fleet(config, count)
+    if count > 1 or instance_offset > 0 or network_size is not None:
+        _run_fleet(config, count, instance_offset)
         return
     try:
         sitl = Sitl(config, log=_log)
@@ -167,32 +182,91 @@ def _log(line: str) -> None:
     click.echo(f"amsim: {line}", err=True)
 
 
-def _run_fleet(config, count: int) -> None:
-    """``amsim run --count N`` with N > 1: every vehicle in one loop (amsim.sitl.Fleet)."""
+def _run_fleet(config, count: int, offset: int = 0) -> None:
+    """``amsim run --count N`` with N > 1 (or ``--instance-offset``): every vehicle in one
+    loop (amsim.sitl.Fleet)."""
     from amsim.mavlink.links import LinkError
     from amsim.sitl import Fleet, install_signal_handlers
     from amsim.state_store import StoreError
     from amsim.world import WorldError
 
     try:
-        fleet = Fleet(config, count, log=_log)
+        fleet = Fleet(config, count, log=_log, offset=offset)
     except (LinkError, WorldError, StoreError, ValueError) as exc:
         raise click.ClickException(str(exc)) from None
-    for line in fleet.describe():
+    for line in fleet.layout_lines():
         click.echo(f"amsim: {line}")
-    last = config.system_id + count - 1
-    click.echo(f"amsim: {count} vehicles, systems {config.system_id}..{last}, home "
-               f"{config.home.lat_deg:.6f},{config.home.lon_deg:.6f},{config.home.alt_m:.1f} m "
-               f"(+5 m east per vehicle), speedup {config.speedup:g}")
+    if count <= FLEET_LINES_MAX:
+        for line in fleet.describe():
+            click.echo(f"amsim: {line}")
+    first = fleet.units[0].config
+    click.echo(f"amsim: {count} vehicles ({offset + 1}..{offset + count} of the swarm), home "
+               f"{first.home.lat_deg!r},{first.home.lon_deg!r},{first.home.alt_m!r},"
+               f"{first.home.heading_deg!r} (+5 m east per vehicle), seed {first.seed}, "
+               f"speedup {config.speedup:g}")
     click.echo(f"amsim: {fleet.units[0].vehicle.world.describe()}")
-    for line in fleet.state_lines():
-        click.echo(f"amsim: {line}")
+    if count <= FLEET_LINES_MAX:
+        for line in fleet.state_lines():
+            click.echo(f"amsim: {line}")
     if getattr(config, "signing_key", None) is not None:
         click.echo("amsim: MAVLink 2 signing on: unsigned commands, mission and parameter writes are ignored")
     install_signal_handlers(fleet)
     started = time.monotonic()
     fleet.run()
     click.echo(f"amsim: stopped: {fleet.summary(time.monotonic() - started)}")
+
+
+FLEET_LINES_MAX = 16
+"""Fleets up to this size print a line per vehicle and link at start; larger ones only the
+networks (``Layout.describe``)."""
+_NOT_FORWARDED = ("count", "instance_offset", "processes")
+
+
+def _child_command(ctx: click.Context, share) -> list[str]:
+    """``amsim run`` for one share of the swarm: the options the user gave (not the
+    defaults), ``--count`` and ``--instance-offset`` of the share."""
+    args = [sys.executable, "-m", "amsim.cli", "run"]
+    for param in ctx.command.params:
+        name = param.name
+        if name in _NOT_FORWARDED or not isinstance(param, click.Option) or (
+                ctx.get_parameter_source(name) is click.core.ParameterSource.DEFAULT):
+            continue
+        value = ctx.params[name]
+        opt = max(param.opts, key=len)
+        if param.is_flag:
+            args += [opt] if value else []
+        elif param.multiple:
+            for item in value:
+                args += [opt, str(item)]
+        elif value is not None:
+            args += [opt, str(value)]
+    return [*args, "--count", str(share.count), "--instance-offset", str(share.offset)]
+
+
+def _supervise(ctx: click.Context, config, count: int, processes: int) -> int:
+    """``--processes K``: K children, each a share of the swarm; their exit status."""
+    from amsim.supervisor import Supervisor, shares
+    from amsim.swarm import Layout
+
+    try:
+        layout = Layout(config.system_id, config.network_size)
+    except ValueError as exc:
+        raise click.ClickException(str(exc)) from None
+    parts = shares(count, processes)
+    sup = Supervisor([_child_command(ctx, p) for p in parts], log=_log)
+    for line in layout.describe(0, count, config.urls):
+        click.echo(f"amsim: {line}")
+    sup.install_signal_handlers()
+    sup.start()
+    for k, (part, proc) in enumerate(zip(parts, sup.procs, strict=True)):
+        last = part.offset + part.count - 1
+        click.echo(f"amsim: process {k + 1} (pid {proc.pid}): vehicles {part.offset + 1}..{last + 1} "
+                   f"(--instance-offset {part.offset} --count {part.count})", err=False)
+    sys.stdout.flush()
+    status = sup.wait()
+    click.echo(f"amsim: {len(parts)} processes ended"
+               + (f" ({sup.failed})" if sup.failed else ""), err=status != 0)
+    return status
 
 
 from amsim.campaign.command import campaign  # noqa: E402  (click only; docs/campaigns.md)

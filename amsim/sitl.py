@@ -32,6 +32,7 @@ from amsim.params import Params, with_values
 from amsim.sensors import SensorConfig
 from amsim.simulation import CONTROL_PERIOD_S, Simulation  # noqa: F401  (amsim.sitl.CONTROL_PERIOD_S)
 from amsim.state_store import StateStore, StoredState
+from amsim.swarm import HOME_STEP_EAST_M, PORT_STEP, Layout, instance_config, instance_url  # noqa: F401
 from amsim.vehicle import Severity
 from amsim.world import default_world, load_world
 
@@ -89,6 +90,9 @@ class SitlConfig:
     max_tcp_clients: int = MAX_TCP_CLIENTS  # per TCP server; more are refused
     state_dir: Path | None = None  # the state store's root (DESIGN §7, docs/storage.md); None: off
     wipe_state: bool = False  # empty this vehicle's state store before loading it
+    network_size: int | None = None  # vehicles per MAVLink network (amsim.swarm); None: up to sysid 255
+    instance: int = 0  # this vehicle's place in the swarm, 0-based (amsim.swarm.instance_config)
+    network: int = 0  # its MAVLink network, 0-based
 
 
 class Sitl:
@@ -323,35 +327,10 @@ def install_signal_handlers(sitl: Sitl | Fleet) -> None:
 
 
 # ----------------------------------------------------------------------------- many vehicles
-PORT_STEP = 10  # port offset per vehicle, as ArduPilot's --instance N adds 10 N
-HOME_STEP_EAST_M = 5.0  # vehicle i starts i * 5 m east of --home, so the vehicles do not overlap
-
-
-def instance_url(url: str, index: int) -> str:
-    """``url`` of vehicle ``index`` (0-based): its port + 10 index (port 0, any free port,
-    stays 0)."""
-    from amsim.mavlink.links import LinkError, LinkUrl
-
-    parsed = LinkUrl.parse(url)
-    if parsed.port == 0 or index == 0:
-        return str(parsed)
-    port = parsed.port + PORT_STEP * index
-    if port > 65535:
-        raise LinkError(f"{url}: vehicle {index + 1} would need port {port} (> 65535)")
-    return str(LinkUrl(parsed.scheme, parsed.host, port))
-
-
-def instance_config(config: SitlConfig, index: int) -> SitlConfig:
-    """The configuration of vehicle ``index`` (0-based) of a fleet started with ``config``:
-    sysid + index, every port + 10 index, home index * 5 m east (same altitude and heading),
-    seed + index; the rest shared (parameters, world file, speed-up, duration, the state
-    store's root: each vehicle keeps its own ``sysid-N`` folder in it)."""
-    h = config.home
-    lat, lon, _ = h.lla_from_ned(0.0, HOME_STEP_EAST_M * index, 0.0)
-    return replace(config, urls=[instance_url(u, index) for u in config.urls],
-                   system_id=config.system_id + index,
-                   home=h if index == 0 else Home(lat, lon, h.alt_m, h.heading_deg),
-                   seed=config.seed + index)
+def _name(config: SitlConfig) -> str:
+    """``3 (sysid 3)``, ``260 (network 2, sysid 5)``: a vehicle of a fleet in the console."""
+    network = f"network {config.network + 1}, " if config.network else ""
+    return f"{config.instance + 1} ({network}sysid {config.system_id})"
 
 
 class Fleet:
@@ -364,16 +343,17 @@ class Fleet:
     """
 
     def __init__(self, config: SitlConfig, count: int,
-                 log: Callable[[str], None] | None = None) -> None:
+                 log: Callable[[str], None] | None = None, offset: int = 0) -> None:
         if count < 1:
             raise ValueError("a fleet has at least one vehicle")
-        last = config.system_id + count - 1
-        if last > 255:
-            raise ValueError(f"sysids {config.system_id}..{last}: a MAVLink system id is at most 255")
+        if offset < 0:
+            raise ValueError("the instance offset is at least 0")
+        self.layout = Layout(config.system_id, config.network_size)  # ValueError: no such network
         self.config = config
+        self.offset = offset
         units: list[Sitl] = []
         try:
-            for i in range(count):
+            for i in range(offset, offset + count):
                 unit_log = None if log is None else (lambda line, n=i + 1: log(f"vehicle {n}: {line}"))
                 units.append(Sitl(instance_config(config, i), unit_log))
         except Exception:
@@ -382,12 +362,18 @@ class Fleet:
             raise
         self._start(units)
 
+    def layout_lines(self) -> list[str]:
+        """The networks this fleet's vehicles are in: one line each (sysids, ports)."""
+        return self.layout.describe(self.offset, len(self.units), self.config.urls)
+
     @classmethod
     def of_units(cls, config: SitlConfig, units: list[Sitl]) -> Fleet:
         """A fleet of vehicles built already (``Sitl.run``: a fleet of one); ``config``
         gives the speed-up and the duration."""
         fleet = cls.__new__(cls)
         fleet.config = config
+        fleet.layout = Layout(config.system_id)  # (only for layout_lines: not this fleet's)
+        fleet.offset = 0
         fleet._start(units)
         return fleet
 
@@ -405,13 +391,11 @@ class Fleet:
         return self.units[0].vehicle.time_s
 
     def describe(self) -> list[str]:
-        return [f"vehicle {i + 1} (sysid {u.config.system_id}): {line}"
-                for i, u in enumerate(self.units) for line in u.describe()]
+        return [f"vehicle {_name(u.config)}: {line}" for u in self.units for line in u.describe()]
 
     def state_lines(self) -> list[str]:
         """What each vehicle loaded from its state store (:meth:`Sitl.load_state`)."""
-        return [f"vehicle {i + 1} (sysid {u.config.system_id}): {line}"
-                for i, u in enumerate(self.units) for line in u.state_lines]
+        return [f"vehicle {_name(u.config)}: {line}" for u in self.units for line in u.state_lines]
 
     def summary(self, wall_s: float) -> str:
         sim_s = self.time_s
