@@ -29,7 +29,7 @@ from amsim.mavlink.dialect import Codec
 from amsim.mavlink.links import UDP_RECEIVE_BUFFER_BYTES
 from amsim.mavlink.mission_items import MissionItem
 from amsim.sitl import Fleet, Sitl, SitlConfig, instance_config, instance_url
-from tests.helpers.sitl import ROOT
+from tests.helpers.sitl import ROOT, free_port_block
 
 mavutil.set_dialect("all")
 M = mavutil.mavlink
@@ -136,8 +136,8 @@ def test_instance_layout_ports_sysids_homes_seeds():
     assert c.home.heading_deg == 90.0
     assert instance_config(base, 0) == base
     assert instance_url("tcpin:127.0.0.1:5760", 1) == "tcpin:127.0.0.1:5770"
-    with pytest.raises(ValueError, match="255"):
-        Fleet(SitlConfig(urls=[], system_id=250), 10)
+    with pytest.raises(ValueError, match="255"):  # past sysid 255: a network of its own (test_swarm)
+        Fleet(SitlConfig(urls=[], system_id=250, network_size=10), 10)
 
 
 def test_fleet_vehicles_are_independent_and_the_first_is_the_single_vehicle():
@@ -161,24 +161,7 @@ def test_fleet_vehicles_are_independent_and_the_first_is_the_single_vehicle():
 
 # ----------------------------------------------------------------------------- a real process
 def _free_base(count: int, kind: int) -> int:
-    """A port P with P, P + 10, ... free on loopback (of ``kind``)."""
-    for _ in range(200):
-        with socket.socket(socket.AF_INET, kind) as s:
-            s.bind(("127.0.0.1", 0))
-            base = s.getsockname()[1]
-        if base + 10 * count > 65535:
-            continue
-        ok = True
-        for i in range(1, count):
-            with socket.socket(socket.AF_INET, kind) as t:
-                try:
-                    t.bind(("127.0.0.1", base + 10 * i))
-                except OSError:
-                    ok = False
-                    break
-        if ok:
-            return base
-    raise RuntimeError("no free port range")
+    return free_port_block(count, kind)
 
 
 def _heartbeat(conn, timeout: float = 30.0, pred=lambda m: True):

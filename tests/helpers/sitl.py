@@ -25,6 +25,26 @@ def free_port(kind: int = socket.SOCK_STREAM) -> int:
         return s.getsockname()[1]
 
 
+def free_port_block(count: int, kind: int = socket.SOCK_STREAM, step: int = 10) -> int:
+    """A loopback port P with P, P + step, ..., P + step (count - 1) all free now (of ``kind``):
+    the ports of ``amsim run --count`` vehicles."""
+    for _ in range(200):
+        base = free_port(kind)
+        if base + step * count > 65535:
+            continue
+        ok = True
+        for i in range(1, count):
+            with socket.socket(socket.AF_INET, kind) as t:
+                try:
+                    t.bind(("127.0.0.1", base + step * i))
+                except OSError:
+                    ok = False
+                    break
+        if ok:
+            return base
+    raise RuntimeError("no free port range")
+
+
 def require_tool(name: str) -> str:
     """Path of an external tool; skipped on a laptop without it, a failure in CI."""
     path = shutil.which(name) or (str(Path(sys.executable).parent / name)
