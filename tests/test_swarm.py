@@ -191,3 +191,91 @@ def test_home_of_instance_round_trips_through_its_printed_text():
     h = instance_config(SitlConfig(urls=[], home=base), 2).home
     text = f"{h.lat_deg!r},{h.lon_deg!r},{h.alt_m!r},{h.heading_deg!r}"
     assert Home.parse(text) == h
+
+
+# ----------------------------------------------------------------------------- fleet = lone vehicle
+WALL_CLOCK_MESSAGES = {"SYSTEM_TIME"}  # time_unix_usec: the host's clock, not sim time
+
+
+def _receivers(base: int, count: int) -> list[socket.socket]:
+    socks = []
+    for i in range(count):
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 8 << 20)
+        s.bind(("127.0.0.1", base + 10 * i))
+        s.setblocking(False)
+        socks.append(s)
+    return socks
+
+
+def _payloads(sock: socket.socket) -> list[tuple[str, bytes]]:
+    """Every message in the socket's buffer (the sender has ended): type and payload bytes."""
+    from amsim.mavlink.dialect import Codec
+
+    codec = Codec()
+    out = []
+    while True:
+        try:
+            data = sock.recv(65535)
+        except BlockingIOError:
+            break
+        out += [(m.get_type(), bytes(m.get_payload()), m.get_srcSystem())
+                for m in codec.parse(data, datagram=True)]
+    sock.close()
+    return out
+
+
+def _run_to_end(*args: str) -> str:
+    r = subprocess.run([sys.executable, "-m", "amsim.cli", "run", "--speedup", "0", "--tcp", "off",
+                        "--state", "off", *args], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert r.returncode == 0, r.stderr
+    return r.stdout
+
+
+def test_fleet_vehicle_3_sends_bit_for_bit_what_a_lone_vehicle_with_its_seed_home_sysid_sends():
+    """``--count 3 --seed 5``'s third vehicle (sysid 3, seed 7, home 10 m east) and a lone
+    ``amsim run --sysid 3 --seed 7 --home <that home>``: the same messages, byte for byte,
+    over 8 s of sim time (the sensors' noise makes every sample differ from the one before,
+    and vehicle 2, on seed 6 and its own home, differs)."""
+    fleet_base, lone_base = free_port_block(3, socket.SOCK_DGRAM), free_port_block(1, socket.SOCK_DGRAM)
+    fleet_rx, lone_rx = _receivers(fleet_base, 3), _receivers(lone_base, 1)
+    out = _run_to_end("--count", "3", "--seed", "5", "--duration", "8", "--out",
+                      f"udpout:127.0.0.1:{fleet_base}")
+    home = instance_config(SitlConfig(urls=[], home=Home.parse("47.397742,8.545594,488.0,0")), 2).home
+    text = f"{home.lat_deg!r},{home.lon_deg!r},{home.alt_m!r},{home.heading_deg!r}"
+    _run_to_end("--sysid", "3", "--seed", "7", "--home", text, "--duration", "8", "--out",
+                f"udpout:127.0.0.1:{lone_base}")
+    got = [_payloads(s) for s in fleet_rx]
+    lone = _payloads(lone_rx[0])
+    fleet3 = [m for m in got[2] if m[0] not in WALL_CLOCK_MESSAGES]
+    lone = [m for m in lone if m[0] not in WALL_CLOCK_MESSAGES]
+    assert len(lone) > 8 * 100  # the whole default telemetry of 8 s
+    assert {m[2] for m in fleet3} == {m[2] for m in lone} == {3}
+    assert fleet3 == lone
+    assert {"GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "ATTITUDE", "HEARTBEAT"} <= {m[0] for m in lone}
+    positions = [p for k, p, _ in lone if k == "LOCAL_POSITION_NED"]
+    assert len(set(positions)) > len(positions) // 2  # not a vehicle whose telemetry stands still
+    second = [p for k, p, _ in got[1] if k == "LOCAL_POSITION_NED"]
+    assert len(second) == len(positions) and second != positions
+    assert "seed 5" in out
+
+
+def test_fleet_vehicle_3_flying_a_mission_is_the_lone_vehicle_of_its_configuration():
+    """In flight too (the mission started in process at t = 0, so no wall clock enters):
+    the fleet's third vehicle and a lone Sitl of ``instance_config(config, 2)`` end in the
+    same truth and estimate, bit for bit, after 8 s of a mission."""
+    from amsim import mission_files
+    from amsim.sitl import Sitl
+
+    items = mission_files.load(ROOT / "missions" / "ground_hop.plan").items
+    cfg = SitlConfig(urls=[], speedup=0.0, seed=2, duration_s=8.0)
+    fleet = Fleet(cfg, 3)
+    lone = Sitl(instance_config(cfg, 2))
+    for s in (fleet.units[2], lone):
+        s.vehicle.set_mission(items)
+        assert s.vehicle.arm().ok and s.vehicle.start_mission().ok
+    fleet.run()
+    lone.run()
+    v, w = fleet.units[2].vehicle, lone.vehicle
+    assert v.x.tobytes() + v.nav.estimate.tobytes() == w.x.tobytes() + w.nav.estimate.tobytes()
+    assert v.x[2] < -1.0  # it did take off
