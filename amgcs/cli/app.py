@@ -28,7 +28,7 @@ from amgcs.link import mission_transfer as mt
 from amsim.mavlink.signing import SigningKeyError, read_key
 from amsim.mission_files import MissionFileError
 
-__all__ = ["SILENCE_S", "Group", "clean", "echo_json", "main", "settle", "vehicle"]
+__all__ = ["SILENCE_S", "Group", "clean", "echo_json", "main", "settle", "signing_key", "vehicle"]
 
 SILENCE_S = 5.0
 _USER_ERRORS: tuple[type[BaseException], ...] = (GcsError, MissionFileError)
@@ -74,9 +74,10 @@ def clean(value: Any) -> Any:
 
 
 @click.group(cls=Group, context_settings={"help_option_names": ["-h", "--help"]})
-@click.option("--connect", "url", default=DEFAULT_URL, show_default=True, metavar="URL",
-              envvar="AMGCS_CONNECT",
-              help="udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or a serial device (/dev/ttyUSB0,57600)")
+@click.option("--connect", "urls", default=(DEFAULT_URL,), show_default=True, metavar="URL",
+              envvar="AMGCS_CONNECT", multiple=True,
+              help="udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or a serial device (/dev/ttyUSB0,57600); "
+                   "repeatable for watch and status (a fleet: one link per vehicle or network)")
 @click.option("--sysid", type=click.IntRange(1, 255), default=None,
               help="vehicle system id when several talk (default: the first heard)")
 @click.option("--timeout", "timeout_s", type=click.FloatRange(min=0.1), default=10.0, show_default=True,
@@ -93,21 +94,20 @@ def clean(value: Any) -> Any:
                    "accept only what is signed with it (docs/signing.md)")
 @click.version_option(package_name="amsim", prog_name="amgcs")
 @click.pass_context
-def main(ctx: click.Context, url: str, sysid: int | None, timeout_s: float, retry_s: float | None,
+def main(ctx: click.Context, urls: tuple[str, ...], sysid: int | None, timeout_s: float, retry_s: float | None,
          retries: int | None, signing_key_path: str | None) -> None:
     """Ground station for the amsim multi-environment robot."""
-    ctx.obj = {"url": url, "sysid": sysid, "timeout_s": timeout_s, "retry_s": retry_s, "retries": retries,
+    ctx.obj = {"url": urls[0], "urls": list(urls), "sysid": sysid, "timeout_s": timeout_s, "retry_s": retry_s, "retries": retries,
                "signing_key_path": signing_key_path}
 
 
 @contextlib.contextmanager
 def vehicle(ctx: click.Context, tlog: str | None = None) -> Iterator[Client]:
     o = ctx.find_root().obj
-    key_path = o.get("signing_key_path")
-    try:
-        key = None if key_path is None else read_key(key_path)
-    except SigningKeyError as exc:
-        raise click.ClickException(str(exc)) from None
+    if len(o.get("urls", ())) > 1:
+        raise click.ClickException(f"{len(o['urls'])} links (--connect given several times): only watch "
+                                   "and status follow several; this command talks to one vehicle")
+    key = signing_key(ctx)
     client = Client(o["url"], o["sysid"], o["timeout_s"], tlog=tlog, signing_key=key)
     client.on_note = lambda text: click.echo(text, err=True)
     client.retry_s, client.retries = o.get("retry_s"), o.get("retries")
@@ -116,6 +116,15 @@ def vehicle(ctx: click.Context, tlog: str | None = None) -> Iterator[Client]:
         yield client
     finally:
         client.close()
+
+
+def signing_key(ctx: click.Context) -> bytes | None:
+    """The key of ``--signing-key`` (None: no signing); a bad file is a one-line error."""
+    key_path = ctx.find_root().obj.get("signing_key_path")
+    try:
+        return None if key_path is None else read_key(key_path)
+    except SigningKeyError as exc:
+        raise click.ClickException(str(exc)) from None
 
 
 def settle(client: Client, kinds: set[str], max_s: float = 3.0) -> None:

@@ -157,8 +157,9 @@ class Link:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def open(self) -> Link:
-        """Open the link and wait for the vehicle's heartbeat.
+    def open(self, wait: bool = True) -> Link:
+        """Open the link and wait for the vehicle's heartbeat (``wait=False``: do not wait;
+        the first vehicle heard later becomes the target).
 
         Raises
         ------
@@ -188,7 +189,8 @@ class Link:
             self._setup_signing()
         if self._tlog_path is not None:
             self.tlog = TlogWriter(self._tlog_path)
-        self.wait_heartbeat()
+        if wait:
+            self.wait_heartbeat()
         return self
 
     def _setup_signing(self) -> None:
