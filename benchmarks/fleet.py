@@ -14,6 +14,15 @@ Scenarios: ``idle`` (as started: on the ground, disarmed, DRIVE) and ``hover`` (
 vehicle armed and hovering at 2 m, the most expensive environment). N = 10, 25, 50, 75, 100,
 then in steps of 25 while the last one held >= 0.95x (up to ``FLEET_MAX``, default 250).
 The machine is shared: the load average is printed with the figures.
+
+``FLEET_PROCESSES=2`` (default ``1,2``) also runs each N split over two processes, as
+``amsim run --count N --processes 2`` does (two children with ``--instance-offset``, each
+pinned to its own core): the speed is the slower child's, the CPU the sum of both.
+
+``python benchmarks/fleet.py --profile [N]`` (default 50) profiles a hovering fleet with
+cProfile over 10 s of sim time at ``--speedup 0`` and says where the time goes: the vehicle
+step (physics, sensors, estimator, autopilot), telemetry (choosing and building the due
+messages, encoding them), the sockets (sendto, polling), the rest of the loop.
 """
 
 from __future__ import annotations
@@ -29,13 +38,15 @@ SIZES = (10, 25, 50, 75, 100)
 HOLD = 0.95
 
 
-def _child(n: int, scenario: str, window_s: float) -> dict:
+def _child(n: int, scenario: str, window_s: float, offset: int = 0, core: int | None = None) -> dict:
     cores = sorted(os.sched_getaffinity(0))
-    core = 1 if 1 in cores else cores[-1]
+    if core is None or core not in cores:
+        core = 1 if 1 in cores else cores[-1]
     os.sched_setaffinity(0, {core})
     from amsim.sitl import Fleet, SitlConfig
 
-    fleet = Fleet(SitlConfig(urls=["udpout:127.0.0.1:14550"], speedup=0.0, duration_s=1.0), n)
+    fleet = Fleet(SitlConfig(urls=["udpout:127.0.0.1:14550"], speedup=0.0, duration_s=1.0), n,
+                  offset=offset)
     if scenario == "hover":
         for u in fleet.units:
             u.vehicle.arm()
@@ -43,7 +54,7 @@ def _child(n: int, scenario: str, window_s: float) -> dict:
     fleet.run()  # speedup 0: compiled code loaded, caches warm (the loop closes the links)
     # the same fleet again, opened afresh, now paced at 1x
     fleet2 = Fleet(SitlConfig(urls=["udpout:127.0.0.1:14550"], speedup=1.0,
-                              duration_s=window_s + 3.0), n)
+                              duration_s=window_s + 3.0), n, offset=offset)
     if scenario == "hover":
         for u in fleet2.units:
             u.vehicle.arm()
@@ -63,44 +74,130 @@ def _child(n: int, scenario: str, window_s: float) -> dict:
             "airborne": sum(u.vehicle.airborne for u in fleet2.units)}
 
 
-def run_one(n: int, scenario: str, window_s: float) -> dict:
-    out = subprocess.run([sys.executable, __file__, "--child", str(n), scenario, str(window_s)],
-                         capture_output=True, text=True, timeout=600)
-    if out.returncode != 0:
-        raise RuntimeError(out.stderr)
-    return json.loads(out.stdout.strip().splitlines()[-1])
+def run_one(n: int, scenario: str, window_s: float, processes: int = 1) -> dict:
+    """N vehicles in ``processes`` children (contiguous shares, one core each, started
+    together as the supervisor of ``--processes`` starts them)."""
+    from amsim.supervisor import shares
+
+    parts = shares(n, processes)
+    procs = [subprocess.Popen([sys.executable, __file__, "--child", str(p.count), scenario, str(window_s),
+                               str(p.offset), str(k % (os.cpu_count() or 1))],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for k, p in enumerate(parts)]
+    results = []
+    for proc in procs:
+        out, err = proc.communicate(timeout=900)
+        if proc.returncode != 0:
+            raise RuntimeError(err)
+        results.append(json.loads(out.strip().splitlines()[-1]))
+    if len(results) == 1:
+        return results[0]
+    cpu, sim = sum(r["cpu_s"] for r in results), min(r["sim_s"] for r in results)
+    return {"n": n, "scenario": scenario, "processes": len(results), "sim_s": sim,
+            "speed": min(r["speed"] for r in results), "cpu_share": sum(r["cpu_share"] for r in results),
+            "cpu_ms_per_sim_s_per_vehicle": 1000.0 * cpu / (sim * n),
+            "msgs_per_s": sum(r["msgs_per_s"] for r in results),
+            "airborne": sum(r["airborne"] for r in results)}
+
+
+def profile(n: int, sim_s: float = 10.0) -> None:
+    """Where a hovering fleet's time goes (cProfile, ``--speedup 0``, one core)."""
+    import cProfile
+    import pstats
+
+    cores = sorted(os.sched_getaffinity(0))
+    os.sched_setaffinity(0, {1 if 1 in cores else cores[-1]})
+    from amsim.sitl import Fleet, SitlConfig
+
+    def fleet_of(duration_s: float) -> Fleet:
+        f = Fleet(SitlConfig(urls=["udpout:127.0.0.1:14550"], speedup=0.0, duration_s=duration_s), n)
+        for u in f.units:
+            u.vehicle.arm()
+            u.vehicle.takeoff(2.0)
+        return f
+
+    fleet_of(1.0).run()  # compiled code loaded
+    fleet = fleet_of(3.0 + sim_s)
+    while fleet.time_s < 3.0:
+        fleet.step()
+    prof = cProfile.Profile()
+    c0 = time.process_time()
+    prof.enable()
+    fleet.run()
+    prof.disable()
+    cpu = time.process_time() - c0
+    stats = pstats.Stats(prof)
+    total = sum(tt for (_, _, tt, _, _) in stats.stats.values())
+
+    def cum(*names: str) -> float:
+        """Cumulative time of the functions ``file:name`` (the first match of each)."""
+        out = 0.0
+        for want in names:
+            path, _, func = want.rpartition(":")
+            for (file, _, fn), (_, _, _, ct, _) in stats.stats.items():
+                if fn == func and file.endswith(path):
+                    out += ct
+                    break
+        return out
+
+    parts = {
+        "vehicle step (Simulation.step)": cum("amsim/simulation.py:step"),
+        "onboard log (LogServices.update)": cum("amsim/mavlink/log_services.py:update"),
+        "telemetry due + built (MavlinkVehicle.tick)": cum("amsim/mavlink/vehicle.py:tick"),
+        "encoding (Codec.encode_all)": cum("amsim/mavlink/dialect.py:encode_all"),
+        "sending (LinkSet.broadcast)": cum("amsim/mavlink/links.py:broadcast"),
+        "reading the links (Sitl.serve_pending)": cum("amsim/sitl.py:serve_pending"),
+        "watcher sync (SocketWatcher.sync)": cum("amsim/mavlink/sockets.py:sync"),
+    }
+    print(f"profile  {n} vehicles hovering, {sim_s:g} s of sim time at --speedup 0, one core: "
+          f"{cpu:.2f} s CPU = {1000 * cpu / (sim_s * n):.2f} ms CPU per sim s per vehicle "
+          f"(under cProfile; load {os.getloadavg()[0]:.1f})")
+    for name, t in parts.items():
+        print(f"profile    {name:45} {t:7.2f} s  {100 * t / total:5.1f} %")
+    print(f"profile    (profiled total {total:.2f} s; the top 15 by own time:)")
+    stats.sort_stats("tottime").print_stats(15)
 
 
 def main() -> None:
     window_s = float(os.environ.get("FLEET_WINDOW_S", "20"))
     most = int(os.environ.get("FLEET_MAX", "250"))
     scenarios = os.environ.get("FLEET_SCENARIOS", "idle,hover").split(",")
+    splits = [int(p) for p in os.environ.get("FLEET_PROCESSES", "1,2").split(",")]
     print(f"fleet  {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, python "
           f"{platform.python_version()}; one core; 1x for {window_s:g} s of sim time per N; "
           f"full default telemetry per vehicle to its own UDP port")
-    for scenario in scenarios:
-        largest = 0
-        sizes = list(SIZES)
-        i = 0
-        while i < len(sizes):
-            n = sizes[i]
-            r = run_one(n, scenario, window_s)
-            ok = r["speed"] >= HOLD
-            largest = n if ok else largest
-            load = os.getloadavg()[0]
-            print(f"fleet  {scenario:5} N={n:3}: {r['speed']:.3f}x  CPU {100 * r['cpu_share']:5.1f} % of "
-                  f"the core, {r['cpu_ms_per_sim_s_per_vehicle']:.2f} ms CPU per sim s per vehicle, "
-                  f"{r['msgs_per_s']:.0f} msgs/s, airborne {r['airborne']}  (load {load:.1f})"
-                  f"{'' if ok else '  < 0.95x'}", flush=True)
-            if i == len(sizes) - 1 and ok and n + 25 <= most:
-                sizes.append(n + 25)
-            i += 1
-        print(f"fleet  {scenario}: largest N holding >= {HOLD}x: {largest}   goal 50: "
-              f"{'ok' if largest >= 50 else 'BELOW GOAL'}", flush=True)
+    for processes in splits:
+        for scenario in scenarios:
+            _scan(scenario, processes, window_s, most)
+
+
+def _scan(scenario: str, processes: int, window_s: float, most: int) -> None:
+    """N = 10, 25, ..., then +25 while it holds 1x: one line each, then the largest."""
+    largest = 0
+    sizes = list(SIZES)
+    where = "one core" if processes == 1 else f"{processes} processes"
+    i = 0
+    while i < len(sizes):
+        n = sizes[i]
+        r = run_one(n, scenario, window_s, processes)
+        ok = r["speed"] >= HOLD
+        largest = n if ok else largest
+        load = os.getloadavg()[0]
+        print(f"fleet  {scenario:5} {where:11} N={n:3}: {r['speed']:.3f}x  CPU {100 * r['cpu_share']:5.1f} % "
+              f"of a core, {r['cpu_ms_per_sim_s_per_vehicle']:.2f} ms CPU per sim s per vehicle, "
+              f"{r['msgs_per_s']:.0f} msgs/s, airborne {r['airborne']}  (load {load:.1f})"
+              f"{'' if ok else '  < 0.95x'}", flush=True)
+        if i == len(sizes) - 1 and ok and n + 25 <= most:
+            sizes.append(n + 25)
+        i += 1
+    print(f"fleet  {scenario} on {where}: largest N holding >= {HOLD}x: {largest}", flush=True)
 
 
 if __name__ == "__main__":
     if len(sys.argv) > 1 and sys.argv[1] == "--child":
-        print(json.dumps(_child(int(sys.argv[2]), sys.argv[3], float(sys.argv[4]))))
+        extra = [int(a) for a in sys.argv[5:7]]
+        print(json.dumps(_child(int(sys.argv[2]), sys.argv[3], float(sys.argv[4]), *extra)))
+    elif len(sys.argv) > 1 and sys.argv[1] == "--profile":
+        profile(int(sys.argv[2]) if len(sys.argv) > 2 else 50)
     else:
         main()
