@@ -11,6 +11,7 @@ stopped and the supervisor exits non-zero. It exits 0 when every child ended wit
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -70,10 +71,8 @@ class Supervisor:
         self.stopping = True
         for proc in self.procs:
             if proc.returncode is None:
-                try:
+                with contextlib.suppress(ProcessLookupError):  # ended since the last wait
                     proc.send_signal(signum)
-                except ProcessLookupError:  # ended since the last wait
-                    pass
 
     def install_signal_handlers(self) -> None:
         """Ctrl-C and SIGTERM: forwarded to the children."""

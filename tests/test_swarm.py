@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import itertools
 import re
 import signal
 import socket
@@ -55,7 +56,7 @@ def test_shares_cover_the_swarm_contiguously():
     assert shares(2, 4) == [Share(0, 1), Share(1, 1)]
     parts = shares(1000, 3)
     assert sum(p.count for p in parts) == 1000
-    assert all(a.offset + a.count == b.offset for a, b in zip(parts, parts[1:], strict=False))
+    assert all(a.offset + a.count == b.offset for a, b in itertools.pairwise(parts))
 
 
 # ----------------------------------------------------------------------------- real processes

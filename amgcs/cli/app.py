@@ -76,7 +76,8 @@ def clean(value: Any) -> Any:
 @click.group(cls=Group, context_settings={"help_option_names": ["-h", "--help"]})
 @click.option("--connect", "urls", default=(DEFAULT_URL,), show_default=True, metavar="URL",
               envvar="AMGCS_CONNECT", multiple=True,
-              help="udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or a serial device (/dev/ttyUSB0,57600); "
+              help="udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or a serial device "
+                   "(/dev/ttyUSB0,57600); "
                    "repeatable for watch and status (a fleet: one link per vehicle or network)")
 @click.option("--sysid", type=click.IntRange(1, 255), default=None,
               help="vehicle system id when several talk (default: the first heard)")
@@ -94,10 +95,11 @@ def clean(value: Any) -> Any:
                    "accept only what is signed with it (docs/signing.md)")
 @click.version_option(package_name="amsim", prog_name="amgcs")
 @click.pass_context
-def main(ctx: click.Context, urls: tuple[str, ...], sysid: int | None, timeout_s: float, retry_s: float | None,
-         retries: int | None, signing_key_path: str | None) -> None:
+def main(ctx: click.Context, urls: tuple[str, ...], sysid: int | None, timeout_s: float,
+         retry_s: float | None, retries: int | None, signing_key_path: str | None) -> None:
     """Ground station for the amsim multi-environment robot."""
-    ctx.obj = {"url": urls[0], "urls": list(urls), "sysid": sysid, "timeout_s": timeout_s, "retry_s": retry_s, "retries": retries,
+    ctx.obj = {"url": urls[0], "urls": list(urls), "sysid": sysid, "timeout_s": timeout_s,
+               "retry_s": retry_s, "retries": retries,
                "signing_key_path": signing_key_path}
 
 

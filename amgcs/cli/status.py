@@ -81,7 +81,7 @@ def _settle_fleet(group: LinkGroup, max_s: float = 3.0) -> None:
     while group.now() < end:
         group.pump(0.1)
         keys = {(k, s.sysid) for k, _, s in group.vehicles()}
-        if keys and all(_FLEET_KINDS <= seen.get(key, set()) for key in keys) and not group.silent():
+        if keys and all(seen.get(key, set()) >= _FLEET_KINDS for key in keys) and not group.silent():
             return
 
 
@@ -97,7 +97,8 @@ def status(ctx: click.Context, as_json: bool, fleet: bool, count: int) -> None:
         with _group(ctx, urls) as group:
             _settle_fleet(group)
             if as_json:
-                echo_json(clean([{"link": link.url, **state.to_dict()} for _, link, state in group.vehicles()]))
+                echo_json(clean([{"link": link.url, **state.to_dict()}
+                                 for _, link, state in group.vehicles()]))
             else:
                 for line in _table(group):
                     click.echo(line)

@@ -121,7 +121,8 @@ class LinkGroup:
 
     def check_alive(self, silence_s: float) -> None:
         """LinkLost when every link's vehicle has been silent ``silence_s`` seconds."""
-        lasts = [link.last_vehicle_message_s for link in self.links if link.last_vehicle_message_s is not None]
+        lasts = [link.last_vehicle_message_s for link in self.links
+                 if link.last_vehicle_message_s is not None]
         if lasts and self.now() - max(lasts) > silence_s:
             raise LinkLost(f"every vehicle silent for {self.now() - max(lasts):.0f} s: links lost")
 
