@@ -153,7 +153,7 @@ def run(ctx: click.Context, outs: tuple[str, ...], tcp: str, sysid: int, count: 
                         max_tcp_clients=max_tcp_clients, state_dir=state_dir, wipe_state=wipe,
                         network_size=network_size)
     if processes > 1:
-        sys.exit(_supervise(ctx, config, count, processes))
+        sys.exit(_supervise(ctx, config, count, processes, instance_offset))
     raise_open_file_limit()  # a fleet and its TCP clients may need more than 1024 descriptors
     if count > 1 or instance_offset > 0 or network_size is not None:
         _run_fleet(config, count, instance_offset)
@@ -243,8 +243,11 @@ def _child_command(ctx: click.Context, share) -> list[str]:
     return [*args, "--count", str(share.count), "--instance-offset", str(share.offset)]
 
 
-def _supervise(ctx: click.Context, config, count: int, processes: int) -> int:
-    """``--processes K``: K children, each a share of the swarm; their exit status."""
+def _supervise(ctx: click.Context, config, count: int, processes: int, offset: int = 0) -> int:
+    """``--processes K``: K children, each a share of instances ``offset .. offset+count-1``;
+    their exit status."""
+    from dataclasses import replace
+
     from amsim.supervisor import Supervisor, shares
     from amsim.swarm import Layout
 
@@ -252,9 +255,9 @@ def _supervise(ctx: click.Context, config, count: int, processes: int) -> int:
         layout = Layout(config.system_id, config.network_size)
     except ValueError as exc:
         raise click.ClickException(str(exc)) from None
-    parts = shares(count, processes)
+    parts = [replace(p, offset=offset + p.offset) for p in shares(count, processes)]
     sup = Supervisor([_child_command(ctx, p) for p in parts], log=_log)
-    for line in layout.describe(0, count, config.urls):
+    for line in layout.describe(offset, count, config.urls):
         click.echo(f"amsim: {line}")
     sup.install_signal_handlers()
     sup.start()

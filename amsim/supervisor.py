@@ -65,6 +65,8 @@ class Supervisor:
         except OSError:
             self.stop(signal.SIGTERM)
             raise
+        if self.stopping:  # a signal came while they were starting
+            self.stop(signal.SIGTERM)
 
     def stop(self, signum: int = signal.SIGTERM, *_: object) -> None:
         """Forward ``signum`` to every child still running (the signal handler)."""

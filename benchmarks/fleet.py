@@ -15,9 +15,10 @@ vehicle armed and hovering at 2 m, the most expensive environment). N = 10, 25, 
 then in steps of 25 while the last one held >= 0.95x (up to ``FLEET_MAX``, default 250).
 The machine is shared: the load average is printed with the figures.
 
-``FLEET_PROCESSES=2`` (default ``1,2``) also runs each N split over two processes, as
-``amsim run --count N --processes 2`` does (two children with ``--instance-offset``, each
-pinned to its own core): the speed is the slower child's, the CPU the sum of both.
+``FLEET_SIZES=10,50`` replaces the list of N. ``FLEET_PROCESSES`` (default ``1,2``): each
+N also split over two processes, as ``amsim run --count N --processes 2`` does (two
+children with ``--instance-offset``, each pinned to its own core): the speed is the slower
+child's, the CPU the sum of both.
 
 ``python benchmarks/fleet.py --profile [N]`` (default 50) profiles a hovering fleet with
 cProfile over 10 s of sim time at ``--speedup 0`` and says where the time goes: the vehicle
@@ -174,7 +175,8 @@ def main() -> None:
 def _scan(scenario: str, processes: int, window_s: float, most: int) -> None:
     """N = 10, 25, ..., then +25 while it holds 1x: one line each, then the largest."""
     largest = 0
-    sizes = list(SIZES)
+    sizes = [int(n) for n in os.environ["FLEET_SIZES"].split(",")] if "FLEET_SIZES" in os.environ \
+        else list(SIZES)
     where = "one core" if processes == 1 else f"{processes} processes"
     i = 0
     while i < len(sizes):
