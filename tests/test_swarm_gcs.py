@@ -129,3 +129,28 @@ def test_table_of_100_vehicles_fits_80_columns_and_a_terminal_height():
     assert len(cut) == 40 and cut[-1].startswith("... and 63 more lines")
     silent = format_fleet([FleetRow("tcp:5760", VehicleState(sysid=1), 12.0)])
     assert _columns(silent[2])[8] == "silent 12s" and "1 silent" in silent[0]
+
+
+def test_watch_goes_on_when_one_of_its_links_is_lost(fleet10):
+    """A vehicle's process ends during ``watch``: its row stays (heard ever longer ago), a
+    line names the lost link, the other links are watched to the end."""
+    from tests.helpers.sitl import start_sitl, stop_sitl
+
+    lone = start_sitl(speedup=2.0, sysid=42)
+    proc = subprocess.Popen([sys.executable, "-m", "amgcs.cli", "--connect", f"tcp:127.0.0.1:{fleet10}",
+                             "--connect", lone.tcp_url, "watch", "--duration", "8", "--interval", "0.5"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    try:
+        text = ""
+        while "fleet: 2 vehicles" not in text:
+            line = proc.stdout.readline()
+            assert line, proc.stderr.read()
+            text += line
+    finally:
+        stop_sitl(lone)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    last = [b for b in out.split("\n\n") if b.startswith("fleet:")][-1].splitlines()
+    assert last[-1] == f"lost 1 links: tcp:{lone.tcp_port}"
+    rows = {line.split()[0]: line for line in last[2:-1]}
+    assert set(rows) == {"1", "42"} and rows["1"].endswith(" s")

@@ -65,8 +65,12 @@ def _rows(group: LinkGroup) -> list[FleetRow]:
 
 
 def _table(group: LinkGroup, max_lines: int | None = None) -> list[str]:
-    return format_fleet(_rows(group), links=len(group.links), max_lines=max_lines,
-                        waiting=[short_link(link.url) for link in group.silent()])
+    lines = format_fleet(_rows(group), links=len(group.links), max_lines=max_lines,
+                         waiting=[short_link(link.url) for link in group.silent()])
+    if group.lost:
+        names = ", ".join(short_link(url) for url in list(group.lost)[:4])
+        lines.append(f"lost {len(group.lost)} links: {names}{', ...' if len(group.lost) > 4 else ''}"[:80])
+    return lines
 
 
 def _settle_fleet(group: LinkGroup, max_s: float = 3.0) -> None:

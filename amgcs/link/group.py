@@ -10,6 +10,7 @@ and waits on all their sockets together (``selectors``: no limit on their number
 
 from __future__ import annotations
 
+import contextlib
 import selectors
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -50,6 +51,7 @@ class LinkGroup:
         self.links = list(links)
         self._clock = clock
         self._selector: selectors.BaseSelector | None = None
+        self.lost: dict[str, str] = {}  # URL -> why, for the links lost while pumping
 
     def now(self) -> float:
         return self._clock()
@@ -98,7 +100,9 @@ class LinkGroup:
         while True:
             for link in self.links:
                 if link.conn is not None:
-                    link.pump(0.0)
+                    self._pump_one(link)
+            if all(link.conn is None for link in self.links):
+                raise LinkLost("every link lost: " + "; ".join(self.lost.values()))
             remaining = deadline - self.now()
             if remaining <= 0:
                 return
@@ -106,6 +110,19 @@ class LinkGroup:
                 time.sleep(min(remaining, 0.05))
             else:
                 self._selector.select(min(remaining, 0.2))
+
+    def _pump_one(self, link: Link) -> None:
+        """Read what ``link`` has; a link that is lost (its TCP peer gone) is closed and
+        remembered in :attr:`lost`, the others go on."""
+        try:
+            link.pump(0.0)
+        except LinkLost as exc:
+            fd = getattr(link.conn, "fd", None)
+            if self._selector is not None and fd is not None:
+                with contextlib.suppress(KeyError, ValueError):
+                    self._selector.unregister(fd)
+            link.close()
+            self.lost[link.url] = str(exc)
 
     def vehicles(self) -> Iterator[tuple[int, Link, VehicleState]]:
         """Every vehicle heard: (link index, link, its state), links in order, sysids sorted."""
