@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -189,8 +190,9 @@ def test_each_armed_period_gets_its_own_log_and_numbers_continue(tmp_path):
     assert folder.erase(keep=3) == 2 and [f.number for f in folder.logs()] == [3]
 
 
-def test_the_log_does_not_change_the_run():
+def test_the_log_does_not_change_the_run(tmp_path, monkeypatch):
     """The logger only reads: the same seed gives the same trajectory with and without it."""
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     runs = []
     for with_log in (False, True):
         v = _vehicle(seed=3)
@@ -204,9 +206,10 @@ def test_the_log_does_not_change_the_run():
                 log.update(v)
         runs.append((v.x.copy(), v.nav.estimate.copy(), v.battery.used_ah))
         assert (log.number is not None) is with_log
+        assert len(list(tmp_path.glob("amsim-logs-*"))) == int(with_log)
         log.close()
         folder.close()
-        assert not folder.path.exists()
+        assert list(tmp_path.iterdir()) == []  # removed at close
     assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
     assert runs[0][2] == runs[1][2]
 
@@ -259,3 +262,22 @@ def test_a_log_that_cannot_be_created_is_said_once_per_armed_period(tmp_path):
     _fly(v, log, 0.1)
     assert log.active and log.number == 2  # the next armed period tries again, the next name
     log.close()
+
+
+def test_a_temporary_folder_exists_only_from_the_first_log_until_close(tmp_path, monkeypatch):
+    """``--state off``: a vehicle never armed (or killed before arming) leaves nothing behind."""
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    v = _vehicle()
+    folder = LogFolder.temporary()
+    log = OnboardLog(folder)
+    _fly(v, log, 0.2)  # disarmed: no log
+    assert folder.logs() == [] and folder.last_number() == 0
+    assert list(tmp_path.iterdir()) == []
+    v.arm()
+    _fly(v, log, 0.2)
+    made = list(tmp_path.glob("amsim-logs-*"))
+    assert len(made) == 1 and (made[0] / "00000001.BIN").is_file()
+    assert [f.number for f in folder.logs()] == [1]
+    log.close()
+    folder.close()
+    assert list(tmp_path.iterdir()) == []

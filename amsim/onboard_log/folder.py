@@ -2,7 +2,8 @@
 and ``LASTLOG.TXT`` holding the number of the newest log.
 
 With a state store the folder is ``<state>/sysid-N/logs/``; with ``--state off`` a temporary
-folder, removed when the vehicle stops (:meth:`LogFolder.temporary`). No MAVLink here: the
+folder, made with the first log and removed when the vehicle stops (:meth:`LogFolder.temporary`:
+a vehicle never armed, or killed before it armed, leaves nothing in the temporary directory). No MAVLink here: the
 log protocol and MAVLink FTP read through :class:`LogFolder`.
 """
 
@@ -40,23 +41,33 @@ class LogFolder:
 
     Parameters
     ----------
-    path : Path
-        The folder; created with the first log (a vehicle never armed leaves none).
+    path : Path or None
+        The folder; created with the first log (a vehicle never armed leaves none). ``None``:
+        a fresh temporary folder, made when :attr:`path` is first needed.
     remove_at_close : bool
         Remove the folder and its logs at :meth:`close` (``--state off``).
     """
 
-    def __init__(self, path: Path, remove_at_close: bool = False) -> None:
-        self.path = Path(path)
+    def __init__(self, path: Path | None, remove_at_close: bool = False) -> None:
+        self._path = None if path is None else Path(path)
         self.remove_at_close = remove_at_close
 
     @classmethod
     def temporary(cls) -> LogFolder:
-        """A fresh temporary folder, removed at :meth:`close`."""
-        return cls(Path(tempfile.mkdtemp(prefix="amsim-logs-")), remove_at_close=True)
+        """A temporary folder, made with the first log, removed at :meth:`close`."""
+        return cls(None, remove_at_close=True)
+
+    @property
+    def path(self) -> Path:
+        """The folder (a temporary one is made here, the first time it is needed)."""
+        if self._path is None:
+            self._path = Path(tempfile.mkdtemp(prefix="amsim-logs-"))
+        return self._path
 
     def logs(self) -> list[LogFile]:
         """The logs, oldest (lowest number) first."""
+        if self._path is None:
+            return []
         out = []
         try:
             entries = list(os.scandir(self.path))
@@ -75,6 +86,8 @@ class LogFolder:
 
     def last_number(self) -> int:
         """The newest log's number: LASTLOG.TXT, or the highest on disk (0: none yet)."""
+        if self._path is None:
+            return 0
         on_disk = max((f.number for f in self.logs()), default=0)
         try:
             text = (self.path / LASTLOG).read_text(encoding="ascii").strip()
@@ -109,5 +122,5 @@ class LogFolder:
         return removed
 
     def close(self) -> None:
-        if self.remove_at_close:
-            shutil.rmtree(self.path, ignore_errors=True)
+        if self.remove_at_close and self._path is not None:
+            shutil.rmtree(self._path, ignore_errors=True)
