@@ -3,8 +3,8 @@ and ``LASTLOG.TXT`` holding the number of the newest log.
 
 With a state store the folder is ``<state>/sysid-N/logs/``; with ``--state off`` a temporary
 folder, made with the first log and removed when the vehicle stops (:meth:`LogFolder.temporary`:
-a vehicle never armed, or killed before it armed, leaves nothing in the temporary directory). No MAVLink here: the
-log protocol and MAVLink FTP read through :class:`LogFolder`.
+a vehicle never armed, or killed before it armed, leaves nothing in the temporary directory).
+No MAVLink here: the log protocol and MAVLink FTP read through :class:`LogFolder`.
 """
 
 from __future__ import annotations
