@@ -34,23 +34,50 @@ def cache(tmp_path_factory):
     mp.undo()
 
 
+def _edge_graph(g: nx.DiGraph, weight: str = "energy") -> gr.EdgeGraph:
+    src, dst = (np.array([e[k] for e in g.edges], dtype=int) for k in (0, 1))
+    w = np.array([g.edges[e][weight] for e in g.edges], dtype=float)
+    return gr.EdgeGraph(g.number_of_nodes(), src, dst, {weight: w})
+
+
 def test_dijkstra_equals_exhaustive_search_on_small_graphs():
     for seed in range(20):
         g = nx.gnp_random_graph(7, 0.5, seed=seed, directed=True)
         for a, b in g.edges:
             g.edges[a, b]["energy"] = ((a * 7 + b * 3 + seed) % 11) + 0.5
+        eg = _edge_graph(g)
         best = math.inf
         inner = [n for n in g.nodes if n not in (0, 6)]
         for k in range(len(inner) + 1):
             for mid in itertools.permutations(inner, k):
                 p = (0, *mid, 6)
                 if all(g.has_edge(u, v) for u, v in itertools.pairwise(p)):
-                    best = min(best, gr.path_cost(g, list(p), "energy"))
-        path = gr.search(g, 0, 6, "energy")
+                    best = min(best, gr.path_cost(eg, list(p), "energy"))
+        path = gr.shortest_path(eg, 0, 6, "energy")
         if best == math.inf:
             assert path is None
         else:
-            assert gr.path_cost(g, path, "energy") == pytest.approx(best)
+            assert path[0] == 0 and path[-1] == 6
+            assert gr.path_cost(eg, path, "energy") == pytest.approx(best)
+
+
+@pytest.mark.parametrize("objective", ["energy", "time"])
+def test_layered_graph_search_equals_networkx_on_a_world(cache, objective):
+    """The vectorised graph searched by scipy costs what networkx's Dijkstra finds on the same
+    edges (hills_ponds: ground, water, air, slopes and the island)."""
+    world = _world("hills_ponds.toml")
+    model = cost_model(Params(), world)
+    grid = gr.make_grid(world, (0.0, 0.0), (50.0, 50.0))
+    g = gr.build_graph(grid, model, frozenset({"air", "ground", "water"}), objective)
+    src, dst = ("ground", *grid.cell(0.0, 0.0)), ("ground", *grid.cell(50.0, 50.0))
+    path = gr.search(g, src, dst, objective)
+    ref = nx.DiGraph()
+    w = g.edges.weights[objective]
+    ref.add_weighted_edges_from(zip(g.edges.src.tolist(), g.edges.dst.tolist(), w.tolist(), strict=True))
+    expect = nx.dijkstra_path_length(ref, g.index(src), g.index(dst))
+    assert path[0] == src and path[-1] == dst
+    assert gr.path_cost(g.edges, [g.index(n) for n in path], objective) == pytest.approx(expect)
+    assert {n[0] for n in path} >= {"air"}  # the island is reached by air
 
 
 def test_no_fly_key_is_read_and_queried(tmp_path):

@@ -7,8 +7,9 @@ lakes and no-fly areas it touches). A cell's centre is ground or water
 the cruise altitude's clearance), an ``"air"`` node. Edges join the 8 neighbours of a
 layer (ground ones within the slope limit; ground to water across a shore, half the length
 priced in each), and a surface node to the air node above it (a takeoff) and back (a
-landing). Each edge carries ``time`` (s) and ``energy`` (Wh) from :mod:`.costs`; the search
-is ``networkx``'s Dijkstra on the objective. The 8-neighbour grid makes a path at most
+landing). Each edge carries ``time`` (s) and ``energy`` (Wh) from :mod:`.costs`; the graph is
+built as numpy edge arrays, a direction at a time, and searched with
+``scipy.sparse.csgraph.dijkstra`` (predecessors) on the objective. The 8-neighbour grid makes a path at most
 ``1 / cos(22.5 deg) = 1.082`` times the straight one (the discretisation bound);
 :func:`simplify` then pulls each leg straight where the world allows.
 """
@@ -19,13 +20,15 @@ import itertools
 import math
 from dataclasses import dataclass
 
-import networkx as nx
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
 
 from amgcs.planner.costs import CRUISE_ALT_M, CostModel
 from amsim.world import SurfaceKind, World
 
-__all__ = ["MAX_SLOPE", "Grid", "Leg", "build_graph", "leg_cost", "search", "simplify"]
+__all__ = ["MAX_SLOPE", "EdgeGraph", "Grid", "LayeredGraph", "Leg", "build_graph", "leg_cost", "path_cost",
+           "search", "shortest_path", "simplify"]
 
 MAX_SLOPE = 0.25  # rise over run the rover is allowed to drive (planner assumption)
 MARGIN_M = 3.0  # a straightened leg keeps this far from another environment or a no-fly area
@@ -130,15 +133,44 @@ def _cost(model: CostModel, env: str, speed: float, a: tuple[float, float], b: t
     return t * length, e * length
 
 
+@dataclass(frozen=True)
+class LayeredGraph:
+    """The layered grid graph: cell ``(i, j)``'s surface node is ``i * cols + j`` (its layer
+    ``"ground"`` or ``"water"`` by the cell's kind), its air node ``rows * cols`` more."""
+
+    shape: tuple[int, int]
+    wet: np.ndarray
+    edges: EdgeGraph
+
+    def index(self, node: tuple[str, int, int]) -> int:
+        """The node's number, -1 for a surface layer the cell does not have."""
+        layer, i, j = node
+        rows, cols = self.shape
+        if not (0 <= i < rows and 0 <= j < cols):
+            return -1
+        c = i * cols + j
+        if layer == "air":
+            return rows * cols + c
+        return c if (layer == "water") == bool(self.wet[i, j]) else -1
+
+    def node(self, k: int) -> tuple[str, int, int]:
+        rows, cols = self.shape
+        air, c = divmod(k, rows * cols)
+        i, j = divmod(c, cols)
+        return ("air" if air else ("water" if self.wet[i, j] else "ground")), i, j
+
+
 def build_graph(grid: Grid, model: CostModel, modes: frozenset[str], objective: str,
-                ends: tuple[tuple[int, int], tuple[int, int]] | None = None) -> nx.DiGraph:
-    """The layered graph; ``ends`` (start and goal cells) keep their takeoff and landing
-    edges even when only ``air`` is allowed on the surface (the air-only alternative)."""
-    g = nx.DiGraph()
+                ends: tuple[tuple[int, int], tuple[int, int]] | None = None) -> LayeredGraph:
+    """The layered graph as edge arrays, built per neighbour direction with numpy; ``ends``
+    (start and goal cells) keep their takeoff and landing edges even when only ``air`` is
+    allowed on the surface (the air-only alternative)."""
     speeds = {env: cruise_speed(model, env, objective) for env in ("air", "ground", "water")}
     rows, cols = grid.shape
-    kind = np.where(grid.wet, "water", "ground")
-    ok = {"ground": "ground" in modes, "water": "water" in modes}
+    n_cells = rows * cols
+    cell = np.arange(n_cells).reshape(rows, cols)
+    surface_ok = np.where(grid.wet, "water" in modes, "ground" in modes)
+    parts: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
     for di, dj in STEPS:
         length = grid.spacing_m * math.hypot(di, dj)
         heading = math.degrees(math.atan2(dj, di))
@@ -147,41 +179,41 @@ def build_graph(grid: Grid, model: CostModel, modes: frozenset[str], objective: 
         j0, j1 = max(0, -dj), cols - max(0, dj)
         src = (slice(i0, i1), slice(j0, j1))
         dst = (slice(i0 + di, i1 + di), slice(j0 + dj, j1 + dj))
-        ii, jj = np.mgrid[i0:i1, j0:j1]
-        drive = _driveable_many(grid, src, dst, length)
-        for a in ("ground", "water"):
-            for b in ("ground", "water"):
-                if not (ok[a] and ok[b]):
-                    continue
-                mask = (kind[src] == a) & (kind[dst] == b) & drive
-                t = length / 2 * (pm[a][0] + pm[b][0])
-                e = length / 2 * (pm[a][1] + pm[b][1])
-                g.add_edges_from(((a, i, j), (b, i + di, j + dj), {"time": t, "energy": e})
-                                 for i, j in zip(ii[mask].tolist(), jj[mask].tolist(), strict=True))
+        mask = surface_ok[src] & surface_ok[dst] & _driveable_many(grid, src, dst, length)
+        # half the length priced on each cell's surface (a shore crossing: half in each)
+        t_cell = np.where(grid.wet, pm["water"][0], pm["ground"][0]) * (length / 2)
+        e_cell = np.where(grid.wet, pm["water"][1], pm["ground"][1]) * (length / 2)
+        parts.append((cell[src][mask], cell[dst][mask], (t_cell[src] + t_cell[dst])[mask],
+                      (e_cell[src] + e_cell[dst])[mask]))
         if "air" in modes:
             mask = grid.flyable[src] & grid.flyable[dst]
-            t, e = length * pm["air"][0], length * pm["air"][1]
-            g.add_edges_from((("air", i, j), ("air", i + di, j + dj), {"time": t, "energy": e})
-                             for i, j in zip(ii[mask].tolist(), jj[mask].tolist(), strict=True))
+            k = int(mask.sum())
+            parts.append((n_cells + cell[src][mask], n_cells + cell[dst][mask],
+                          np.full(k, length * pm["air"][0]), np.full(k, length * pm["air"][1])))
     if "air" in modes:
-        _vertical(g, grid, model, kind, ok, ends)
-    return g
+        parts.extend(_vertical(grid, model, surface_ok, ends))
+    src_a, dst_a, t_a, e_a = (np.concatenate([p[k] for p in parts]) for k in range(4))
+    edges = EdgeGraph(2 * n_cells, src_a, dst_a, {"time": t_a, "energy": e_a})
+    return LayeredGraph(grid.shape, grid.wet, edges)
 
 
-def _vertical(g: nx.DiGraph, grid: Grid, model: CostModel, kind: np.ndarray, ok: dict[str, bool],
-              ends: tuple[tuple[int, int], tuple[int, int]] | None) -> None:
+def _vertical(grid: Grid, model: CostModel, surface_ok: np.ndarray,
+              ends: tuple[tuple[int, int], tuple[int, int]] | None
+              ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
     """Takeoff and landing edges between a cell's surface node and its air node."""
-    for surface in ("ground", "water"):
-        allowed = grid.flyable & (kind == surface)
-        if not ok[surface]:
-            allowed = np.zeros_like(allowed)
-            for i, j in ends or ():
-                allowed[i, j] = grid.flyable[i, j] and kind[i, j] == surface
-        t, e = model.hop_end(surface)
-        for i, j in zip(*np.nonzero(allowed), strict=True):
-            i, j = int(i), int(j)
-            g.add_edge((surface, i, j), ("air", i, j), time=t, energy=e)
-            g.add_edge(("air", i, j), (surface, i, j), time=t, energy=e)
+    rows, cols = grid.shape
+    allowed = surface_ok.copy()
+    for i, j in ends or ():
+        allowed[i, j] = True
+    allowed &= grid.flyable
+    out = []
+    for wet in (False, True):
+        c = np.flatnonzero((allowed & (grid.wet == wet)).ravel())
+        t, e = model.hop_end("water" if wet else "ground")
+        tt, ee = np.full(c.size, t), np.full(c.size, e)
+        out.append((c, rows * cols + c, tt, ee))
+        out.append((rows * cols + c, c, tt, ee))
+    return out
 
 
 def _driveable_many(grid: Grid, src: tuple[slice, slice], dst: tuple[slice, slice], run_m: float
@@ -192,16 +224,51 @@ def _driveable_many(grid: Grid, src: tuple[slice, slice], dst: tuple[slice, slic
     return wet | (~shore & (slope <= MAX_SLOPE))
 
 
-def search(g: nx.DiGraph, source: tuple, target: tuple, objective: str) -> list[tuple] | None:
-    """Dijkstra (networkx) on ``objective`` (``"time"`` or ``"energy"``); None: no path."""
-    try:
-        return nx.dijkstra_path(g, source, target, weight=objective)
-    except (nx.NetworkXNoPath, nx.NodeNotFound):
+@dataclass(frozen=True)
+class EdgeGraph:
+    """A directed graph as edge arrays: node ``src[k]`` to ``dst[k]`` costs ``weights[w][k]``
+    (``"time"`` s, ``"energy"`` Wh); nodes are ``0 .. n_nodes - 1``."""
+
+    n_nodes: int
+    src: np.ndarray
+    dst: np.ndarray
+    weights: dict[str, np.ndarray]
+
+    def matrix(self, objective: str) -> csr_matrix:
+        """The objective's weights as a sparse adjacency matrix (no parallel edges here)."""
+        return csr_matrix((self.weights[objective], (self.src, self.dst)),
+                          shape=(self.n_nodes, self.n_nodes))
+
+
+def shortest_path(g: EdgeGraph, source: int, target: int, objective: str) -> list[int] | None:
+    """Dijkstra (``scipy.sparse.csgraph.dijkstra`` with predecessors) on ``objective``;
+    None: no path."""
+    if not (0 <= source < g.n_nodes and 0 <= target < g.n_nodes):
         return None
+    dist, pred = dijkstra(g.matrix(objective), directed=True, indices=source,
+                          return_predecessors=True)
+    if not math.isfinite(dist[target]):
+        return None
+    path = [target]
+    while path[-1] != source:
+        path.append(int(pred[path[-1]]))
+    return path[::-1]
 
 
-def path_cost(g: nx.DiGraph, path: list[tuple], objective: str) -> float:
-    return float(sum(g.edges[a, b][objective] for a, b in itertools.pairwise(path)))
+def path_cost(g: EdgeGraph, path: list[int], objective: str) -> float:
+    """The sum of ``objective`` along ``path`` (its edges must exist)."""
+    m = g.matrix(objective)
+    return float(sum(m[a, b] for a, b in itertools.pairwise(path)))
+
+
+def search(g: LayeredGraph, source: tuple, target: tuple, objective: str) -> list[tuple] | None:
+    """The cheapest node path by ``objective`` (``"time"`` or ``"energy"``), as
+    ``(layer, i, j)`` nodes; None: no path."""
+    a, b = g.index(source), g.index(target)
+    if a < 0 or b < 0:
+        return None
+    path = shortest_path(g.edges, a, b, objective)
+    return None if path is None else [g.node(k) for k in path]
 
 
 def legs_of(path: list[tuple], grid: Grid, model: CostModel, objective: str,
