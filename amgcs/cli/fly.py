@@ -12,6 +12,7 @@ from amgcs.cli.mission import load_checked, upload
 from amgcs.cli.viewing import feed_viewer, linger, opened_viewer, rerun_options, viewer_options
 from amgcs.flight import Flight, format_legs
 from amgcs.link import LinkLost
+from amgcs.planner.plan_file import read_legs
 
 __all__ = ["FLY_TIMEOUT_S", "fly"]
 
@@ -44,6 +45,7 @@ def fly(ctx: click.Context, file: str, flight_timeout_s: float, tlog: str | None
         if viewer is not None:
             shown = plan if plan.planned_home else dataclasses.replace(plan, planned_home=client.state.home)
             viewer.log_mission(client.target_system, shown)
+            viewer.log_plan_legs(read_legs(file))  # a planner's .plan: its legs by environment
         if not client.state.armed:
             client.arm()
             echo("armed")

@@ -3,13 +3,18 @@ written as an ordinary ``.plan``; DESIGN §12."""
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import click
 
 from amgcs.cli.app import echo_json, main
+from amgcs.cli.viewing import linger, live_view, viewer_options
 from amgcs.planner.costs import cost_model
-from amgcs.planner.route import Infeasible, Route, alternatives, mission_of, plan_route
+from amgcs.planner.plan_file import PlannedLeg, format_planned
+from amgcs.planner.route import Infeasible, Route, alternatives, mission_of, plan_route, planned_legs
 from amsim.geo import Home
-from amsim.mission_files import save
+from amsim.mission_files import MissionFileError, MissionPlan, save
 from amsim.params import Params
 from amsim.world import World, WorldError, default_world, load_world
 
@@ -51,6 +56,38 @@ def _table(route: Route, alts: dict[str, Route | None]) -> list[str]:
     return lines
 
 
+def _write(plan: MissionPlan, legs: tuple[PlannedLeg, ...], objective: str, output: str) -> None:
+    """A ``.plan`` with the legs recorded (:mod:`amgcs.planner.plan_file`), atomically; any
+    other mission format by :func:`amsim.mission_files.save`."""
+    path = Path(output)
+    try:
+        if path.suffix.lower() != ".plan":
+            save(plan, path)
+            return
+        tmp = path.with_name(f".{path.name}.tmp")
+        tmp.write_text(format_planned(plan, legs, objective), encoding="utf-8")
+        os.replace(tmp, path)
+    except (OSError, MissionFileError) as exc:
+        raise click.ClickException(f"{output}: {exc}") from None
+
+
+def _show(opts: object, world: World, legs: tuple[PlannedLeg, ...]) -> None:
+    """The plan in the Rerun view (amgcs.view.plan): legs by environment, the lakes, the table."""
+    from amgcs.view.plan import plan_blueprint
+
+    viewer = live_view().open_viewer(opts)
+    try:
+        viewer.log_plan_legs(legs, origin=world.origin)
+        viewer.log_world(world)
+        viewer.recording.send_blueprint(plan_blueprint())
+        viewer.flush()
+        if getattr(viewer, "url", None):
+            click.echo(f"web viewer: {viewer.url}", err=True)
+        linger(opts)
+    finally:
+        viewer.close()
+
+
 @main.command()
 @click.argument("from_", metavar="FROM")
 @click.argument("to", metavar="TO")
@@ -63,8 +100,14 @@ def _table(route: Route, alts: dict[str, Route | None]) -> list[str]:
               show_default=True, help="percent of the battery to keep")
 @click.option("-o", "--output", type=click.Path(dir_okay=False), required=True, help="the .plan to write")
 @click.option("--json", "as_json", is_flag=True, help="print DESIGN §12's JSON")
+@click.option("--spawn", is_flag=True, help="show the plan in the Rerun viewer")
+@click.option("--web", is_flag=True, help="show the plan in Rerun's web viewer (prints its URL)")
+@click.option("--save", "save_rrd", metavar="FILE.rrd", default=None, type=click.Path(dir_okay=False),
+              help="record the plan to a Rerun .rrd file")
+@click.option("--connect-rerun", metavar="URL", default=None, help="send the plan to a running Rerun viewer")
 def plan(from_: str, to: str, world_file: str | None, objective: str, modes_text: str,
-         reserve_pct: float, output: str, as_json: bool) -> None:
+         reserve_pct: float, output: str, as_json: bool, spawn: bool, web: bool, save_rrd: str | None,
+         connect_rerun: str | None) -> None:
     """Plan a route from FROM to TO (LAT,LON or home) across air, ground and water."""
     home = Home()
     try:
@@ -79,10 +122,14 @@ def plan(from_: str, to: str, world_file: str | None, objective: str, modes_text
         route = plan_route(world, model, start, goal, objective, modes, reserve_pct, alts=alts)
     except Infeasible as exc:
         raise click.ClickException(f"no route: {exc}") from None
-    save(mission_of(route, world), output)
+    legs = planned_legs(route, world)
+    _write(mission_of(route, world), legs, objective, output)
     if as_json:
         echo_json({"legs": [lp.to_dict() for lp in route.legs], "total": route.totals,
                    **{k: (None if r is None else r.totals) for k, r in alts.items()}})
-        return
-    click.echo("\n".join(_table(route, alts)))
-    click.echo(f"wrote {output}")
+    else:
+        click.echo("\n".join(_table(route, alts)))
+        click.echo(f"wrote {output}")
+    opts = viewer_options(spawn, web, save_rrd, connect_rerun, default=False)
+    if opts is not None:
+        _show(opts, world, legs)

@@ -8,12 +8,13 @@ from dataclasses import dataclass
 
 from amgcs.planner import graph as gr
 from amgcs.planner.costs import CRUISE_ALT_M, CostModel
+from amgcs.planner.plan_file import PlannedLeg
 from amsim.battery import CAPACITY_AH
 from amsim.mavlink.dialect import mavlink
 from amsim.mission_files import MissionItem, MissionPlan
 from amsim.world import World
 
-__all__ = ["NOMINAL_V", "Infeasible", "LegPlan", "Route", "mission_of", "plan_route"]
+__all__ = ["NOMINAL_V", "Infeasible", "LegPlan", "Route", "mission_of", "plan_route", "planned_legs"]
 
 NOMINAL_V = 11.4  # the pack's mean voltage over its discharge curve (amsim.battery)
 WATER_RADIUS_M = 1.0
@@ -183,3 +184,16 @@ def mission_of(route: Route, world: World) -> MissionPlan:
                          for p in leg.points_ne[1:])
     o = world.origin
     return MissionPlan(items=tuple(items), planned_home=(o.lat_deg, o.lon_deg, o.alt_m))
+
+
+def planned_legs(route: Route, world: World) -> tuple[PlannedLeg, ...]:
+    """The route's legs for the ``.plan`` (:mod:`.plan_file`): lat/lon and height above home
+    (an air leg climbs from its surface point to the cruise altitude and lands at its last)."""
+    out = []
+    for lp in route.legs:
+        pts = [(*world.origin.lla_from_ned(n, e, 0.0)[:2], 0.0) for n, e in lp.leg.points_ne]
+        if lp.leg.environment == "air":
+            pts = [pts[0], *((a, b, CRUISE_ALT_M) for a, b, _ in pts), pts[-1]]
+        out.append(PlannedLeg(lp.leg.environment, tuple(pts), lp.leg.distance_m, lp.time_s, lp.energy_wh,
+                              lp.battery_left_pct, lp.leg.speed_m_s))
+    return tuple(out)

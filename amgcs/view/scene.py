@@ -28,6 +28,7 @@ Entity tree (one vehicle per MAVLink system id, prefix ``world/vehicles/<sysid>`
     map/vehicles/<id>/home                GeoPoints, static
     map/vehicles/<id>/mission/waypoints   GeoPoints, static
     map/vehicles/<id>/mission/path        GeoLineStrings, static
+    world/plan/legs/<k>, map/plan/legs/<k>, plan/legs   a planner's legs and table (:mod:`amgcs.view.plan`)
 
 Each vehicle's samples are kept by a :class:`~amgcs.view.track.Track`.
 The 3D frame is NED (m) from the first HOME_POSITION received, or the first
@@ -56,6 +57,7 @@ import numpy as np
 import rerun as rr
 
 from amgcs.telemetry import VehicleState
+from amgcs.view import plan as plan_view
 from amgcs.view.events import EventKind, parse_event
 from amgcs.view.geometry import mission_geometry, triangulate_polygon
 from amgcs.view.track import FLUSH_S, FLUSH_WALL_S, Track, times
@@ -141,6 +143,7 @@ class LiveViewer:
         self._origin: Home | None = None
         self._world: Any = None
         self._world_logged = False
+        self._plan_legs: tuple[Any, ...] = ()
         self._closed = False
         #: States skipped because a value could not be drawn (a NaN position, ...).
         self.dropped = 0
@@ -238,6 +241,16 @@ class LiveViewer:
         self._world_logged = False
         self._draw_world()
 
+    def log_plan_legs(self, legs: tuple[Any, ...], origin: Home | None = None) -> None:
+        """Draw a planner's legs (:mod:`amgcs.view.plan`: ``world/plan``, ``map/plan``, the
+        table), static, once the frame is known; ``origin`` sets the frame if none is yet (a
+        plan drawn without a vehicle)."""
+        self._plan_legs = tuple(legs)
+        if self._origin is None and origin is not None:
+            self._set_origin(origin.lat_deg, origin.lon_deg, origin.alt_m)  # draws them
+        elif self._origin is not None and self._plan_legs:
+            plan_view.log_plan_legs(self._rec, self._plan_legs, self._origin)
+
     def flush(self) -> None:
         """Send every buffered sample now."""
         for v in self._vehicles.values():
@@ -294,6 +307,8 @@ class LiveViewer:
             self._draw_mission(v)  # first: it finds the items at home, which the home's label names
             self._draw_home(v)
         self._draw_world()
+        if self._plan_legs:
+            plan_view.log_plan_legs(self._rec, self._plan_legs, self._origin)
 
     # ------------------------------------------------------------------ handlers
     def _global_position(self, v: Track, s: VehicleState, t: float) -> None:
