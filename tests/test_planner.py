@@ -19,6 +19,7 @@ from amgcs.planner.costs import cost_model, run_shore
 from amgcs.planner.route import Infeasible, alternatives, mission_of, plan_route
 from amsim.api import Params, Simulation
 from amsim.geo import Home
+from amsim.params import with_values
 from amsim.world import NoFlyArea, World, WorldError, default_world, load_world
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -115,6 +116,7 @@ HILLTOP = "{:.7f},{:.7f}".format(*Home().lla_from_ned(60.0, -60.0, 0.0)[:2])  # 
     (["home", "nowhere"], "TO: expected LAT,LON or home"),
     (["home", HILLTOP, "--world", HILLS, "--modes", "air"],
      "the ceiling (3 m above home) is below the terrain"),
+    (["home", LAKE_EAST, "--cruise-alt", "6"], "--cruise-alt: 6 m is above LIM_ALT_MAX (5 m)"),
 ])
 def test_cli_refuses_with_the_reason(cache, tmp_path, args, reason):
     res = CliRunner().invoke(main, ["plan", *args, "-o", str(tmp_path / "x.plan")])
@@ -150,8 +152,8 @@ def test_a_no_fly_band_too_long_to_fly_round_is_refused(cache):
     assert plan_route(world, model, (0.0, 0.0), (0.0, 100.0), "energy").legs[0].leg.environment == "ground"
 
 
-def _fly(world, route):
-    sim = Simulation(world=world)
+def _fly(world, route, params=None):
+    sim = Simulation(params, world=world)
     sim.load_plan(mission_of(route, world))
     sim.arm()
     sim.start_mission()
@@ -211,3 +213,35 @@ def test_shore_crossings_cost_no_more_than_their_metres(cache):
     model = cost_model(Params(), World(Home()))
     time_s, energy_wh = run_shore(Params(), model.weather, model)
     assert time_s < 1.0 and energy_wh < 0.1
+
+
+def test_the_energy_optimal_flying_speed_is_measured_and_asked_up_to_nav_fly_spd(cache):
+    """Hover power dominates: energy per metre falls with speed up to the fastest measured
+    (5 m/s); the default vehicle (NAV_FLY_SPD 2) is asked 2 m/s, one with NAV_FLY_SPD 5 is
+    asked 5 m/s (DO_CHANGE_SPEED before its air leg), flies it and matches the prediction."""
+    world = default_world(Home())
+    model = cost_model(Params(), world)
+    per_m = [e for _, _, e in model.air_speed_table()]
+    assert per_m == sorted(per_m, reverse=True) and model.energy_optimal_fly_speed() == 5.0
+    assert max(model.speeds("air")) == 2.0
+    fast = with_values(Params(), {"NAV_FLY_SPD": 5.0})
+    fast_model = cost_model(fast, world)
+    assert max(fast_model.speeds("air")) == 5.0
+    route = plan_route(world, fast_model, (0.0, 0.0), (0.0, 110.0), "energy")
+    assert [(lp.leg.environment, lp.leg.speed_m_s) for lp in route.legs] == [("air", 5.0)]
+    speeds = [it.param2 for it in mission_of(route, world).items if it.command == 178]
+    assert speeds == [5.0]
+    time_s, energy_wh = _fly(world, route, fast)
+    assert time_s == pytest.approx(route.totals["time_s"], rel=0.15)
+    assert energy_wh == pytest.approx(route.totals["energy_wh"], rel=0.15)
+
+
+def test_cruise_altitude_is_an_option(cache, tmp_path):
+    out = tmp_path / "r.plan"
+    res = CliRunner().invoke(main, ["plan", "home", LAKE_EAST, "-o", str(out), "--modes", "air",
+                                    "--cruise-alt", "4"])
+    assert res.exit_code == 0, res.output
+    items = json.loads(out.read_text())["mission"]["items"]
+    takeoff = [it for it in items if it["command"] == 22]
+    assert takeoff and all(it["params"][6] == 4.0 for it in takeoff)
+    assert "energy-optimal flying speed 5 m/s" in res.output and "NAV_FLY_SPD 2 caps them" in res.output

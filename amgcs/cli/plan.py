@@ -10,12 +10,12 @@ import click
 
 from amgcs.cli.app import echo_json, main
 from amgcs.cli.viewing import linger, live_view, viewer_options
-from amgcs.planner.costs import cost_model
+from amgcs.planner.costs import CRUISE_ALT_M, CostModel, cost_model
 from amgcs.planner.plan_file import PlannedLeg, format_planned
 from amgcs.planner.route import Infeasible, Route, alternatives, mission_of, plan_route, planned_legs
 from amsim.geo import Home
 from amsim.mission_files import MissionFileError, MissionPlan, save
-from amsim.params import Params
+from amsim.params import Params, ParamsError, load_toml
 from amsim.world import World, WorldError, default_world, load_world
 
 __all__ = ["plan"]
@@ -40,6 +40,28 @@ def _modes(text: str) -> frozenset[str]:
     if bad or not modes:
         raise click.ClickException(f"--modes: expected some of {','.join(MODES)}, got {text!r}")
     return modes
+
+
+def _params(path: str | None, cruise_alt_m: float) -> Params:
+    try:
+        params = Params() if path is None else load_toml(path)
+    except (ParamsError, OSError) as exc:
+        raise click.ClickException(f"--params: {str(exc).splitlines()[0]}") from None
+    if cruise_alt_m > params.limits.altitude_max_m:
+        raise click.ClickException(f"--cruise-alt: {cruise_alt_m:g} m is above LIM_ALT_MAX "
+                                   f"({params.limits.altitude_max_m:g} m)")
+    return params
+
+
+def _speed_note(model: CostModel) -> str:
+    best = model.energy_optimal_fly_speed()
+    asked = max(model.speeds("air"))
+    per_m = {v: e for v, _, e in model.air_speed_table()}
+    note = (f"energy-optimal flying speed {best:g} m/s ({per_m[best]:.3f} Wh/m); "
+            f"air legs ask {asked:g} m/s ({per_m[asked]:.3f} Wh/m)")
+    if best > asked + 1e-9:
+        note += f": NAV_FLY_SPD {model.fly_speed_max_m_s:g} caps them (raise it and plan with --params)"
+    return note
 
 
 def _table(route: Route, alts: dict[str, Route | None]) -> list[str]:
@@ -100,14 +122,20 @@ def _show(opts: object, world: World, legs: tuple[PlannedLeg, ...]) -> None:
               show_default=True, help="percent of the battery to keep")
 @click.option("-o", "--output", type=click.Path(dir_okay=False), required=True, help="the .plan to write")
 @click.option("--json", "as_json", is_flag=True, help="print DESIGN §12's JSON")
+@click.option("--params", "params_path", type=click.Path(dir_okay=False), default=None,
+              help="the vehicle's parameters (TOML, as amsim run --params): the costs are measured "
+                   "on them and air legs ask at most its NAV_FLY_SPD")
+@click.option("--cruise-alt", "cruise_alt_m", type=click.FloatRange(0.5, 100.0), default=CRUISE_ALT_M,
+              show_default=True, help="air legs' altitude above home (m): the ceiling the terrain "
+                                      "must stay 1 m under")
 @click.option("--spawn", is_flag=True, help="show the plan in the Rerun viewer")
 @click.option("--web", is_flag=True, help="show the plan in Rerun's web viewer (prints its URL)")
 @click.option("--save", "save_rrd", metavar="FILE.rrd", default=None, type=click.Path(dir_okay=False),
               help="record the plan to a Rerun .rrd file")
 @click.option("--connect-rerun", metavar="URL", default=None, help="send the plan to a running Rerun viewer")
 def plan(from_: str, to: str, world_file: str | None, objective: str, modes_text: str,
-         reserve_pct: float, output: str, as_json: bool, spawn: bool, web: bool, save_rrd: str | None,
-         connect_rerun: str | None) -> None:
+         reserve_pct: float, output: str, as_json: bool, params_path: str | None, cruise_alt_m: float,
+         spawn: bool, web: bool, save_rrd: str | None, connect_rerun: str | None) -> None:
     """Plan a route from FROM to TO (LAT,LON or home) across air, ground and water."""
     home = Home()
     try:
@@ -116,7 +144,7 @@ def plan(from_: str, to: str, world_file: str | None, objective: str, modes_text
         raise click.ClickException(str(exc).splitlines()[0]) from None
     start, goal = _point(from_, world, "FROM"), _point(to, world, "TO")
     modes = _modes(modes_text)
-    model = cost_model(Params(), world)
+    model = cost_model(_params(params_path, cruise_alt_m), world, cruise_alt_m)
     alts = alternatives(world, model, start, goal, objective, modes)
     try:
         route = plan_route(world, model, start, goal, objective, modes, reserve_pct, alts=alts)
@@ -129,6 +157,7 @@ def plan(from_: str, to: str, world_file: str | None, objective: str, modes_text
                    **{k: (None if r is None else r.totals) for k, r in alts.items()}})
     else:
         click.echo("\n".join(_table(route, alts)))
+        click.echo(_speed_note(model))
         click.echo(f"wrote {output}")
     opts = viewer_options(spawn, web, save_rrd, connect_rerun, default=False)
     if opts is not None:

@@ -39,11 +39,13 @@ from amsim.world import CurrentConfig, WaterBody, WindConfig, World
 __all__ = ["ENVIRONMENTS", "VERSION", "CostModel", "Linear", "Weather", "cache_dir", "cost_model",
            "measure"]
 
-VERSION = 2  # bump when the runs change: the cache key includes it
+VERSION = 4  # bump when the runs change: the cache key includes it
 ENVIRONMENTS = ("air", "ground", "water")
-CRUISE_ALT_M = 3.0  # air legs fly this high above home (GLOBAL_RELATIVE_ALT)
-LENGTHS_M = {"air": (10.0, 30.0), "ground": (10.0, 30.0), "water": (5.0, 15.0)}
-SPEEDS_M_S = {"air": (1.0, 1.5, 2.0), "ground": (1.0, 2.0), "water": (2.0,)}
+CRUISE_ALT_M = 3.0  # air legs fly this high above home (GLOBAL_RELATIVE_ALT) unless asked otherwise
+LENGTHS_M = {"air": (10.0, 50.0), "ground": (10.0, 30.0), "water": (5.0, 15.0)}
+# air: measured up to 5 m/s, the measuring vehicle's NAV_FLY_SPD raised to the speed (a plan asks
+# only up to the planned vehicle's NAV_FLY_SPD: DO_CHANGE_SPEED caps the speed, it cannot raise it)
+SPEEDS_M_S = {"air": (1.0, 1.5, 2.0, 3.0, 4.0, 5.0), "ground": (1.0, 2.0), "water": (2.0,)}
 WATER_RADIUS_M = 1.0  # acceptance radius on water (as the shipped missions)
 SHORE_STRIP_E_M = (10.0, 30.0)  # the shore run's strip of water, east of home
 SHORE_AFTER_M = 15.0  # driven on after beaching
@@ -91,9 +93,32 @@ class CostModel:
     weather: Weather
     runs: dict[str, dict[float, tuple[Linear, ...]]]
     water_hop_fixed: tuple[float, float]
+    #: the planned vehicle's NAV_FLY_SPD: the fastest an air leg may ask (DO_CHANGE_SPEED caps)
+    fly_speed_max_m_s: float = 2.0
+    #: the air legs' altitude above home, the runs' too
+    cruise_alt_m: float = CRUISE_ALT_M
+    #: per flying speed, what a waypoint in a straight air leg adds (time s, energy Wh): the
+    #: vehicle slows for each waypoint it reaches (acceptance radius NAV_WP_RADIUS)
+    air_waypoint: dict[float, tuple[float, float]] = dataclasses.field(default_factory=dict)
 
     def speeds(self, env: str) -> tuple[float, ...]:
-        return tuple(sorted(self.runs[env]))
+        """The cruise speeds a plan may ask (air: up to :attr:`fly_speed_max_m_s`)."""
+        out = tuple(sorted(self.runs[env]))
+        if env == "air":
+            out = tuple(v for v in out if v <= self.fly_speed_max_m_s + 1e-9) or out[:1]
+        return out
+
+    def air_speed_table(self, heading_deg: float = 0.0) -> list[tuple[float, float, float]]:
+        """Every measured flying speed: (speed m/s, s/m, Wh/m) on ``heading_deg``."""
+        return [(v, *self.per_metre("air", v, heading_deg)) for v in sorted(self.runs["air"])]
+
+    def energy_optimal_fly_speed(self) -> float:
+        """The measured flying speed of least energy per metre (averaged over headings),
+        whatever NAV_FLY_SPD allows: the slowest of those within 0.5 % of the least."""
+        table = [(v, float(np.mean([self.per_metre("air", v, h)[1] for h in (0.0, 90.0, 180.0, 270.0)])))
+                 for v in sorted(self.runs["air"])]
+        least = min(e for _, e in table)
+        return next(v for v, e in table if e <= least * 1.005)
 
     def per_metre(self, env: str, speed: float, heading_deg: float) -> tuple[float, float]:
         """(time s/m, energy Wh/m) at cruise ``speed`` on ``heading_deg`` (from north)."""
@@ -119,20 +144,24 @@ class CostModel:
         """Half an air hop's fixed cost: one takeoff from, or one landing on, ``surface``."""
         if surface == "water":
             return self.water_hop_fixed[0] / 2.0, self.water_hop_fixed[1] / 2.0
-        t, e = self.fixed("air", max(self.runs["air"]))
+        t, e = self.fixed("air", max(self.speeds("air")))
         return t / 2.0, e / 2.0
 
     def to_json(self) -> dict:
         return {"weather": dataclasses.asdict(self.weather),
                 "runs": {env: {str(v): [dataclasses.asdict(x) for x in lins]
                                for v, lins in by.items()} for env, by in self.runs.items()},
-                "water_hop_fixed": list(self.water_hop_fixed)}
+                "water_hop_fixed": list(self.water_hop_fixed), "fly_speed_max_m_s": self.fly_speed_max_m_s,
+                "cruise_alt_m": self.cruise_alt_m,
+                "air_waypoint": {str(v): list(x) for v, x in self.air_waypoint.items()}}
 
     @classmethod
     def from_json(cls, data: dict) -> CostModel:
         runs = {env: {float(v): tuple(Linear(**x) for x in lins) for v, lins in by.items()}
                 for env, by in data["runs"].items()}
-        return cls(Weather(**data["weather"]), runs, tuple(data["water_hop_fixed"]))
+        return cls(Weather(**data["weather"]), runs, tuple(data["water_hop_fixed"]),
+                   float(data["fly_speed_max_m_s"]), float(data["cruise_alt_m"]),
+                   {float(v): (float(x[0]), float(x[1])) for v, x in data["air_waypoint"].items()})
 
 
 # ---------------------------------------------------------------------------------- runs
@@ -160,15 +189,28 @@ def _world(weather: Weather, wet: bool, strip_e_m: tuple[float, float] | None = 
                  current=CurrentConfig(weather.current_speed_m_s, weather.current_toward_deg))
 
 
+def _flying_at(params: Params, speed: float) -> Params:
+    """``params`` with NAV_FLY_SPD at least ``speed`` (the measuring vehicle may fly faster
+    than the planned one; DO_CHANGE_SPEED then caps it at ``speed``)."""
+    if params.nav.fly_speed_m_s >= speed:
+        return params
+    return dataclasses.replace(params, nav=dataclasses.replace(params.nav, fly_speed_m_s=speed))
+
+
 def run_once(params: Params, weather: Weather, env: str, speed: float, length_m: float,
-             heading_deg: float, wet: bool) -> tuple[float, float]:
-    """One measured run: (time s, energy Wh) from the start to the end of the mission."""
+             heading_deg: float, wet: bool, cruise_alt_m: float = CRUISE_ALT_M, via: bool = False
+             ) -> tuple[float, float]:
+    """One measured run: (time s, energy Wh) from the start to the end of the mission;
+    ``via``: an air hop with one more waypoint half way."""
+    if env == "air":
+        params = _flying_at(params, speed)
     sim = Simulation(params, _world(weather, wet), perfect_sensors=True)
     a = math.radians(heading_deg)
     n, e = length_m * math.cos(a), length_m * math.sin(a)
     if env == "air":
-        items = (_speed_item(speed), _item(sim, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, CRUISE_ALT_M),
-                 _item(sim, mavlink.MAV_CMD_NAV_WAYPOINT, n, e, CRUISE_ALT_M),
+        mid = (_item(sim, mavlink.MAV_CMD_NAV_WAYPOINT, n / 2, e / 2, cruise_alt_m),) if via else ()
+        items = (_speed_item(speed), _item(sim, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, cruise_alt_m), *mid,
+                 _item(sim, mavlink.MAV_CMD_NAV_WAYPOINT, n, e, cruise_alt_m),
                  _item(sim, mavlink.MAV_CMD_NAV_LAND, n, e, 0.0))
     else:
         radius = WATER_RADIUS_M if env == "water" else 0.0
@@ -205,31 +247,36 @@ def run_shore(params: Params, weather: Weather, model: CostModel) -> tuple[float
     return outcome.elapsed_s - tg * dry - tw * wet, energy - eg * dry - ew * wet
 
 
-def _fit(params: Params, weather: Weather, env: str, speed: float, heading: float) -> Linear:
+def _fit(params: Params, weather: Weather, env: str, speed: float, heading: float,
+         cruise_alt_m: float) -> Linear:
     l1, l2 = LENGTHS_M[env]
     wet = env == "water"
-    t1, e1 = run_once(params, weather, env, speed, l1, heading, wet)
-    t2, e2 = run_once(params, weather, env, speed, l2, heading, wet)
+    t1, e1 = run_once(params, weather, env, speed, l1, heading, wet, cruise_alt_m)
+    t2, e2 = run_once(params, weather, env, speed, l2, heading, wet, cruise_alt_m)
     dt, de = (t2 - t1) / (l2 - l1), (e2 - e1) / (l2 - l1)
     return Linear(t1 - dt * l1, e1 - de * l1, dt, de)
 
 
-def measure(params: Params, weather: Weather) -> CostModel:
+def measure(params: Params, weather: Weather, cruise_alt_m: float = CRUISE_ALT_M) -> CostModel:
     """Run every measurement (a few seconds of wall time per environment and heading)."""
     runs: dict[str, dict[float, tuple[Linear, ...]]] = {}
     for env in ENVIRONMENTS:
-        speeds = SPEEDS_M_S[env]
-        if env == "air":
-            speeds = tuple(sorted({min(v, params.nav.fly_speed_m_s) for v in speeds}))
         runs[env] = {}
-        for v in speeds:
+        for v in SPEEDS_M_S[env]:
             headings = (0.0, 90.0, 180.0, 270.0) if weather.depends_on_heading(env) else (0.0,)
-            runs[env][v] = tuple(_fit(params, weather, env, v, h) for h in headings)
-    top = max(runs["air"])
-    per_t, per_e = CostModel(weather, runs, (0.0, 0.0)).per_metre("air", top, 90.0)
+            runs[env][v] = tuple(_fit(params, weather, env, v, h, cruise_alt_m) for h in headings)
+    length = LENGTHS_M["air"][1]
+    waypoint = {}
+    for v in SPEEDS_M_S["air"]:
+        t0, e0 = run_once(params, weather, "air", v, length, 0.0, False, cruise_alt_m)
+        t1, e1 = run_once(params, weather, "air", v, length, 0.0, False, cruise_alt_m, via=True)
+        waypoint[v] = (max(0.0, t1 - t0), max(0.0, e1 - e0))
+    base = CostModel(weather, runs, (0.0, 0.0), params.nav.fly_speed_m_s, cruise_alt_m, waypoint)
+    top = max(base.speeds("air"))
+    per_t, per_e = base.per_metre("air", top, 90.0)
     length = LENGTHS_M["air"][0]
-    t, e = run_once(params, weather, "air", top, length, 90.0, True)
-    return CostModel(weather, runs, (t - per_t * length, e - per_e * length))
+    t, e = run_once(params, weather, "air", top, length, 90.0, True, cruise_alt_m)
+    return dataclasses.replace(base, water_hop_fixed=(t - per_t * length, e - per_e * length))
 
 
 # ---------------------------------------------------------------------------------- cache
@@ -239,21 +286,22 @@ def cache_dir() -> Path:
     return Path(base) / "amsim"
 
 
-def cache_key(params: Params, weather: Weather) -> str:
-    text = json.dumps({"version": VERSION, "params": flatten(params),
+def cache_key(params: Params, weather: Weather, cruise_alt_m: float = CRUISE_ALT_M) -> str:
+    text = json.dumps({"version": VERSION, "params": flatten(params), "cruise_alt_m": cruise_alt_m,
                        "weather": dataclasses.asdict(weather)}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
-def cost_model(params: Params, world: World) -> CostModel:
-    """The measured costs for ``params`` in ``world``'s weather, from the cache when there."""
+def cost_model(params: Params, world: World, cruise_alt_m: float = CRUISE_ALT_M) -> CostModel:
+    """The measured costs for ``params`` in ``world``'s weather with air legs at
+    ``cruise_alt_m`` above home, from the cache when there."""
     weather = Weather.of(world)
-    path = cache_dir() / f"planner-costs-{cache_key(params, weather)}.json"
+    path = cache_dir() / f"planner-costs-{cache_key(params, weather, cruise_alt_m)}.json"
     try:
         return CostModel.from_json(json.loads(path.read_text(encoding="utf-8")))
     except (OSError, ValueError, KeyError, TypeError):
         pass
-    model = measure(params, weather)
+    model = measure(params, weather, cruise_alt_m)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
     tmp.write_text(json.dumps(model.to_json(), indent=1), encoding="utf-8")

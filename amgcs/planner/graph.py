@@ -67,6 +67,7 @@ class Grid:
     too_high: np.ndarray  # terrain above the ceiling
     shore: np.ndarray  # dry cells next to water: no driving from one to another (the rover
     # cuts corners: a path along the shore would dip into the water)
+    cruise_alt_m: float = CRUISE_ALT_M  # the air layer's altitude above home
 
     def ne(self, i: int, j: int) -> tuple[float, float]:
         return self.n0_m + i * self.spacing_m, self.e0_m + j * self.spacing_m
@@ -78,7 +79,7 @@ class Grid:
 
 
 def make_grid(world: World, start: tuple[float, float], goal: tuple[float, float],
-              spacing_m: float | None = None) -> Grid:
+              spacing_m: float | None = None, cruise_alt_m: float = CRUISE_ALT_M) -> Grid:
     """The grid over start, goal and a margin of a quarter of their distance (at least 30 m)."""
     dist = math.hypot(goal[0] - start[0], goal[1] - start[1])
     margin = max(30.0, 0.25 * dist)
@@ -94,13 +95,13 @@ def make_grid(world: World, start: tuple[float, float], goal: tuple[float, float
     barred = world.no_fly_many(n.ravel(), e.ravel()).reshape(n.shape)
     d = np.array([[world.surface_at(a, b)[1] for a, b in zip(rn, re, strict=True)]
                   for rn, re in zip(n, e, strict=True)])
-    too_high = -d > CRUISE_ALT_M - CLEARANCE_M
+    too_high = -d > cruise_alt_m - CLEARANCE_M
     near, keep_off = wet.copy(), barred.copy()
     for di, dj in STEPS:  # a cell's neighbours (np.roll wraps, harmless at the box's edge)
         near |= np.roll(np.roll(wet, di, axis=0), dj, axis=1)
         keep_off |= np.roll(np.roll(barred, di, axis=0), dj, axis=1)
     return Grid(float(lo[0]), float(lo[1]), h, (rows, cols), wet, d, ~keep_off & ~too_high,
-                barred, too_high, near & ~wet)
+                barred, too_high, near & ~wet, cruise_alt_m)
 
 
 def _around_features(world: World, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -343,7 +344,7 @@ def _clear(env: str, a: tuple[float, float], b: tuple[float, float], world: Worl
         if world.no_fly_many(n, e).any():
             return False
         d = np.array([world.surface_at(x, y)[1] for x, y in zip(n, e, strict=True)])
-        return bool((-d <= CRUISE_ALT_M - CLEARANCE_M).all())
+        return bool((-d <= grid.cruise_alt_m - CLEARANCE_M).all())
     wet = world.is_water_many(n, e)
     if env == "water":
         return bool(wet.all())
@@ -409,7 +410,9 @@ def leg_cost(leg: Leg, model: CostModel) -> tuple[float, float]:
         dt, de = _cost(model, leg.environment, leg.speed_m_s, a, b)
         t, e = t + dt, e + de
     if leg.environment == "air":
-        return t, e
+        wt, we = model.air_waypoint.get(leg.speed_m_s, (0.0, 0.0))
+        turns = max(0, len(leg.points_ne) - 2)  # the waypoints between its ends
+        return t + turns * wt, e + turns * we
     ft, fe = model.fixed(leg.environment, leg.speed_m_s)
     return t + max(ft, 0.0), e + max(fe, 0.0)
 

@@ -41,6 +41,7 @@ class LegPlan:
 @dataclass(frozen=True)
 class Route:
     legs: tuple[LegPlan, ...]
+    cruise_alt_m: float = CRUISE_ALT_M  # the air legs' altitude above home
 
     @property
     def totals(self) -> dict:
@@ -63,12 +64,12 @@ def _predict(legs: list[gr.Leg], world: World, model: CostModel) -> Route:
                 t, e = t + dt, e + de
         used += e
         out.append(LegPlan(leg, t, e, max(0.0, 100.0 * (1.0 - used / capacity_wh()))))
-    return Route(tuple(out))
+    return Route(tuple(out), model.cruise_alt_m)
 
 
 def _solve(world: World, model: CostModel, start, goal, objective: str, modes: frozenset[str],
            spacing_m: float | None) -> Route | None:
-    grid = gr.make_grid(world, start, goal, spacing_m)
+    grid = gr.make_grid(world, start, goal, spacing_m, model.cruise_alt_m)
     s_cell, g_cell = grid.cell(*start), grid.cell(*goal)
     g = gr.build_graph(grid, model, modes, objective, ends=(s_cell, g_cell))
     src = (gr.surface_of(world, start), *s_cell)
@@ -98,7 +99,7 @@ def _why(world: World, model: CostModel, start, goal, objective: str, modes: fro
     if "air" in modes:
         flat = World(world.origin, ground_alt_m=world.ground_alt_m, water_bodies=world.water_bodies)
         if _solve(flat, model, start, goal, objective, modes, spacing_m):
-            return f"the ceiling ({CRUISE_ALT_M:g} m above home) is below the terrain"
+            return f"the ceiling ({model.cruise_alt_m:g} m above home) is below the terrain"
     return "no route within --modes"
 
 
@@ -174,8 +175,8 @@ def mission_of(route: Route, world: World) -> MissionPlan:
         leg = _thinned(lp.leg)
         items.append(_speed(leg.speed_m_s))
         if leg.environment == "air":
-            items.append(_at(world, mavlink.MAV_CMD_NAV_TAKEOFF, leg.points_ne[0], CRUISE_ALT_M))
-            items.extend(_at(world, mavlink.MAV_CMD_NAV_WAYPOINT, p, CRUISE_ALT_M)
+            items.append(_at(world, mavlink.MAV_CMD_NAV_TAKEOFF, leg.points_ne[0], route.cruise_alt_m))
+            items.extend(_at(world, mavlink.MAV_CMD_NAV_WAYPOINT, p, route.cruise_alt_m)
                          for p in leg.points_ne[1:])
             items.append(_at(world, mavlink.MAV_CMD_NAV_LAND, leg.points_ne[-1], 0.0))
         else:
@@ -193,7 +194,7 @@ def planned_legs(route: Route, world: World) -> tuple[PlannedLeg, ...]:
     for lp in route.legs:
         pts = [(*world.origin.lla_from_ned(n, e, 0.0)[:2], 0.0) for n, e in lp.leg.points_ne]
         if lp.leg.environment == "air":
-            pts = [pts[0], *((a, b, CRUISE_ALT_M) for a, b, _ in pts), pts[-1]]
+            pts = [pts[0], *((a, b, route.cruise_alt_m) for a, b, _ in pts), pts[-1]]
         out.append(PlannedLeg(lp.leg.environment, tuple(pts), lp.leg.distance_m, lp.time_s, lp.energy_wh,
                               lp.battery_left_pct, lp.leg.speed_m_s))
     return tuple(out)
