@@ -104,3 +104,19 @@ def test_fly_of_a_planned_plan_draws_its_legs(cache, tmp_path):
     chunks = chunks_by_entity(rrd)
     assert _legs_drawn(chunks, len(legs)) == [(vb.ENVIRONMENT_COLORS[x.environment],) * 2 for x in legs]
     assert any(k.startswith("world/vehicles/1/trail/") for k in chunks)
+
+
+def test_watch_with_a_plan_draws_its_legs(cache, tmp_path):
+    """``amgcs watch --save FILE.rrd --plan route.plan``: the legs beside the live vehicle."""
+    path = _plan(tmp_path, "home", GOAL, "--world", WIDE)
+    legs = read_legs(path)
+    sitl = start_sitl("--world", WIDE, speedup=20.0)
+    try:
+        rrd = tmp_path / "watch.rrd"
+        ok(amgcs("watch", "--save", str(rrd), "--plan", str(path), "--world", WIDE, "--duration", "2",
+                 sitl=sitl))
+    finally:
+        stop_sitl(sitl)
+    chunks = chunks_by_entity(rrd)
+    assert _legs_drawn(chunks, len(legs)) == [(vb.ENVIRONMENT_COLORS[x.environment],) * 2 for x in legs]
+    assert "world/vehicles/1/body" in chunks

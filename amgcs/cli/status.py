@@ -7,7 +7,7 @@ import sys
 import click
 
 from amgcs.cli.app import SILENCE_S, clean, echo_json, main, settle, vehicle
-from amgcs.cli.viewing import feed_viewer, opened_viewer, rerun_options, viewer_options
+from amgcs.cli.viewing import feed_viewer, opened_viewer, plan_option, rerun_options, viewer_options
 from amgcs.telemetry import format_status
 
 __all__ = ["status", "watch"]
@@ -36,6 +36,7 @@ def status(ctx: click.Context, as_json: bool) -> None:
 @click.option("--rerun", "rerun", is_flag=True,
               help="also stream into Rerun (default --web without a display, --spawn with one)")
 @rerun_options
+@plan_option
 @click.option("--tlog", metavar="FILE", type=click.Path(dir_okay=False), default=None,
               help="record every received frame to a .tlog")
 @click.option("--interval", "interval_s", type=click.FloatRange(min=0.05), default=1.0, show_default=True,

@@ -13,8 +13,8 @@ import click
 
 from amgcs.link import Client
 
-__all__ = ["feed_viewer", "linger", "live_view", "opened_viewer", "remember_world", "rerun_options",
-           "viewer_options"]
+__all__ = ["feed_viewer", "linger", "live_view", "opened_viewer", "plan_option", "remember_world",
+           "rerun_options", "viewer_options"]
 
 
 def live_view() -> Any:
@@ -52,6 +52,12 @@ def opened_viewer(opts: Any) -> Iterator[Any]:
         click.echo(f"web viewer: {viewer.url}", err=True)
     if world is not None:
         viewer.log_world(world)
+    ctx = click.get_current_context(silent=True)
+    plan_file = ctx.meta.get("amgcs.plan") if ctx is not None else None
+    if plan_file is not None:
+        from amgcs.planner.plan_file import read_legs
+
+        viewer.log_plan_legs(read_legs(plan_file))
     try:
         yield viewer
     finally:
@@ -100,6 +106,19 @@ def world_to_draw() -> Any:
 def remember_world(ctx: click.Context, _param: click.Parameter, value: str | None) -> None:
     if value is not None:
         ctx.meta["amgcs.world"] = value
+
+
+def plan_option(func: Callable[..., Any]) -> Callable[..., Any]:
+    """``--plan FILE.plan``: the view also draws the legs ``amgcs plan`` recorded in it."""
+
+    def remember(ctx: click.Context, _param: click.Parameter, value: str | None) -> None:
+        if value is not None:
+            ctx.meta["amgcs.plan"] = value
+
+    return click.option("--plan", "plan_file", metavar="FILE.plan", default=None, expose_value=False,
+                        callback=remember, type=click.Path(dir_okay=False, exists=True),
+                        help="draw the legs amgcs plan recorded in FILE.plan, coloured by environment"
+                        )(func)
 
 
 def rerun_options(func: Callable[..., Any]) -> Callable[..., Any]:
