@@ -59,9 +59,9 @@ def test_plan_records_its_legs_and_stays_an_ordinary_plan(cache, tmp_path):
     root = json.loads(path.read_text())
     assert root["fileType"] == "Plan" and root[PLAN_KEY]["objective"] == "energy"
     legs = read_legs(path)
-    assert [x.environment for x in legs] == ["ground", "air", "water", "ground"]
+    assert [x.environment for x in legs] == ["air", "water", "ground"]
     assert legs[0].points_lla[0][:2] == pytest.approx((Home().lat_deg, Home().lon_deg))
-    assert legs[1].points_lla[1][2] == 3.0 and legs[1].points_lla[-1][2] == 0.0  # climbs, lands
+    assert legs[0].points_lla[1][2] == 3.0 and legs[0].points_lla[-1][2] == 0.0  # climbs, lands
     plan = load(path)  # amsim's reader (and so amgcs fly and the Python API) takes it whole
     assert len(plan.items) > 4
     res = CliRunner().invoke(main, ["mission", "validate", str(path)])

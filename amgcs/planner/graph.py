@@ -32,6 +32,7 @@ __all__ = ["MAX_SLOPE", "EdgeGraph", "Grid", "LayeredGraph", "Leg", "build_graph
 
 MAX_SLOPE = 0.25  # rise over run the rover is allowed to drive (planner assumption)
 MARGIN_M = 3.0  # a straightened leg keeps this far from another environment or a no-fly area
+LAND_MARGIN_M = 3.0  # takeoffs and landings (but at the start and goal) keep this far from a shore
 CLEARANCE_M = 1.0  # terrain must stay this far under the cruise altitude
 RECUT_STEP_M = 0.25  # legs are cut at shorelines found to this step
 MAX_GROW_M = 500.0  # how far the grid grows round a lake or no-fly area
@@ -203,7 +204,7 @@ def _vertical(grid: Grid, model: CostModel, surface_ok: np.ndarray,
               ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
     """Takeoff and landing edges between a cell's surface node and its air node."""
     rows, cols = grid.shape
-    allowed = surface_ok.copy()
+    allowed = surface_ok & ~_near_other_surface(grid, LAND_MARGIN_M)
     for i, j in ends or ():
         allowed[i, j] = True
     allowed &= grid.flyable
@@ -215,6 +216,18 @@ def _vertical(grid: Grid, model: CostModel, surface_ok: np.ndarray,
         out.append((c, rows * cols + c, tt, ee))
         out.append((rows * cols + c, c, tt, ee))
     return out
+
+
+def _near_other_surface(grid: Grid, radius_m: float) -> np.ndarray:
+    """Cells within ``radius_m`` (Chebyshev, in whole cells, at least one) of a cell of the
+    other surface kind: no takeoff or landing there (the estimate's error would land a robot
+    aiming next to a shore on the other side of it)."""
+    k = max(1, math.ceil(radius_m / grid.spacing_m))
+    wet, dry = grid.wet.copy(), ~grid.wet
+    for _ in range(k):  # grow each kind a cell at a time (np.roll wraps: harmless at the edge)
+        wet = wet | np.logical_or.reduce([np.roll(np.roll(wet, di, 0), dj, 1) for di, dj in STEPS])
+        dry = dry | np.logical_or.reduce([np.roll(np.roll(dry, di, 0), dj, 1) for di, dj in STEPS])
+    return np.where(grid.wet, dry, wet)
 
 
 def _driveable_many(grid: Grid, src: tuple[slice, slice], dst: tuple[slice, slice], run_m: float
