@@ -81,7 +81,7 @@ def read_legs(path: str | Path) -> tuple[PlannedLeg, ...]:
 
 def leg_table(legs: tuple[PlannedLeg, ...]) -> str:
     """The legs as a Markdown table (the view's text document)."""
-    lines = ["| leg | environment | distance m | speed m/s | time s | energy Wh | battery % |",
+    lines = ["| leg | environment | distance m | speed asked m/s | time s | energy Wh | battery % |",
              "|---|---|---|---|---|---|---|"]
     for k, x in enumerate(legs, 1):
         lines.append(f"| {k} | {x.environment} | {x.distance_m:.1f} | {x.speed_m_s:g} | {x.time_s:.1f} | "
