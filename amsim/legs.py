@@ -107,9 +107,10 @@ class LegLog:
         if not self.legs:
             return
         leg = self.legs[-1]
-        self.legs[-1] = dataclasses.replace(
-            leg, distance_m=leg.distance_m + distance_m, energy_wh=leg.energy_wh + energy_wh,
-            end_s=self.time_s if self.time_s is not None else leg.end_s)
+        # Leg(...) itself, not dataclasses.replace: called every control period by the API
+        self.legs[-1] = Leg(leg.number, leg.environment, leg.mode, leg.start_s,
+                            self.time_s if self.time_s is not None else leg.end_s,
+                            leg.distance_m + distance_m, leg.energy_wh + energy_wh)
 
     def finish(self) -> None:
         """End the leg going on at the last time told."""

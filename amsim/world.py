@@ -199,6 +199,7 @@ class World:
         self._gust_omega = np.zeros((3, k))
         self._gust_amp = np.zeros((3, k))
         self._gust_phase = np.zeros((3, k))
+        self._gust_buf = np.empty((3, k))
         # without gusts the wind is one constant: evaluated once (the same floats the sum of
         # zero-amplitude sinusoids gives at any time), copied out per call
         self._wind_steady: np.ndarray | None = None
@@ -231,8 +232,14 @@ class World:
         return w
 
     def _wind_gusty(self, time_s: float) -> np.ndarray:
-        g = np.sum(self._gust_amp * np.cos(self._gust_omega * time_s + self._gust_phase), axis=1)
-        return self._wind_mean_ned + self._gust_axes @ g
+        # sum_k amp cos(omega t + phase) per axis, the same operations in the same order as
+        # np.sum(amp * np.cos(omega * t + phase), axis=1), in one buffer (no temporaries)
+        b = self._gust_buf
+        np.multiply(self._gust_omega, time_s, out=b)
+        np.add(b, self._gust_phase, out=b)
+        np.cos(b, out=b)
+        np.multiply(self._gust_amp, b, out=b)
+        return self._wind_mean_ned + self._gust_axes @ np.add.reduce(b, axis=1)
 
     def wind_ned_series(self, times_s: np.ndarray) -> np.ndarray:
         """:meth:`wind_ned` at each of ``times_s``, shape (N, 3)."""
@@ -250,6 +257,8 @@ class World:
         self._wave_amp_m = np.zeros(k)
         self._wave_phase = np.zeros(k)
         self._wave_accel_steady: np.ndarray | None = None  # no waves: a constant (as for wind)
+        self._wave_buf = np.empty(k)
+        self._wave_amp_omega2 = self._wave_amp_m * self._wave_omega ** 2
         if wv.significant_height_m <= 0.0:
             self._wave_accel_steady = self._wave_acceleration(0.0)
             return
@@ -263,6 +272,7 @@ class World:
         self._wave_omega = omega
         self._wave_amp_m = amp
         self._wave_phase = rng.uniform(0.0, 2.0 * math.pi, k)
+        self._wave_amp_omega2 = self._wave_amp_m * self._wave_omega ** 2
 
     def wave_elevation_m(self, time_s: float) -> float:
         """Wave elevation (m, up) at home at sim time ``time_s``."""
@@ -276,9 +286,14 @@ class World:
         return self._wave_acceleration(time_s)
 
     def _wave_acceleration(self, time_s: float) -> np.ndarray:
-        a = -float(np.sum(self._wave_amp_m * self._wave_omega ** 2
-                          * np.sin(self._wave_omega * time_s + self._wave_phase)))
-        return a * self._wave_dir_ne
+        # -sum(amp omega^2 sin(omega t + phase)): the same operations in the same order as
+        # the expression written out, amp * omega**2 kept from _setup_waves, in one buffer
+        b = self._wave_buf
+        np.multiply(self._wave_omega, time_s, out=b)
+        np.add(b, self._wave_phase, out=b)
+        np.sin(b, out=b)
+        np.multiply(self._wave_amp_omega2, b, out=b)
+        return -float(np.add.reduce(b)) * self._wave_dir_ne
 
     def current_ne_m_s(self, n_m: float | None = None, e_m: float | None = None) -> np.ndarray:
         """Water current ``[n, e]`` (m/s): the water body's at (n, e) if it has one, else the
