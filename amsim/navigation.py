@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from amsim.compiled import EntryPoints
 from amsim.estimator import ComplementaryEstimator
 from amsim.failures import Failures, Unit
 from amsim.params import Params
@@ -38,7 +39,7 @@ from amsim.sensors import (
     SensorConfig,
     Truth,
     _gauss_markov,
-    _imu_samples,
+    _imu_step,
     _mag_sample,
     _ticks,
     isa_altitude_m,
@@ -113,6 +114,7 @@ class Navigation:
                          (math.sqrt(2.0) * sig, sig * vr, sv))
         self._field_ned = np.array(s.mag.field_ned_gauss)
         self._imu_prev: np.ndarray | None = None  # gyro p q r, accel fx fy fz of the last update
+        self._call = EntryPoints()  # the compiled sampling (amsim.compiled)
         self.truth: Truth | None = None
         self.time_s = -math.inf
         self.estimator = ComplementaryEstimator(config.gains, g, self._field_ned)
@@ -153,9 +155,11 @@ class Navigation:
         t0, t1 = self.time_s, truth.time_s
         first = self.truth is None
         s, rng, perfect = self.specs, self._rng, self.perfect
-        x = truth.x
+        x, call = truth.x, self._call
         R = R_BE(x[ix.ROLL], x[ix.PITCH], x[ix.YAW]) if truth.R_be is None else truth.R_be
-        imu_now = np.concatenate((x[ix.RATES], truth.accel_b_m_s2))
+        imu_now = np.empty(6)
+        imu_now[0:3] = x[ix.RATES]
+        imu_now[3:6] = truth.accel_b_m_s2
         # --- accelerometer + gyro (same ODR, one compiled pass over this update's samples)
         # and compass; one draw of random numbers for both
         rate = s.gyro.rate_hz
@@ -167,13 +171,12 @@ class Navigation:
         acc, gyro, mag, t_imu = imu.accel_b_m_s2, imu.gyro_b_rad_s, imu.mag_b_gauss, imu.time_s
         z = self._no_noise if perfect else rng.standard_normal(6 * n_imu + 6)
         if n_imu > 0:
-            if not perfect:
-                a_gm, b_gm = self._gm_coefficients(n_imu)
-                self._bias_row[0:3] = a_gm * self._bias_row[0:3] + b_gm * z[-6:-3]
+            a_gm, b_gm = (1.0, 0.0) if perfect else self._gm_coefficients(n_imu)
             imu_mean, last = np.empty(6), np.empty(6)
-            _imu_samples(self._imu_prev if self._imu_prev is not None else imu_now, imu_now,
-                         t0, t1, k0, k1, rate, first, not perfect, self._bias_row,
-                         self._imu_noise, self._imu_lsb, self._imu_range, z, imu_mean, last)
+            call(_imu_step, self._imu_prev if self._imu_prev is not None else imu_now, imu_now,
+                 float(t0), float(t1), int(k0), int(k1), float(rate), bool(first),
+                 not perfect, self._bias_row, float(a_gm), float(b_gm), self._imu_noise,
+                 self._imu_lsb, self._imu_range, z, imu_mean, last)
             t_imu = self._count(_GYRO, k0, k1, rate)
             self._count(_ACCEL, k0, k1, rate)
             acc, gyro = last[3:6], last[0:3]
@@ -182,10 +185,11 @@ class Navigation:
         self._imu_prev = imu_now
         if m1 > m0:
             mag_b = np.empty(3)
-            _mag_sample(R, self._field_ned, self._mag_offset, s.mag.noise_gauss, s.mag.lsb_gauss,
-                        s.mag.range_gauss, z[-3:], not perfect, mag_b)
+            call(_mag_sample, R, self._field_ned, self._mag_offset, float(s.mag.noise_gauss),
+                 float(s.mag.lsb_gauss), float(s.mag.range_gauss), z[-3:], not perfect, mag_b)
             self._count(_MAG, m0, m1, s.mag.rate_hz)
-            mag_b = self.failures.corrupt(Unit.MAG, mag_b)
+            if self.failures.active:
+                mag_b = self.failures.corrupt(Unit.MAG, mag_b)
             mag = mag if mag_b is None else mag_b
         if n_imu > 0 or mag_b is not None:
             self.imu = ImuSample(t_imu, acc, gyro, mag)
@@ -206,7 +210,8 @@ class Navigation:
                 temp = round((temp + self._temp_offset) / b.temperature_lsb_degC) \
                     * b.temperature_lsb_degC
             t_b = self._count(_BARO, k0, k1, b.rate_hz)
-            faulty = self.failures.corrupt(Unit.BARO, np.array([press]))
+            faulty = (self.failures.corrupt(Unit.BARO, np.array([press])) if self.failures.active
+                      else (press,))
             baro_alt_m = None if faulty is None else isa_altitude_m(float(faulty[0]))
             self.baro = self.baro if faulty is None else BaroSample(t_b, float(faulty[0]), float(temp))
         baro_interval_s = (k1 - k0) / b.rate_hz

@@ -29,7 +29,11 @@ from amsim.estimator import EstimatorGains
 from amsim.geo import Home
 from amsim.physics import state as ix
 from amsim.physics.frames import R_BE
+from amsim.world import SurfaceKind
 
+# places in the 16-vector as module-level ints (numba freezes them as constants)
+_XROLL, _XPITCH, _XYAW, _XU = ix.ROLL, ix.PITCH, ix.YAW, ix.U
+_WATER_SURFACE = SurfaceKind.WATER
 BOOT_CALIBRATION_S = 2.0  # the autopilot averages this long at rest before the run starts
 G0_M_S2 = 9.80665  # standard gravity: data sheets give accelerations in g
 DEG = math.pi / 180.0
@@ -241,16 +245,15 @@ class Truth:
         accelerations are differenced against ``prev``, the last truth navigation saw)."""
         x = plant.x.copy()
         kind, surf_d = plant.surface_under(float(x[ix.N]), float(x[ix.E]))
-        R = R_BE(x[ix.ROLL], x[ix.PITCH], x[ix.YAW])
-        v_ned = R @ x[ix.VEL_B]
         if prev is None:
-            v_prev = v_ned
+            v_prev = None
         elif prev.v_ned_m_s is not None:
             v_prev = prev.v_ned_m_s
         else:
             v_prev = R_BE(prev.x[ix.ROLL], prev.x[ix.PITCH], prev.x[ix.YAW]) @ prev.x[ix.VEL_B]
-        f = _specific_force(R, v_ned, v_prev, dt_s, plant.params.air.g_m_s2)
-        return cls(plant.time_s, x, f, kind.value == "water", float(surf_d), plant.origin,
+        R, v_ned, f = _kinematics(x, x if v_prev is None else v_prev, v_prev is not None,
+                                  float(dt_s), float(plant.params.air.g_m_s2))
+        return cls(plant.time_s, x, f, kind is _WATER_SURFACE, float(surf_d), plant.origin,
                    R, v_ned)
 
 
@@ -344,6 +347,20 @@ def _specific_force(R: np.ndarray, v_ned: np.ndarray, v_prev_ned: np.ndarray, dt
 
 
 @njit(cache=True)
+def _kinematics(x, v_prev_ned, has_prev, dt_s, g_m_s2):
+    """``R_BE`` of ``x``, the NED velocity ``R v_b`` and :func:`_specific_force` against
+    ``v_prev_ned`` (against the velocity itself when not ``has_prev``) in one compiled call:
+    the same operations as the NumPy expressions (numba's ``@`` gives NumPy's bits)."""
+    R = R_BE(x[_XROLL], x[_XPITCH], x[_XYAW])
+    v_ned = R @ x[_XU:_XU + 3]
+    a = np.zeros(3)
+    if dt_s > 0.0:
+        a = (v_ned - (v_prev_ned if has_prev else v_ned)) / dt_s
+    a[2] -= g_m_s2
+    return R, v_ned, R.T @ a
+
+
+@njit(cache=True)
 def _imu_samples(prev, now, t0, t1, k0, k1, rate, first, noisy, bias, noise, lsb, rng_, z,
                  mean_out, last_out):
     """Samples ``k0..k1-1`` of the 6 IMU channels (gyro p q r, accel x y z): the truth
@@ -361,6 +378,19 @@ def _imu_samples(prev, now, t0, t1, k0, k1, rate, first, noisy, bias, noise, lsb
                 v = min(max(v, -rng_[j]), rng_[j])
             mean_out[j] += v / n
             last_out[j] = v
+
+
+@njit(cache=True)
+def _imu_step(prev, now, t0, t1, k0, k1, rate, first, noisy, bias, a_gm, b_gm, noise, lsb, rng_,
+              z, mean_out, last_out):
+    """When ``noisy``, the gyro bias' Gauss-Markov step ``b = a b + c z`` over the update
+    (``bias[0:3]``, from ``z[-6:-3]``); then :func:`_imu_samples`."""
+    if noisy:
+        m = z.shape[0] - 6
+        for j in range(3):
+            bias[j] = a_gm * bias[j] + b_gm * z[m + j]
+    _imu_samples(prev, now, t0, t1, k0, k1, rate, first, noisy, bias, noise, lsb, rng_, z,
+                 mean_out, last_out)
 
 
 @njit(cache=True)

@@ -295,6 +295,27 @@ class World:
         np.multiply(self._wave_amp_omega2, b, out=b)
         return -float(np.add.reduce(b)) * self._wave_dir_ne
 
+    def _wave_floats(self, time_s: float) -> tuple[float, float]:
+        """:meth:`wave_acceleration_ne_m_s2` as two floats (the same bits)."""
+        steady = self._wave_accel_steady
+        if steady is not None:
+            return float(steady[0]), float(steady[1])
+        a = self._wave_acceleration(time_s)
+        return float(a[0]), float(a[1])
+
+    def _current_floats(self, n_m: float | None, e_m: float | None) -> tuple[float, float]:
+        """:meth:`current_ne_m_s` as two floats, kept for the last current met."""
+        cfg = self.current
+        if n_m is not None and e_m is not None:
+            body = self.water_at(n_m, e_m)
+            if body is not None and body.current is not None:
+                cfg = body.current
+        memo = self.__dict__.get("_current_memo")
+        if memo is None or memo[0] is not cfg:
+            ne = cfg.ne_m_s
+            memo = self._current_memo = (cfg, (float(ne[0]), float(ne[1])))
+        return memo[1]
+
     def current_ne_m_s(self, n_m: float | None = None, e_m: float | None = None) -> np.ndarray:
         """Water current ``[n, e]`` (m/s): the water body's at (n, e) if it has one, else the
         world's."""
@@ -316,17 +337,20 @@ class World:
         ``WTR_X_UDOT``, ``WTR_Y_VDOT``, ``AIR_RHO``, ``WTR_WIND_CDA``); the world itself
         stays a function of time and seed.
         """
-        cur = self.current_ne_m_s(n_m, e_m)
-        w = self.wind_ned(time_s)[:2]
-        f_wind = 0.5 * params.air.rho_air_kg_m3 * params.water.wind_drag_area_m2 \
-            * math.hypot(w[0], w[1]) * w
-        a = self.wave_acceleration_ne_m_s2(time_s)
+        # in Python floats: the same IEEE operations in the same order as on the arrays
+        cur = self._current_floats(n_m, e_m)
+        w = self.wind_ned(time_s)
+        w0, w1 = float(w[0]), float(w[1])
+        k_wind = 0.5 * params.air.rho_air_kg_m3 * params.water.wind_drag_area_m2 \
+            * math.hypot(w0, w1)
+        f0, f1 = k_wind * w0, k_wind * w1
+        a0, a1 = self._wave_floats(time_s)
         c, s = math.cos(psi_rad), math.sin(psi_rad)
-        fx = c * f_wind[0] + s * f_wind[1]
-        fy = -s * f_wind[0] + c * f_wind[1]
+        fx = c * f0 + s * f1
+        fy = -s * f0 + c * f1
         m = params.air.mass_kg
-        fx += (m - params.water.X_udot_kg) * (c * a[0] + s * a[1])
-        fy += (m - params.water.Y_vdot_kg) * (-s * a[0] + c * a[1])
+        fx += (m - params.water.X_udot_kg) * (c * a0 + s * a1)
+        fy += (m - params.water.Y_vdot_kg) * (-s * a0 + c * a1)
         if self.extra.pushes:  # an extra force on the hull (N, NED) into the body frame
             push = self.extra.force_ne_N(time_s)
             fx, fy = fx + c * push[0] + s * push[1], fy - s * push[0] + c * push[1]

@@ -45,11 +45,16 @@ GROUND_STATE = (N, E, YAW)
 WATER_STATE = (N, E, YAW, U, V, R)
 
 
+_GROUND_IDX = np.array(GROUND_STATE)  # for fancy indexing (read-only constants)
+_WATER_IDX = np.array(WATER_STATE)
+_GROUND_IDX.flags.writeable = _WATER_IDX.flags.writeable = False
+
+
 def ground_of(x: np.ndarray) -> np.ndarray:
     """The rover model's state (n, e, psi) of the 16-vector ``x`` (a new array)."""
-    return np.array([x[N], x[E], x[YAW]])
+    return np.asarray(x, dtype=float)[_GROUND_IDX]
 
 
 def water_of(x: np.ndarray) -> np.ndarray:
     """The vessel model's state (n, e, psi, u, v, r) of the 16-vector ``x`` (a new array)."""
-    return np.array([x[N], x[E], x[YAW], x[U], x[V], x[R]])
+    return np.asarray(x, dtype=float)[_WATER_IDX]

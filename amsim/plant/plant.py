@@ -8,6 +8,7 @@ import numpy as np
 
 from amsim.actuators import Environment
 from amsim.battery import Battery
+from amsim.compiled import compiled as _compiled
 from amsim.control import drive as drive_ctl
 from amsim.control import fly as fly_ctl
 from amsim.control import sail as sail_ctl
@@ -24,14 +25,6 @@ PHYSICS_RATE_HZ = 400.0
 CONTROL_TICKS = 8  # physics steps per vehicle update: 400 Hz / 8 = 50 Hz
 
 _MODELS = {Environment.AIR: air, Environment.GROUND: ground, Environment.WATER: water}
-
-
-def _compiled(dispatcher, args: tuple):
-    """The compiled entry point of a numba function for the types of ``args`` (loaded from
-    numba's cache or compiled on first use). Calling it skips numba's per-call type
-    dispatch, which costs ~4 µs a call for the parameter named tuples; the callers pass the
-    same types every time (float64 arrays, and scalars made float/int/bool explicitly)."""
-    return dispatcher.compile(tuple(dispatcher.typeof_pyval(a) for a in args))
 
 
 class Plant:
@@ -85,7 +78,7 @@ class Plant:
     def set_params(self, params: Params) -> None:
         """Use ``params`` from the next tick on."""
         self.params = params
-        self._entry: dict = {}  # compiled entry points per numba function (see _compiled)
+        self._entry: dict = {}  # compiled entry points per numba function (amsim.compiled)
         self.kernels = {
             "air": kernel(params.air), "ground": kernel(params.ground),
             "water": kernel(params.water), "fly": kernel(params.fly),
@@ -94,7 +87,7 @@ class Plant:
         }
 
     def run(self, dispatcher, *args):
-        """``dispatcher(*args)`` through its compiled entry point (:func:`_compiled`)."""
+        """``dispatcher(*args)`` through its compiled entry point (:func:`amsim.compiled.compiled`)."""
         fn = self._entry.get(dispatcher)
         if fn is None:
             fn = self._entry[dispatcher] = _compiled(dispatcher, args)
