@@ -23,6 +23,12 @@ class EntryPoints:
     def __init__(self) -> None:
         self._entry: dict = {}
 
+    def __getstate__(self) -> dict:
+        return {}  # entry points are found again after a copy or pickle (a Dask worker's world)
+
+    def __setstate__(self, state: dict) -> None:
+        self._entry = {}
+
     def __call__(self, dispatcher, *args):
         """``dispatcher(*args)`` through its compiled entry point for these argument types."""
         fn = self._entry.get(dispatcher)

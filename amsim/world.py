@@ -25,8 +25,10 @@ from typing import Any
 
 import numpy as np
 
+from amsim.compiled import EntryPoints
 from amsim.disturbance import Disturbances
 from amsim.geo import Home
+from amsim.numpy_sums import rows_then_matvec
 from amsim.params import Params
 from amsim.world_file import (
     MAX_DISTANCE_M,
@@ -52,7 +54,7 @@ CONNECTED_STEP_M = 0.5  # World.connected samples the segment at least this dens
 
 # The robot as the disturbance models see it (mass, added masses, air density, the hull's
 # wind area) is not declared here: water_disturbance takes the vehicle's live Params.
-N_GUST_SINUSOIDS = 24  # per axis
+N_GUST_SINUSOIDS = 24  # per axis (at most 128: their sum is amsim.numpy_sums)
 N_WAVE_SINUSOIDS = 32
 GUST_MIN_ADVECTION_M_S = 1.0  # Taylor's frozen turbulence needs a carrying speed
 GUST_MAX_FREQ_RAD_S = 2.0 * math.pi * 5.0  # well below the 25 Hz Nyquist of the 50 Hz loop
@@ -200,11 +202,13 @@ class World:
         self._gust_amp = np.zeros((3, k))
         self._gust_phase = np.zeros((3, k))
         self._gust_buf = np.empty((3, k))
+        self._gust_call = EntryPoints()  # the gusts' sum, compiled (amsim.numpy_sums)
         # without gusts the wind is one constant: evaluated once (the same floats the sum of
         # zero-amplitude sinusoids gives at any time), copied out per call
         self._wind_steady: np.ndarray | None = None
-        if w.gust_sigma_m_s <= 0.0:
-            self._wind_steady = self._wind_gusty(0.0)
+        if w.gust_sigma_m_s <= 0.0:  # (NumPy's expression once, the signs of zeros its own)
+            g = np.sum(self._gust_amp * np.cos(self._gust_omega * 0.0 + self._gust_phase), axis=1)
+            self._wind_steady = self._wind_mean_ned + self._gust_axes @ g
             return
         sig_u, sig_w, len_u, len_w = dryden_low_altitude(w.gust_sigma_m_s, w.gust_alt_m)
         v = max(w.speed_m_s, GUST_MIN_ADVECTION_M_S)
@@ -239,7 +243,7 @@ class World:
         np.add(b, self._gust_phase, out=b)
         np.cos(b, out=b)
         np.multiply(self._gust_amp, b, out=b)
-        return self._wind_mean_ned + self._gust_axes @ np.add.reduce(b, axis=1)
+        return self._gust_call(rows_then_matvec, b, self._gust_axes, self._wind_mean_ned)
 
     def wind_ned_series(self, times_s: np.ndarray) -> np.ndarray:
         """:meth:`wind_ned` at each of ``times_s``, shape (N, 3)."""
