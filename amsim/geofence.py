@@ -233,6 +233,8 @@ class Geofence:
 
     def breach(self, n_m: float, e_m: float) -> str:
         """Why (n, e) breaks the fence ('' when it does not)."""
+        if not self.shapes:
+            return ""
         inclusions = [s for s in self.shapes if s.inclusion]
         if inclusions and not any(s.contains(n_m, e_m) for s in inclusions):
             return "outside the inclusion fence"

@@ -139,7 +139,7 @@ class Navigation:
         (``plant.in_contact``, a plant signal), the map's height under the estimate (the
         ground-contact constraint, docs/sensors.md)."""
         xe = self.estimate
-        truth = Truth.of_plant(plant, self.truth, dt_s)
+        truth = Truth.of_plant(plant, self.truth, dt_s, self._call)
         self.update(truth, plant.world.surface_at(float(xe[ix.N]), float(xe[ix.E]))[1]
                     if plant.in_contact else None)
 
@@ -279,8 +279,10 @@ class Navigation:
         if k1 > k0:
             wet = bool(truth.surface_is_water
                        and truth.surface_d_m - truth.x[ix.D] <= w.immersion_m)
-            self.water_detected = {0: wet, 1: False, 2: self.water_detected, 4: not wet}.get(
-                self.water_fail, wet)
+            fail = self.water_fail
+            self.water_detected = (wet if fail == 0 else False if fail == 1
+                                   else self.water_detected if fail == 2 else not wet if fail == 4
+                                   else wet)
             self._count(_WATER, k0, k1, w.rate_hz)
 
     def _fused(self, mag_b, baro_alt_m, gps_ned, gps_vel):

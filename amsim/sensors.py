@@ -240,9 +240,10 @@ class Truth:
     v_ned_m_s: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     @classmethod
-    def of_plant(cls, plant, prev: Truth | None, dt_s: float) -> Truth:
+    def of_plant(cls, plant, prev: Truth | None, dt_s: float, call=None) -> Truth:
         """The truth of an :class:`amsim.plant.Plant` after an update of ``dt_s`` (the body
-        accelerations are differenced against ``prev``, the last truth navigation saw)."""
+        accelerations are differenced against ``prev``, the last truth navigation saw);
+        ``call``: the caller's :class:`amsim.compiled.EntryPoints`, if it has one."""
         x = plant.x.copy()
         kind, surf_d = plant.surface_under(float(x[ix.N]), float(x[ix.E]))
         if prev is None:
@@ -251,8 +252,9 @@ class Truth:
             v_prev = prev.v_ned_m_s
         else:
             v_prev = R_BE(prev.x[ix.ROLL], prev.x[ix.PITCH], prev.x[ix.YAW]) @ prev.x[ix.VEL_B]
-        R, v_ned, f = _kinematics(x, x if v_prev is None else v_prev, v_prev is not None,
-                                  float(dt_s), float(plant.params.air.g_m_s2))
+        args = (x, x if v_prev is None else v_prev, v_prev is not None, float(dt_s),
+                float(plant.params.air.g_m_s2))
+        R, v_ned, f = _kinematics(*args) if call is None else call(_kinematics, *args)
         return cls(plant.time_s, x, f, kind is _WATER_SURFACE, float(surf_d), plant.origin,
                    R, v_ned)
 

@@ -37,5 +37,5 @@ def advance(plant, sp: Setpoint, err: np.ndarray, armed: bool, ticks: int,
     contact.heave(plant, ticks * dt, dt)
     plant.actuators = (normalised(Environment.WATER, pumps, params)
                        if plant.env is Environment.WATER else np.zeros(8))
-    plant.battery.drain(Environment.WATER, water_effort(float(pumps.sum())), ticks * dt)
+    plant.battery.drain(Environment.WATER, water_effort(float(pumps[0]) + float(pumps[1])), ticks * dt)
     return PlantStep(shoreline=shore)
