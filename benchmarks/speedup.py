@@ -6,6 +6,10 @@ Per environment: each environment's compiled model + controller at 400 Hz, timed
 10 s call, with the fixed cost of one call and the cost of one step (goals: flying >= 200x,
 ground and water >= 500x). ``benchmarks/run.py`` prints the same per wall second.
 
+One control period (:func:`vehicle_cpu`): ``Vehicle.advance`` as a whole (autopilot, plant,
+navigation with data-sheet sensors), CPU microseconds per period hovering and per
+environment over the headline mission (issue 14's 500x is 40 us per 20 ms period).
+
 ``--speedup F``:
 
 A receiver (this process) listens on a UDP port; ``amsim run --tcp off --out
@@ -37,6 +41,7 @@ Profile: a fifth run at ``--speedup 0`` with py-spy attached (``py-spy record --
 
 from __future__ import annotations
 
+import math
 import os
 import select
 import socket
@@ -216,7 +221,6 @@ def environments_cpu(repeats: int = 5) -> dict[str, tuple[float, float, float, f
     400 Hz, as the vehicle calls it (8 steps per call) and in one 10 s call; with the cost of
     one call (``n = 0``: argument unboxing and the history array) and of one step, best of
     ``repeats`` (the issue's figure is per CPU second; run.py's is per wall second)."""
-    import math
 
     from amsim import closed_loop
     from amsim.control import drive as drive_ctl
@@ -255,6 +259,48 @@ def environments_cpu(repeats: int = 5) -> dict[str, tuple[float, float, float, f
                 best = min(best, (time.process_time() - t0) / reps)
             cost[n] = best
         out[name] = (8 * dt / cost[8], 4000 * dt / cost[4000], cost[0] * 1e6, cost[4000] / 4000 * 1e6)
+    return out
+
+
+def vehicle_cpu(repeats: int = 3) -> dict[str, tuple[float, int]]:
+    """CPU microseconds of one control period (``Vehicle.advance``: autopilot, plant,
+    navigation with data-sheet sensors) per environment: hovering at 2 m in the default world
+    (best of ``repeats`` × 1000 periods), and the mean per environment over the headline
+    mission (``missions/fly_sail_drive.plan`` in ``missions/worlds/breezy_lake.toml``, seed 1:
+    gusts, waves, a lake). Returns name -> (us per period, periods)."""
+    import collections
+
+    from amsim.api import Simulation
+
+    root = Path(__file__).resolve().parents[1]
+    sim = Simulation(seed=1)
+    sim.arm()
+    sim.takeoff(2.0)
+    sim.run_for(8.0)
+    best = math.inf
+    for _ in range(repeats):
+        t0 = time.process_time()
+        for _ in range(1000):
+            sim.vehicle.advance()
+        best = min(best, (time.process_time() - t0) / 1000)
+    out = {"hover": (best * 1e6, 1000)}
+    sim = Simulation(world=str(root / "missions" / "worlds" / "breezy_lake.toml"), seed=1,
+                     plan=str(root / "missions" / "fly_sail_drive.plan"))
+    sim.arm()
+    sim.start_mission()
+    v, spent, count = sim.vehicle, collections.defaultdict(float), collections.Counter()
+    advance = v.advance
+
+    def timed(ticks: int = 8) -> None:
+        env, t0 = v.env.name.lower(), time.process_time()
+        advance(ticks)
+        spent[env] += time.process_time() - t0
+        count[env] += 1
+
+    v.advance = timed
+    sim.run_mission(timeout_s=900)
+    for env in spent:
+        out[f"mission {env}"] = (spent[env] / count[env] * 1e6, count[env])
     return out
 
 
@@ -356,6 +402,9 @@ def main() -> list[SpeedupResult]:
         ok = "ok" if chunked >= ENV_GOALS[name] else "BELOW GOAL"
         print(f"  {name:6} {chunked:7.0f}x (8-step calls)  {bulk:7.0f}x (10 s calls)   one call "
               f"{call_us:.1f} us + {step_us:.2f} us per step   goal {ENV_GOALS[name]:.0f}x: {ok}")
+    print("one control period (Vehicle.advance, data-sheet sensors), CPU us (time.process_time):")
+    for name, (us, n) in vehicle_cpu().items():
+        print(f"  {name:14} {us:7.1f} us per period ({n} periods)   goal 40 us (500x)")
     drift_s = float(os.environ.get("SPEEDUP_DRIFT_S", "60"))
     window_s = float(os.environ.get("SPEEDUP_WINDOW_S", "15"))
     print(f"speedup: real `amsim run` hovering at {TAKEOFF_ALT_M:.0f} m, default telemetry over UDP; "
