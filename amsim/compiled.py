@@ -3,9 +3,11 @@
 A numba dispatcher matches the types of its arguments on every call, which costs
 microseconds a call (more for named tuples and array views); a caller that passes the same
 types every time can call the compiled overload for those types directly. The models,
-controllers, sensors and the estimator are called this way once per control period
-(:class:`EntryPoints`, one per owner); the arguments must then keep their types (float64
-arrays, and scalars made ``float``/``int``/``bool`` explicitly).
+controllers, the sensors' sampling and a world's gusts are called this way once per control
+period (:class:`EntryPoints`, one per owner); the arguments must then keep their types
+(float64 arrays, and scalars made ``float``/``int``/``bool`` explicitly). An entry point does
+not check an array's layout: a non-contiguous view where a C-contiguous array was typed is
+read wrongly, so only the owner's own arrays go through it, never a public caller's.
 """
 
 from __future__ import annotations

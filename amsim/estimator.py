@@ -43,7 +43,6 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from amsim.compiled import EntryPoints
 from amsim.physics import air
 from amsim.physics import state as ix
 from amsim.physics.frames import R_BE, ssa
@@ -231,7 +230,6 @@ class ComplementaryEstimator:
             1.0 / g.gps_velocity_tau_s, g_m_s2, self.field_heading_rad, 1.0 / g.z_tau_s])
         self._zero3 = np.zeros(3)
         self._zero6 = np.zeros(6)
-        self._call = EntryPoints()  # _step's compiled entry point (amsim.compiled)
 
     # views of the state (read-only use)
     @property
@@ -291,14 +289,15 @@ class ComplementaryEstimator:
         vertical velocity to zero, and the barometer is re-zeroed against it (None: not in
         contact)."""
         z3, out = self._zero3, np.empty(air.N_STATE)
-        self._call(_step, self._S, self.R, self._K, float(dt_s),
-                   self._zero6 if imu_mean is None else imu_mean, imu_mean is not None,
-                   z3 if mag_b is None else mag_b, mag_b is not None,
-                   z3 if gps_ned is None else gps_ned, z3 if gps_vel is None else gps_vel,
-                   gps_ned is not None, 0.0 if baro_alt_m is None else float(baro_alt_m),
-                   baro_alt_m is not None, float(gps_interval_s), float(baro_interval_s),
-                   contact_d_m is not None, 0.0 if contact_d_m is None else float(contact_d_m),
-                   rotor_speeds_rad_s, out)
+        # numba's own dispatch (not amsim.compiled): a public method, its arrays the caller's
+        _step(self._S, self.R, self._K, dt_s,
+              self._zero6 if imu_mean is None else imu_mean, imu_mean is not None,
+              z3 if mag_b is None else mag_b, mag_b is not None,
+              z3 if gps_ned is None else gps_ned, z3 if gps_vel is None else gps_vel,
+              gps_ned is not None, 0.0 if baro_alt_m is None else baro_alt_m,
+              baro_alt_m is not None, gps_interval_s, baro_interval_s,
+              contact_d_m is not None, 0.0 if contact_d_m is None else float(contact_d_m),
+              rotor_speeds_rad_s, out)
         return out
 
     def state(self, rotor_speeds_rad_s: np.ndarray) -> np.ndarray:

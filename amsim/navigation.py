@@ -156,7 +156,8 @@ class Navigation:
         first = self.truth is None
         s, rng, perfect = self.specs, self._rng, self.perfect
         x, call = truth.x, self._call
-        R = R_BE(x[ix.ROLL], x[ix.PITCH], x[ix.YAW]) if truth.R_be is None else truth.R_be
+        R = (R_BE(x[ix.ROLL], x[ix.PITCH], x[ix.YAW]) if truth.R_be is None
+             else np.ascontiguousarray(truth.R_be))  # (C order: a compiled entry point's)
         imu_now = np.empty(6)
         imu_now[0:3] = x[ix.RATES]
         imu_now[3:6] = truth.accel_b_m_s2
