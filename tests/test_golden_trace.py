@@ -30,7 +30,7 @@ from amsim.mavlink.modes import Mode
 from amsim.params import Params
 from amsim.sensors import SensorConfig
 from amsim.vehicle import Vehicle
-from amsim.world import default_world
+from amsim.world import default_world, load_world
 from tests.helpers.sitl import ROOT
 
 GOLDEN = Path(__file__).parent / "data" / "golden"
@@ -41,9 +41,9 @@ HOME = Home()
 FENCE_TYPE = 1
 
 
-def _vehicle(params: Params | None = None) -> Vehicle:
-    return Vehicle(params or Params(), HOME, default_world(HOME, SEED),
-                   sensors=SensorConfig(seed=SEED, perfect=False))
+def _vehicle(params: Params | None = None, world: str | None = None) -> Vehicle:
+    w = default_world(HOME, SEED) if world is None else load_world(ROOT / world, HOME, SEED)
+    return Vehicle(params or Params(), HOME, w, sensors=SensorConfig(seed=SEED, perfect=False))
 
 
 class _Trace:
@@ -101,8 +101,8 @@ class _Trace:
         }
 
 
-def _mission_run(name: str) -> dict:
-    v = _vehicle()
+def _mission_run(name: str, world: str | None = None) -> dict:
+    v = _vehicle(world=world)
     v.set_mission(mission_files.load(ROOT / "missions" / name).items)
     t = _Trace(v)
     assert v.arm().ok and v.start_mission().ok
@@ -171,6 +171,9 @@ def _failsafes() -> dict:
 SCENARIOS: dict[str, Callable[[], dict]] = {
     "fly_sail_drive": lambda: _mission_run("fly_sail_drive.plan"),
     "amphibious_loop": lambda: _mission_run("amphibious_loop.plan"),
+    # the headline mission in wind, gusts, current and waves (the compiled gusts' sums)
+    "fly_sail_drive_breezy": lambda: _mission_run("fly_sail_drive.plan",
+                                                  "missions/worlds/breezy_lake.toml"),
     "takeoff_land_rtl": _takeoff_land_rtl,
     "failsafes": _failsafes,
 }
