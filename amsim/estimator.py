@@ -289,6 +289,7 @@ class ComplementaryEstimator:
         vertical velocity to zero, and the barometer is re-zeroed against it (None: not in
         contact)."""
         z3, out = self._zero3, np.empty(air.N_STATE)
+        # numba's own dispatch (not amsim.compiled): a public method, its arrays the caller's
         _step(self._S, self.R, self._K, dt_s,
               self._zero6 if imu_mean is None else imu_mean, imu_mean is not None,
               z3 if mag_b is None else mag_b, mag_b is not None,

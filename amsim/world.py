@@ -25,8 +25,10 @@ from typing import Any
 
 import numpy as np
 
+from amsim.compiled import EntryPoints
 from amsim.disturbance import Disturbances
 from amsim.geo import Home
+from amsim.numpy_sums import rows_then_matvec
 from amsim.params import Params
 from amsim.world_file import (
     MAX_DISTANCE_M,
@@ -52,7 +54,7 @@ CONNECTED_STEP_M = 0.5  # World.connected samples the segment at least this dens
 
 # The robot as the disturbance models see it (mass, added masses, air density, the hull's
 # wind area) is not declared here: water_disturbance takes the vehicle's live Params.
-N_GUST_SINUSOIDS = 24  # per axis
+N_GUST_SINUSOIDS = 24  # per axis (at most 128: their sum is amsim.numpy_sums)
 N_WAVE_SINUSOIDS = 32
 GUST_MIN_ADVECTION_M_S = 1.0  # Taylor's frozen turbulence needs a carrying speed
 GUST_MAX_FREQ_RAD_S = 2.0 * math.pi * 5.0  # well below the 25 Hz Nyquist of the 50 Hz loop
@@ -199,11 +201,14 @@ class World:
         self._gust_omega = np.zeros((3, k))
         self._gust_amp = np.zeros((3, k))
         self._gust_phase = np.zeros((3, k))
+        self._gust_buf = np.empty((3, k))
+        self._gust_call = EntryPoints()  # the gusts' sum, compiled (amsim.numpy_sums)
         # without gusts the wind is one constant: evaluated once (the same floats the sum of
         # zero-amplitude sinusoids gives at any time), copied out per call
         self._wind_steady: np.ndarray | None = None
-        if w.gust_sigma_m_s <= 0.0:
-            self._wind_steady = self._wind_gusty(0.0)
+        if w.gust_sigma_m_s <= 0.0:  # (NumPy's expression once, the signs of zeros its own)
+            g = np.sum(self._gust_amp * np.cos(self._gust_omega * 0.0 + self._gust_phase), axis=1)
+            self._wind_steady = self._wind_mean_ned + self._gust_axes @ g
             return
         sig_u, sig_w, len_u, len_w = dryden_low_altitude(w.gust_sigma_m_s, w.gust_alt_m)
         v = max(w.speed_m_s, GUST_MIN_ADVECTION_M_S)
@@ -231,8 +236,14 @@ class World:
         return w
 
     def _wind_gusty(self, time_s: float) -> np.ndarray:
-        g = np.sum(self._gust_amp * np.cos(self._gust_omega * time_s + self._gust_phase), axis=1)
-        return self._wind_mean_ned + self._gust_axes @ g
+        # sum_k amp cos(omega t + phase) per axis, the same operations in the same order as
+        # np.sum(amp * np.cos(omega * t + phase), axis=1), in one buffer (no temporaries)
+        b = self._gust_buf
+        np.multiply(self._gust_omega, time_s, out=b)
+        np.add(b, self._gust_phase, out=b)
+        np.cos(b, out=b)
+        np.multiply(self._gust_amp, b, out=b)
+        return self._gust_call(rows_then_matvec, b, self._gust_axes, self._wind_mean_ned)
 
     def wind_ned_series(self, times_s: np.ndarray) -> np.ndarray:
         """:meth:`wind_ned` at each of ``times_s``, shape (N, 3)."""
@@ -250,6 +261,8 @@ class World:
         self._wave_amp_m = np.zeros(k)
         self._wave_phase = np.zeros(k)
         self._wave_accel_steady: np.ndarray | None = None  # no waves: a constant (as for wind)
+        self._wave_buf = np.empty(k)
+        self._wave_amp_omega2 = self._wave_amp_m * self._wave_omega ** 2
         if wv.significant_height_m <= 0.0:
             self._wave_accel_steady = self._wave_acceleration(0.0)
             return
@@ -263,6 +276,7 @@ class World:
         self._wave_omega = omega
         self._wave_amp_m = amp
         self._wave_phase = rng.uniform(0.0, 2.0 * math.pi, k)
+        self._wave_amp_omega2 = self._wave_amp_m * self._wave_omega ** 2
 
     def wave_elevation_m(self, time_s: float) -> float:
         """Wave elevation (m, up) at home at sim time ``time_s``."""
@@ -276,9 +290,35 @@ class World:
         return self._wave_acceleration(time_s)
 
     def _wave_acceleration(self, time_s: float) -> np.ndarray:
-        a = -float(np.sum(self._wave_amp_m * self._wave_omega ** 2
-                          * np.sin(self._wave_omega * time_s + self._wave_phase)))
-        return a * self._wave_dir_ne
+        # -sum(amp omega^2 sin(omega t + phase)): the same operations in the same order as
+        # the expression written out, amp * omega**2 kept from _setup_waves, in one buffer
+        b = self._wave_buf
+        np.multiply(self._wave_omega, time_s, out=b)
+        np.add(b, self._wave_phase, out=b)
+        np.sin(b, out=b)
+        np.multiply(self._wave_amp_omega2, b, out=b)
+        return -float(np.add.reduce(b)) * self._wave_dir_ne
+
+    def _wave_floats(self, time_s: float) -> tuple[float, float]:
+        """:meth:`wave_acceleration_ne_m_s2` as two floats (the same bits)."""
+        steady = self._wave_accel_steady
+        if steady is not None:
+            return float(steady[0]), float(steady[1])
+        a = self._wave_acceleration(time_s)
+        return float(a[0]), float(a[1])
+
+    def _current_floats(self, n_m: float | None, e_m: float | None) -> tuple[float, float]:
+        """:meth:`current_ne_m_s` as two floats, kept for the last current met."""
+        cfg = self.current
+        if n_m is not None and e_m is not None:
+            body = self.water_at(n_m, e_m)
+            if body is not None and body.current is not None:
+                cfg = body.current
+        memo = self.__dict__.get("_current_memo")
+        if memo is None or memo[0] is not cfg:
+            ne = cfg.ne_m_s
+            memo = self._current_memo = (cfg, (float(ne[0]), float(ne[1])))
+        return memo[1]
 
     def current_ne_m_s(self, n_m: float | None = None, e_m: float | None = None) -> np.ndarray:
         """Water current ``[n, e]`` (m/s): the water body's at (n, e) if it has one, else the
@@ -301,17 +341,20 @@ class World:
         ``WTR_X_UDOT``, ``WTR_Y_VDOT``, ``AIR_RHO``, ``WTR_WIND_CDA``); the world itself
         stays a function of time and seed.
         """
-        cur = self.current_ne_m_s(n_m, e_m)
-        w = self.wind_ned(time_s)[:2]
-        f_wind = 0.5 * params.air.rho_air_kg_m3 * params.water.wind_drag_area_m2 \
-            * math.hypot(w[0], w[1]) * w
-        a = self.wave_acceleration_ne_m_s2(time_s)
+        # in Python floats: the same IEEE operations in the same order as on the arrays
+        cur = self._current_floats(n_m, e_m)
+        w = self.wind_ned(time_s)
+        w0, w1 = float(w[0]), float(w[1])
+        k_wind = 0.5 * params.air.rho_air_kg_m3 * params.water.wind_drag_area_m2 \
+            * math.hypot(w0, w1)
+        f0, f1 = k_wind * w0, k_wind * w1
+        a0, a1 = self._wave_floats(time_s)
         c, s = math.cos(psi_rad), math.sin(psi_rad)
-        fx = c * f_wind[0] + s * f_wind[1]
-        fy = -s * f_wind[0] + c * f_wind[1]
+        fx = c * f0 + s * f1
+        fy = -s * f0 + c * f1
         m = params.air.mass_kg
-        fx += (m - params.water.X_udot_kg) * (c * a[0] + s * a[1])
-        fy += (m - params.water.Y_vdot_kg) * (-s * a[0] + c * a[1])
+        fx += (m - params.water.X_udot_kg) * (c * a0 + s * a1)
+        fy += (m - params.water.Y_vdot_kg) * (-s * a0 + c * a1)
         if self.extra.pushes:  # an extra force on the hull (N, NED) into the body frame
             push = self.extra.force_ne_N(time_s)
             fx, fy = fx + c * push[0] + s * push[1], fy - s * push[0] + c * push[1]
