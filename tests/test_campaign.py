@@ -78,7 +78,7 @@ def local2(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     (TINY + "\n[random]\nsamples = 2\n[random.ranges]\n\"wind.speed_m_s\" = [4, 1]\n",
      "random.ranges.wind.speed_m_s: expected low < high"),
     (TINY + "\n[params]\n\"wind.speedy\" = 1.0\n", "params.wind.speedy: unknown world value"),
-    (TINY + "\n[[failures]]\nat_s = 3\n", "failures: failure injection is not in the simulation"),
+    (TINY + "\n[[failures]]\nat_s = 3\n", "failures.1.unit: missing"),
     ("[campaign\n", "invalid TOML"),
     (TINY + '\n[params]\n"wind.speed_m_s" = -1.0\n', "wind.speed_m_s"),
     (TINY.replace("seeds =", "home = [95.0, 8.5, 488.0]\nseeds ="), "campaign.home:"),

@@ -32,7 +32,7 @@ MEASURED = ("outcome", "reason", "sim_time_s",
             "energy_wh", "distance_m", "legs", "battery_left_pct",
             *(f"max_track_error_{env}_m" for env in ENVIRONMENTS), "max_track_error_m",
             "touchdowns", "touchdown_max_m_s", "touchdown_ground_max_m_s", "touchdown_water_max_m_s",
-            "items_reached", "items_total")
+            "items_reached", "items_total", "failures_injected")
 
 
 @dataclass(frozen=True)
@@ -79,15 +79,22 @@ class Campaign:
 
     def _fingerprint(self) -> str:
         spec = self.spec
-        text = json.dumps([spec.name, spec.mission.read_text(encoding="utf-8"),
+        mission = "" if spec.mission is None else spec.mission.read_text(encoding="utf-8")
+        failures = [(f.number, f.unit.name, f.kind.name, f.trigger) for f in spec.failures]
+        text = json.dumps([spec.name, mission,
                            [world_path(w).read_text(encoding="utf-8") for w in spec.worlds],
                            spec.seeds, spec.time_limit_s, spec.fixed, spec.grid, spec.random_ranges,
-                           spec.random_samples, spec.random_seed, spec.home])
+                           spec.random_samples, spec.random_seed, spec.home]
+                          + ([spec.kind, spec.test, failures] if spec.test or failures else []))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     @property
     def columns(self) -> list[str]:
         keys = [k for k, _ in self.spec.fixed] + list(self.spec.swept_keys)
+        if self.spec.test is not None:
+            from amsim.campaign.step import measured_columns
+
+            return ["run", "seed", "world", *keys, *measured_columns(self.spec.test)]
         return ["run", "seed", "world", *keys, *MEASURED]
 
     def prepare(self) -> None:
@@ -120,9 +127,10 @@ class Campaign:
         return [r for r in self.runs if not self._row_path(r.run).exists()]
 
     def tasks(self, runs: Iterable[Run]) -> list[RunTask]:
-        plan = mission_files.load(self.spec.mission)
+        spec = self.spec
+        plan = None if spec.mission is None else mission_files.load(spec.mission)
         return [RunTask(r, plan, self.worlds.build(r.world, r.value_map()), world_path(r.world).name,
-                        self.spec.time_limit_s) for r in runs]
+                        spec.time_limit_s, spec.failures, spec.test) for r in runs]
 
     def save_row(self, row: dict[str, Any]) -> None:
         _write_atomic(self._row_path(row["run"]), json.dumps(row) + "\n")
@@ -178,7 +186,7 @@ def _csv_value(v: Any) -> Any:
 def _schema(pa: Any, cols: list[str], rows: list[dict[str, Any]]) -> Any:
     """Column types: strings for the words, 64-bit integers for counts, doubles otherwise."""
     strings, ints = {"world", "outcome", "reason"}, {"run", "seed", "legs", "touchdowns",
-                                                     "items_reached", "items_total"}
+                                                     "items_reached", "items_total", "failures_injected"}
     return pa.schema([(c, pa.string() if c in strings else pa.int64() if c in ints else pa.float64())
                       for c in cols])
 

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from amsim.campaign.run import ENVIRONMENTS, OUTCOMES
-from amsim.campaign.spec import SENSORS_KEY
+from amsim.campaign.spec import SENSORS_KEY, is_param_key, is_world_key
 from amsim.campaign.worlds import world_path
 from amsim.params import Params, dump_toml, with_values
 
@@ -111,11 +111,11 @@ def _replay(camp: Any, row: dict[str, Any], folder: Path) -> str:
     folder.mkdir(exist_ok=True)
     run = next(r for r in camp.runs if r.run == row["run"])
     values = run.value_map()
-    params = with_values(Params(), {k: v for k, v in values.items() if "." not in k and k != SENSORS_KEY})
+    params = with_values(Params(), {k: v for k, v in values.items() if is_param_key(k)})
     stem = f"run-{run.run:06d}"
     (folder / f"{stem}.params.toml").write_text(dump_toml(params), encoding="utf-8")
     world = (camp.worlds.write(run.world, values, folder / f"{stem}.world.json")
-             if any("." in k for k in values) else world_path(run.world))
+             if any(is_world_key(k) for k in values) else world_path(run.world))
     sensors = " --perfect-sensors" if values.get(SENSORS_KEY) else ""
     if camp.spec.home is not None:
         sensors += f" --home {camp.spec.home}"
@@ -143,6 +143,10 @@ _STYLE = ("body{font-family:sans-serif;max-width:70em;margin:1em auto}table{bord
 def write_report(camp: Any, rows: list[dict[str, Any]]) -> Path:
     """Write ``report.html`` and its PNGs into the campaign's folder; returns the page's path."""
     out = camp.out
+    if camp.spec.test is not None:
+        from amsim.campaign.report_step import write_step_report
+
+        return write_step_report(camp, rows, _table, _STYLE)
     keys = list(camp.spec.swept_keys)
     _plots(rows, keys, out)
     ok = sum(r["outcome"] == "completed" for r in rows)

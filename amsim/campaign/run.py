@@ -15,7 +15,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from amsim.api import MissionPlan, MissionResult, Simulation, SimulationError, World
-from amsim.campaign.spec import SENSORS_KEY, Run
+from amsim.campaign.failures import FailureSchedule, FailureSpec
+from amsim.campaign.spec import SENSORS_KEY, Run, is_param_key
 
 __all__ = ["ENVIRONMENTS", "OUTCOMES", "SAMPLE_S", "RunTask", "run_one"]
 
@@ -33,15 +34,17 @@ class RunTask:
     """What one worker needs for one run."""
 
     run: Run
-    plan: MissionPlan
+    plan: MissionPlan | None  #: None for a step campaign
     world: World  #: built for the run's world values (the simulation draws it anew for the seed)
     world_name: str
     time_limit_s: float
+    failures: tuple[FailureSpec, ...] = ()
+    test: str | None = None  #: a step campaign's test (``fly``, ``drive``, ``sail``)
 
     @property
     def params(self) -> dict[str, float]:
         """The parameter overrides of the run (MAVLink names; world values and sensors left out)."""
-        return {k: v for k, v in self.run.values if "." not in k and k != SENSORS_KEY}
+        return {k: v for k, v in self.run.values if is_param_key(k)}
 
     @property
     def perfect_sensors(self) -> bool:
@@ -102,36 +105,45 @@ def _outcome(result: MissionResult, reason: str, texts: list[str]) -> str:
             MissionResult.INTERRUPTED: "interrupted"}[result]
 
 
-def _fly(sim: Simulation, limit_s: float) -> tuple[MissionResult, str, _Tracker]:
-    """Run the mission in slices of :data:`SAMPLE_S`, sampling the tracking error between them."""
+def _fly(sim: Simulation, limit_s: float, failures: FailureSchedule
+         ) -> tuple[MissionResult, str, _Tracker]:
+    """Run the mission in slices of :data:`SAMPLE_S` (cut at the failures' times), sampling
+    the tracking error and injecting the failures due between them."""
     tracker = _Tracker(sim)
     sim.arm()
     sim.start_mission()
+    failures.apply(sim)
     while True:
-        left = limit_s - sim.time_s
+        left = min(limit_s, failures.next_time_s()) - sim.time_s
         outcome = sim.run_mission(timeout_s=min(SAMPLE_S, max(left, 0.0)))
         tracker.sample(sim)
         if outcome.result is not MissionResult.TIMEOUT:
             return outcome.result, outcome.reason, tracker
         if sim.time_s >= limit_s - 1e-9:
             return MissionResult.TIMEOUT, f"not done after {limit_s:g} s", tracker
+        failures.apply(sim)
 
 
 def run_one(task: RunTask) -> dict[str, Any]:
     """Simulate one run; its row (plain values: JSON, CSV and Parquet take it as it is)."""
+    if task.test is not None:
+        from amsim.campaign.step import run_step
+
+        return run_step(task)
     run = task.run
     row: dict[str, Any] = {"run": run.run, "seed": run.seed, "world": task.world_name}
     row.update({k: v for k, v in run.values})
+    failures = FailureSchedule(task.failures, run.value_map())
     try:
         sim = Simulation(task.params, task.world, seed=run.seed, home=task.world.origin,
                          perfect_sensors=task.perfect_sensors, plan=task.plan)
-        result, reason, tracker = _fly(sim, task.time_limit_s)
-    except SimulationError as exc:  # a pre-arm check or the mission refused
+        result, reason, tracker = _fly(sim, task.time_limit_s, failures)
+    except SimulationError as exc:  # a pre-arm check, the mission or a failure refused
         row.update(_empty(str(exc)))
         return row
     texts = [e.text for e in sim.events]
     row["outcome"] = _outcome(result, reason, texts)
-    row["reason"] = reason
+    row["reason"] = reason + "".join(f"; failure {text}" for text in failures.injected)
     row["sim_time_s"] = sim.time_s
     row.update(_legs(sim))
     row["battery_left_pct"] = sim.battery.remaining_percent
@@ -142,6 +154,7 @@ def run_one(task: RunTask) -> dict[str, Any]:
     progress = sim.mission_progress
     row["items_reached"] = len(set(progress.reached))
     row["items_total"] = progress.total
+    row["failures_injected"] = len(failures.injected)
     return row
 
 
@@ -178,5 +191,5 @@ def _empty(reason: str) -> dict[str, Any]:
     row.update({f"max_track_error_{env}_m": 0.0 for env in ENVIRONMENTS})
     row.update({"max_track_error_m": 0.0, "touchdowns": 0, "touchdown_max_m_s": 0.0,
                 "touchdown_ground_max_m_s": 0.0, "touchdown_water_max_m_s": 0.0,
-                "items_reached": 0, "items_total": 0})
+                "items_reached": 0, "items_total": 0, "failures_injected": 0})
     return row

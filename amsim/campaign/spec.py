@@ -23,10 +23,18 @@ from typing import Any
 
 import numpy as np
 
+from amsim.campaign.failures import (
+    FailureError,
+    FailureSpec,
+    check_failure_value,
+    is_failure_key,
+    parse_failures,
+)
 from amsim.geo import Home
 from amsim.params import ParamsError, check_value, info
 
-__all__ = ["WORLD_KEYS", "CampaignSpec", "Run", "SpecError", "expand", "load_spec", "parse_spec"]
+__all__ = ["KINDS", "STEP_TESTS", "WORLD_KEYS", "CampaignSpec", "Run", "SpecError", "expand", "is_param_key",
+           "is_world_key", "load_spec", "parse_spec"]
 
 #: the world values a spec may set or sweep (``SECTION.KEY`` of the world file, docs/world.md)
 WORLD_KEYS = (
@@ -37,7 +45,19 @@ WORLD_KEYS = (
 SENSORS_KEY = "perfect_sensors"
 DEFAULT_WORLD = "default"
 _TOP_KEYS = ("campaign", "params", "grid", "random", "failures")
-_CAMPAIGN_KEYS = ("name", "mission", "world", "worlds", "seeds", "time_limit_s", "perfect_sensors", "home")
+_CAMPAIGN_KEYS = ("name", "kind", "test", "mission", "world", "worlds", "seeds", "time_limit_s",
+                  "perfect_sensors", "home")
+#: what a campaign runs: a mission file, or one of Table 5's point-to-point steps (amsim.paper)
+KINDS = ("mission", "step")
+#: the step tests (``amsim.paper.RUN_NAMES``) and their length of record (s, Table 5's runs)
+STEP_TESTS = {"fly": 12.0, "drive": 12.0, "sail": 40.0}
+#: a step is the controller's own (Table 5): the guidance's caps lifted unless the spec sets them
+STEP_PARAMS = {"fly": (("NAV_WP_RADIUS", 0.05), ("NAV_FLY_SPD", 20.0), ("NAV_CLIMB_SPD", 10.0)),
+               "drive": (("NAV_WP_RADIUS", 0.05),), "sail": (("NAV_WP_RADIUS", 0.05),)}
+#: a step's start when the spec gives no home: the default world's (the lake's centre to sail;
+#: heading 180 deg to drive, the paper's start)
+STEP_HOMES = {"fly": "47.397742,8.545594,488.0,0.0", "drive": "47.397742,8.545594,488.0,180.0",
+              "sail": "47.397742,8.5463888,488.0,0.0"}
 _RANDOM_KEYS = ("samples", "seed", "ranges")
 MAX_RUNS = 1_000_000
 
@@ -69,11 +89,16 @@ class CampaignSpec:
     random_ranges : tuple of (key, (lo, hi))
         Sampled uniformly, ``random_samples`` times, from ``random_seed``.
     random_samples, random_seed : int
+    home : str or None
+    failures : tuple of FailureSpec
+    kind : str
+        ``"mission"`` (the mission file to its end) or ``"step"`` (Table 5's step ``test``).
+    test : str or None
     """
 
     name: str
     source: Path
-    mission: Path
+    mission: Path | None
     worlds: tuple[str, ...]
     seeds: tuple[int, ...]
     time_limit_s: float
@@ -83,6 +108,9 @@ class CampaignSpec:
     random_samples: int = 0
     random_seed: int = 0
     home: str | None = None  #: ``LAT,LON,ALT_M,HEADING_DEG`` (``amsim run --home``); None: its default
+    failures: tuple[FailureSpec, ...] = ()  #: ``[[failures]]``, injected through the API
+    kind: str = "mission"  #: "mission" or "step" (:data:`KINDS`)
+    test: str | None = None  #: the step test (:data:`STEP_TESTS`) of a step campaign
 
     @property
     def swept_keys(self) -> tuple[str, ...]:
@@ -121,14 +149,29 @@ def _number(value: Any, where: str) -> float:
     return v
 
 
-def check_key_value(key: str, value: Any, where: str) -> float:
+def is_world_key(key: str) -> bool:
+    """A world value ``SECTION.KEY`` (not a failure's ``failures.N.FIELD``)."""
+    return "." in key and not is_failure_key(key)
+
+
+def is_param_key(key: str) -> bool:
+    """A parameter's MAVLink name (not a world value, a failure's value or the sensors' switch)."""
+    return "." not in key and key != SENSORS_KEY
+
+
+def check_key_value(key: str, value: Any, where: str, failures: tuple[FailureSpec, ...] = ()) -> float:
     """``value`` as a float if ``key`` is known and the value fits it."""
     v = _number(value, where)
+    if is_failure_key(key):
+        try:
+            return check_failure_value(key, v, failures, where)
+        except FailureError as exc:
+            raise SpecError(str(exc)) from None
     if key == SENSORS_KEY:
         if v not in (0.0, 1.0):
             raise _fail(where, f"{SENSORS_KEY} is 0 (data-sheet sensors) or 1 (perfect), got {value!r}")
         return v
-    if "." in key:
+    if is_world_key(key):
         if key not in WORLD_KEYS:
             raise _fail(where, f"unknown world value {key!r}; known: {', '.join(WORLD_KEYS)}")
         return v
@@ -209,17 +252,18 @@ def _home(value: Any) -> str | None:
     return text
 
 
-def _grid(data: Any) -> tuple[tuple[str, tuple[float, ...]], ...]:
+def _grid(data: Any, failures: tuple[FailureSpec, ...]) -> tuple[tuple[str, tuple[float, ...]], ...]:
     out = []
     for key, values in _table(data, "grid").items():
         where = f"grid.{key}"
         if not isinstance(values, list) or not values:
             raise _fail(where, f"expected a non-empty list of values, got {values!r}")
-        out.append((key, tuple(check_key_value(key, v, where) for v in values)))
+        out.append((key, tuple(check_key_value(key, v, where, failures) for v in values)))
     return tuple(out)
 
 
-def _random(data: Any) -> tuple[tuple[tuple[str, tuple[float, float]], ...], int, int]:
+def _random(data: Any, failures: tuple[FailureSpec, ...]
+            ) -> tuple[tuple[tuple[str, tuple[float, float]], ...], int, int]:
     rnd = _table(data, "random", _RANDOM_KEYS)
     samples, seed = rnd.get("samples"), rnd.get("seed", 0)
     for v, key in ((samples, "samples"), (seed, "seed")):
@@ -231,7 +275,7 @@ def _random(data: Any) -> tuple[tuple[tuple[str, tuple[float, float]], ...], int
         where = f"random.ranges.{key}"
         if not isinstance(pair, list) or len(pair) != 2:
             raise _fail(where, f"expected [low, high], got {pair!r}")
-        lo, hi = (check_key_value(key, v, where) for v in pair)
+        lo, hi = (check_key_value(key, v, where, failures) for v in pair)
         if key == SENSORS_KEY or not lo < hi:
             raise _fail(where, f"expected low < high (and a continuous value), got {pair!r}")
         ranges.append((key, (lo, hi)))
@@ -240,39 +284,80 @@ def _random(data: Any) -> tuple[tuple[tuple[str, tuple[float, float]], ...], int
     return tuple(ranges), samples, seed
 
 
-def parse_spec(data: Mapping[str, Any], source: Path) -> CampaignSpec:
-    """A :class:`CampaignSpec` from a parsed TOML mapping; paths relative to ``source``'s folder."""
-    _table(dict(data), "", _TOP_KEYS)
-    if data.get("failures"):
-        raise _fail("failures", "failure injection is not in the simulation yet (the failure-injection "
-                                "issue); remove the key")
-    camp = _table(data.get("campaign", {}), "campaign", _CAMPAIGN_KEYS)
-    base = source.parent
-    if "mission" not in camp:
-        raise _fail("campaign.mission", "missing: the mission plan to run")
-    name = camp.get("name", source.stem)
-    if not isinstance(name, str):
-        raise _fail("campaign.name", f"expected a string, got {name!r}")
-    limit = _number(camp.get("time_limit_s", 1800.0), "campaign.time_limit_s")
-    if not 0.0 < limit <= 86400.0:
-        raise _fail("campaign.time_limit_s", f"expected 0 < limit <= 86400 s of sim time, got {limit:g}")
-    fixed = [(k, check_key_value(k, v, f"params.{k}")) for k, v in _table(data.get("params", {}),
-                                                                             "params").items()]
+def _swept_names(data: Mapping[str, Any]) -> tuple[str, ...]:
+    """The keys named in ``[grid]`` and ``[random.ranges]`` (before their values are checked)."""
+    grid = data.get("grid", {})
+    rnd = data.get("random", {})
+    ranges = rnd.get("ranges", {}) if isinstance(rnd, dict) else {}
+    return tuple(grid if isinstance(grid, dict) else ()) + tuple(ranges if isinstance(ranges, dict) else ())
+
+
+def _kind(camp: dict[str, Any]) -> tuple[str, str | None]:
+    kind = camp.get("kind", "mission")
+    if kind not in KINDS:
+        raise _fail("campaign.kind", f"expected one of {', '.join(KINDS)}, got {kind!r}")
+    if kind == "mission":
+        if "test" in camp:
+            raise _fail("campaign.test", 'a step test needs kind = "step"')
+        if "mission" not in camp:
+            raise _fail("campaign.mission", "missing: the mission plan to run")
+        return kind, None
+    test = camp.get("test")
+    if test not in STEP_TESTS:
+        raise _fail("campaign.test", f"expected one of {', '.join(STEP_TESTS)} (Table 5's steps), "
+                                     f"got {test!r}")
+    if "mission" in camp:
+        raise _fail("campaign.mission", "a step campaign runs Table 5's step, not a mission file")
+    return kind, test
+
+
+def _fixed(data: Mapping[str, Any], camp: dict[str, Any], failures: tuple[FailureSpec, ...],
+           test: str | None) -> list[tuple[str, float]]:
+    fixed = [(k, check_key_value(k, v, f"params.{k}", failures))
+             for k, v in _table(data.get("params", {}), "params").items()]
     if "perfect_sensors" in camp:
         if not isinstance(camp["perfect_sensors"], bool):
             raise _fail("campaign.perfect_sensors",
                         f"expected true or false, got {camp['perfect_sensors']!r}")
         fixed.append((SENSORS_KEY, float(camp["perfect_sensors"])))
-    grid = _grid(data.get("grid", {}))
-    ranges, samples, rseed = _random(data["random"]) if "random" in data else ((), 0, 0)
+    if test is not None:
+        swept = _swept_names(data)
+        fixed += [(k, v) for k, v in STEP_PARAMS[test] if k not in dict(fixed) and k not in swept]
+    return fixed
+
+
+def parse_spec(data: Mapping[str, Any], source: Path) -> CampaignSpec:
+    """A :class:`CampaignSpec` from a parsed TOML mapping; paths relative to ``source``'s folder."""
+    _table(dict(data), "", _TOP_KEYS)
+    camp = _table(data.get("campaign", {}), "campaign", _CAMPAIGN_KEYS)
+    base = source.parent
+    kind, test = _kind(camp)
+    name = camp.get("name", source.stem)
+    if not isinstance(name, str):
+        raise _fail("campaign.name", f"expected a string, got {name!r}")
+    limit = _number(camp.get("time_limit_s", STEP_TESTS.get(test or "", 1800.0)), "campaign.time_limit_s")
+    if not 0.0 < limit <= 86400.0:
+        raise _fail("campaign.time_limit_s", f"expected 0 < limit <= 86400 s of sim time, got {limit:g}")
+    try:
+        failures, fail_fixed = parse_failures(data.get("failures", []), _swept_names(data))
+    except FailureError as exc:
+        raise SpecError(str(exc)) from None
+    if failures and kind == "step" and any(f.trigger == "at_item" for f in failures):
+        raise _fail("failures", "a step has no mission items: use at_s")
+    fixed = _fixed(data, camp, failures, test) + fail_fixed
+    grid = _grid(data.get("grid", {}), failures)
+    ranges, samples, rseed = _random(data["random"], failures) if "random" in data else ((), 0, 0)
     swept = [k for k, _ in grid] + [k for k, _ in ranges]
     for key in swept:
         if swept.count(key) > 1 or key in dict(fixed):
-            raise _fail(key, "set in more than one of params, grid and random")
-    spec = CampaignSpec(name=name, source=source, mission=_path(camp["mission"], "campaign.mission", base),
+            raise _fail(key, "set in more than one of params, grid and random (or the failure)")
+    home = _home(camp.get("home")) if "home" in camp or test is None else STEP_HOMES[test]
+    spec = CampaignSpec(name=name, source=source,
+                        mission=None if test else _path(camp["mission"], "campaign.mission", base),
                         worlds=_worlds(camp, base), seeds=_seeds(camp.get("seeds", 1), "campaign.seeds"),
                         time_limit_s=limit, fixed=tuple(fixed), grid=grid, random_ranges=ranges,
-                        random_samples=samples, random_seed=rseed, home=_home(camp.get("home")))
+                        random_samples=samples, random_seed=rseed, home=home,
+                        failures=failures, kind=kind, test=test)
     if spec.run_count > MAX_RUNS:
         raise _fail("campaign.seeds", f"{spec.run_count} runs is more than {MAX_RUNS}")
     return spec

@@ -10,7 +10,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from amsim.campaign.spec import DEFAULT_WORLD, SpecError
+from amsim.campaign.spec import DEFAULT_WORLD, SpecError, is_world_key
 from amsim.geo import Home
 from amsim.world import World, WorldError, default_world_path, world_from_mapping
 
@@ -58,7 +58,7 @@ class WorldBuilder:
 
     def build(self, world: str, values: Mapping[str, float]) -> World:
         """The world with the world values among ``values`` (others ignored)."""
-        own = tuple(sorted((k, v) for k, v in values.items() if "." in k))
+        own = tuple(sorted((k, v) for k, v in values.items() if is_world_key(k)))
         key = (world, own)
         if key not in self._built:
             path = world_path(world)
@@ -72,6 +72,6 @@ class WorldBuilder:
 
     def write(self, world: str, values: Mapping[str, float], path: Path) -> Path:
         """Write the run's world as a JSON world file (``amsim run --world PATH``)."""
-        own = {k: v for k, v in values.items() if "." in k}
+        own = {k: v for k, v in values.items() if is_world_key(k)}
         path.write_text(json.dumps(self.mapping(world, own), indent=1) + "\n", encoding="utf-8")
         return path
