@@ -9,6 +9,15 @@
    Reported: wall time, runs per wall minute, and runs per CPU minute (the CPU time of every
    process of the run, from ``getrusage(RUSAGE_CHILDREN)``: the command, its workers, the
    cluster's processes). Goal: 1000 runs in <= 10 min on this machine (>= 100 runs/min).
+3. Memory per worker: ``CAMPAIGN_RSS_RUNS`` (default 200) short runs (the ground hop, 30 s of
+   sim, data-sheet sensors, one seed each) through the worker's own function
+   (``amsim.campaign.run.run_one``) in this process: its resident set size after the first,
+   after the last and the largest (``/proc/self/statm``); goal: flat.
+4. Full size (``CAMPAIGN_FULL=1``, or ``make bench`` with it set): both shipped specs,
+   ``missions/campaigns/headline.toml`` (200 runs) and ``sail_gains.toml`` (45), on a local pool of
+   2 workers: success rate with its Wilson interval, the slowest run, runs per CPU minute. About
+   17 CPU minutes for the headline at 5 CPU s a run: ~9 min on two free cores, so not in the
+   default ``make bench``.
 The machine is shared: the load average is printed with the figures.
 """
 
@@ -97,10 +106,69 @@ def _dask_cluster(spec: Path, out: Path, folder: Path) -> tuple[float, float]:
     return time.perf_counter() - wall0, _children_cpu_s() - cpu0
 
 
+def _rss_mib() -> float:
+    with open("/proc/self/statm", encoding="ascii") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def memory(runs: int) -> None:
+    """RSS of this process (a worker's code path) over ``runs`` short runs."""
+    from amsim.campaign.execute import Campaign
+    from amsim.campaign.run import run_one
+    from amsim.campaign.spec import load_spec
+
+    with tempfile.TemporaryDirectory(prefix="amsim-bench-rss-") as tmp:
+        spec = Path(tmp) / "rss.toml"
+        spec.write_text(f"""[campaign]
+mission = "{ROOT / 'missions' / 'ground_hop.plan'}"
+world = "{WORLD}"
+seeds = [0, {runs}]
+time_limit_s = 30.0
+""", encoding="utf-8")
+        camp = Campaign(load_spec(spec), Path(tmp) / "out")
+        rss, cpu0 = [], time.process_time()
+        for task in camp.tasks(camp.runs):
+            run_one(task)
+            rss.append(_rss_mib())
+        cpu = time.process_time() - cpu0
+    grow = rss[-1] - rss[0]
+    print(f"memory    {runs} ground-hop runs in one worker process ({cpu:.0f} CPU s): RSS after the first "
+          f"{rss[0]:.1f} MiB, after the last {rss[-1]:.1f} MiB, max {max(rss):.1f} MiB, at run 10 "
+          f"{rss[min(9, runs - 1)]:.1f} MiB   goal flat: {'ok' if grow < 0.05 * rss[0] + 5 else 'GROWS'}")
+
+
+def full_size() -> None:
+    """Both shipped specs at full size on a local pool of 2 workers."""
+    from amsim.campaign.report import success_interval
+
+    with tempfile.TemporaryDirectory(prefix="amsim-bench-full-") as tmp:
+        for name in ("headline", "sail_gains"):
+            spec = ROOT / "missions" / "campaigns" / f"{name}.toml"
+            out = Path(tmp) / name
+            wall, cpu = _campaign(spec, out, "--workers", "2")
+            rows = _rows(out)
+            ok = sum(r["outcome"] == "completed" for r in rows)
+            rate, low, high = success_interval(ok, len(rows))
+            slow = max(rows, key=lambda r: r["sim_time_s"])
+            print(f"full      {name}: {len(rows)} runs, {100 * rate:.1f} % completed (Wilson 95 % "
+                  f"{100 * low:.1f}-{100 * high:.1f} %), slowest run {slow['run']} (seed {slow['seed']}) "
+                  f"{slow['sim_time_s']:.1f} s of sim ({slow['outcome']}); {wall:.0f} s wall, "
+                  f"{60 * len(rows) / cpu:.1f} runs per CPU minute; load average {os.getloadavg()[0]:.1f}")
+
+
+def _rows(out: Path) -> list[dict]:
+    import pyarrow.parquet as pq
+
+    return pq.read_table(out / "results.parquet").to_pylist()
+
+
 def main() -> None:
     runs = int(os.environ.get("CAMPAIGN_RUNS", "12"))
     print(f"campaign: load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     headless()
+    memory(int(os.environ.get("CAMPAIGN_RSS_RUNS", "200")))
+    if os.environ.get("CAMPAIGN_FULL", "0") == "1":
+        full_size()
     with tempfile.TemporaryDirectory(prefix="amsim-bench-campaign-") as tmp:
         folder = Path(tmp)
         spec = _spec(folder, runs)

@@ -133,6 +133,10 @@ def test_pump_failure_at_a_time_changes_the_row_the_same_on_any_workers(tmp_path
     assert rows[0] != rows[1]  # another seed, other sensor noise
     page = (tmp_path / "two" / "report.html").read_text()
     assert "Success rate: 50.0 % (2 of 4)" in page and "failures.1.at_s" in page
+    from amsim.params import load_toml
+
+    replay = load_toml(tmp_path / "two" / "replay" / "run-000000.params.toml").sim  # the SITL's schedule
+    assert (replay.fail_unit, replay.fail_type, replay.fail_instance, replay.fail_time_s) == (101, 1, 7, 5.0)
     _campaign(str(spec), "--out", str(tmp_path / "one"), "--workers", "1", "--no-report")
     assert (tmp_path / "one" / "results.csv").read_text() == (tmp_path / "two" / "results.csv").read_text()
 

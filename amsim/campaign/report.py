@@ -111,7 +111,8 @@ def _replay(camp: Any, row: dict[str, Any], folder: Path) -> str:
     folder.mkdir(exist_ok=True)
     run = next(r for r in camp.runs if r.run == row["run"])
     values = run.value_map()
-    params = with_values(Params(), {k: v for k, v in values.items() if is_param_key(k)})
+    params = with_values(Params(), {**{k: v for k, v in values.items() if is_param_key(k)},
+                                    **_scheduled(camp.spec.failures, values)})
     stem = f"run-{run.run:06d}"
     (folder / f"{stem}.params.toml").write_text(dump_toml(params), encoding="utf-8")
     world = (camp.worlds.write(run.world, values, folder / f"{stem}.world.json")
@@ -122,6 +123,16 @@ def _replay(camp: Any, row: dict[str, Any], folder: Path) -> str:
     return (f"amsim run --speedup 10 --state off --seed {run.seed} --params "
             f"{folder.name}/{stem}.params.toml --world {world}{sensors} &\n"
             f"amgcs fly {camp.spec.mission} --save {stem}.rrd")
+
+
+def _scheduled(failures: tuple, values: dict[str, float]) -> dict[str, float]:
+    """The first failure due by time as the SITL's schedule (``SIM_FAIL_*``, docs/failures.md):
+    the SITL schedules one; failures by mission item or more than one are not replayed."""
+    for fail in failures:
+        if fail.trigger == "at_s":
+            return {"SIM_FAIL_UNIT": float(fail.unit), "SIM_FAIL_TYPE": float(fail.kind),
+                    "SIM_FAIL_INST": values[fail.key("instance")], "SIM_FAIL_T_S": values[fail.key("at_s")]}
+    return {}
 
 
 def _table(rows: list[dict[str, Any]], cols: list[str]) -> str:
