@@ -201,3 +201,16 @@ def test_shipped_sail_gain_sweep_is_a_step_campaign_with_its_report(tmp_path: Pa
 
     for figure in STEP_FIGURES:
         assert f'src="{figure}"' in page and (out / figure).stat().st_size > 1000
+
+
+def test_shipped_headline_campaign_at_a_small_size(tmp_path: Path) -> None:
+    """The first run of missions/campaigns/headline.toml (seed 0, calm): the whole mission."""
+    spec = MISSIONS / "campaigns" / "headline.toml"
+    assert load_spec(spec).run_count == 200
+    out = tmp_path / "out"
+    _campaign(str(spec), "--out", str(out), "--runs", "1", "--workers", "1")
+    row, = _rows(out)
+    assert (row["seed"], row["wind.speed_m_s"], row["outcome"]) == (0, 0.0, "completed"), row
+    assert row["items_reached"] == row["items_total"] == 9 and row["legs"] >= 5
+    assert all(row[f"distance_{env}_m"] > 5.0 for env in ("air", "ground", "water"))
+    assert "Success rate: 100.0 % (1 of 1)" in (out / "report.html").read_text()
