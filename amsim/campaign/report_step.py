@@ -1,5 +1,5 @@
 """The report of a step campaign (``kind = "step"``): Table 5's metrics as distributions over
-the runs (seeds, sweeps) beside the paper's figure, and by each swept value
+the runs (seeds, sweeps) beside the paper's figure, and the final error by each swept value
 (``DIR/report.html``, ``step_metrics.png``, ``step_by_value.png``; matplotlib, Agg)."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from amsim.campaign.step import AXES, METRICS, paper_value
+from amsim.campaign.step import AXES, METRICS, STEP_OFFSETS_M, paper_value
 
 __all__ = ["STEP_FIGURES", "metric_summary", "write_step_report"]
 
@@ -71,14 +71,15 @@ def _plots(rows: list[dict[str, Any]], test: str, keys: list[str], out: Path) ->
     for ax, key in zip(grid[0], shown, strict=True):
         xs = sorted({r[key] for r in rows})
         for a in axes:
-            med = [_median(_values([r for r in rows if r[key] == x], f"{a}_steady_state_time_s"))
-                   for x in xs]
-            ax.plot(xs, med, "o-", label=f"{a.upper()} (median)")
-            ax.axhline(paper_value(test, a, "steady_state_time_s"), linestyle=":", color="grey")
+            q = np.array([_quartiles(_values([r for r in rows if r[key] == x], f"{a}_error_m")) for x in xs])
+            ax.errorbar(xs, q[:, 1], yerr=[q[:, 1] - q[:, 0], q[:, 2] - q[:, 1]], fmt="o-", capsize=3,
+                        label=f"{a.upper()}")
+        ax.axhline(0.05 * min(abs(v) for v in STEP_OFFSETS_M[test] if v), linestyle=":", color="grey",
+                   label="5 % band")
         ax.set_xlabel(key)
-        ax.set_ylabel("steady-state time, 5 % (s)")
+        ax.set_ylabel("error |final - step| (m)")
         ax.legend(fontsize=8)
-    fig.suptitle("Steady-state time by swept value (dotted: Table 5)")
+    fig.suptitle("Final error by swept value (median, quartiles)")
     fig.tight_layout()
     fig.savefig(out / "step_by_value.png", dpi=100)
     plt.close(fig)
@@ -88,9 +89,9 @@ def _finite(v: np.ndarray) -> np.ndarray:
     return v[np.isfinite(v)]
 
 
-def _median(v: np.ndarray) -> float:
+def _quartiles(v: np.ndarray) -> tuple[float, float, float]:
     ok = _finite(v)
-    return float(np.median(ok)) if ok.size else math.nan
+    return tuple(float(x) for x in np.percentile(ok, [25, 50, 75])) if ok.size else (math.nan,) * 3
 
 
 def _worst(rows: list[dict[str, Any]], test: str) -> list[dict[str, Any]]:
