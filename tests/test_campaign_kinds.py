@@ -214,3 +214,13 @@ def test_shipped_headline_campaign_at_a_small_size(tmp_path: Path) -> None:
     assert row["items_reached"] == row["items_total"] == 9 and row["legs"] >= 5
     assert all(row[f"distance_{env}_m"] > 5.0 for env in ("air", "ground", "water"))
     assert "Success rate: 100.0 % (1 of 1)" in (out / "report.html").read_text()
+
+
+def test_step_with_a_failure_after_the_command(tmp_path: Path) -> None:
+    """A pump off 5 s after the sail step's command: HOLD, the boat stops short."""
+    text = ('[campaign]\nkind = "step"\ntest = "sail"\nperfect_sensors = true\n'
+            '[[failures]]\nunit = "MOTOR"\ninstance = 8\nat_s = 5.0\n')
+    row, = _runs(_spec(tmp_path, text), tmp_path / "out")
+    assert row["outcome"] == "interrupted" and row["failures_injected"] == 1, row
+    assert row["reason"].startswith("MOTOR 8 OFF at 5 s (injected at ")
+    assert row["x_final_m"] < 2.5 and math.isnan(row["x_steady_state_time_s"])
