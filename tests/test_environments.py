@@ -311,13 +311,17 @@ def test_headline_mission_over_mavlink_mav_type_and_landed_state_follow_each_leg
         assert command(conn, M.MAV_CMD_MISSION_START, 0, 0) == M.MAV_RESULT_ACCEPTED
         landed: list[int] = []
         texts: list[str] = []
-        deadline = time.monotonic() + 120.0
-        while time.monotonic() < deadline and "Mission complete" not in texts:
-            m = conn.recv_match(type=["HEARTBEAT", "EXTENDED_SYS_STATE", "STATUSTEXT"],
+        # the mission takes ~295 s of sim time: the limit is the vehicle's clock (SYSTEM_TIME), a
+        # loaded machine only slows it; the wall-clock bound only catches a vehicle that stopped
+        sim_s, hang_guard = 0.0, time.monotonic() + 1200.0
+        while sim_s < 900.0 and time.monotonic() < hang_guard and "Mission complete" not in texts:
+            m = conn.recv_match(type=["HEARTBEAT", "EXTENDED_SYS_STATE", "STATUSTEXT", "SYSTEM_TIME"],
                                 blocking=True, timeout=1.0)
             if m is None:
                 continue
-            if m.get_type() == "HEARTBEAT" and m.get_srcSystem() == 1:
+            if m.get_type() == "SYSTEM_TIME":
+                sim_s = m.time_boot_ms / 1000.0
+            elif m.get_type() == "HEARTBEAT" and m.get_srcSystem() == 1:
                 if not types or types[-1] != m.type:
                     types.append(m.type)
             elif m.get_type() == "EXTENDED_SYS_STATE":
@@ -325,7 +329,7 @@ def test_headline_mission_over_mavlink_mav_type_and_landed_state_follow_each_leg
                     landed.append(m.landed_state)
             elif m.get_type() == "STATUSTEXT":
                 texts.append(m.text)
-        assert "Mission complete" in texts
+        assert "Mission complete" in texts, f"at {sim_s:.0f} s of sim time: {texts}"
         G, A, W = M.MAV_TYPE_GROUND_ROVER, M.MAV_TYPE_QUADROTOR, M.MAV_TYPE_SURFACE_BOAT
         assert types == [G, A, W, G, A, G]
         on, air, landing = (M.MAV_LANDED_STATE_ON_GROUND, M.MAV_LANDED_STATE_IN_AIR,

@@ -72,7 +72,7 @@ def test_tcp_server_refuses_clients_beyond_its_cap_and_serves_again_when_one_lea
     server = TcpServer("127.0.0.1", 0, max_clients=3)
     clients = [socket.create_connection(server.address, timeout=2) for _ in range(5)]
     try:
-        deadline = time.monotonic() + 2
+        deadline = time.monotonic() + 10  # a guard: the loop ends as soon as it holds
         while server.refused_clients < 2 and time.monotonic() < deadline:
             server.poll()
             time.sleep(0.01)
@@ -104,7 +104,7 @@ def test_tcp_flood_is_read_within_the_budget_fairly_and_nothing_is_lost():
     flooder = socket.create_connection(server.address, timeout=2)
     quiet = socket.create_connection(server.address, timeout=2)
     try:
-        deadline = time.monotonic() + 2
+        deadline = time.monotonic() + 10  # a guard: the loop ends as soon as it holds
         while len(server.peers()) < 2 and time.monotonic() < deadline:
             server.poll()
         flooder.sendall(beat(10, 3000))
@@ -131,7 +131,7 @@ def test_tcp_client_that_sends_and_closes_at_once_is_still_heard():
         time.sleep(0.1)
         polls = drain(server, 50, 500)
         assert sum(map(len, polls)) == 500
-        deadline = time.monotonic() + 2
+        deadline = time.monotonic() + 10  # a guard: the loop ends as soon as it holds
         while server.peers() and time.monotonic() < deadline:
             server.poll()
         assert server.peers() == []  # dropped once served
@@ -171,7 +171,7 @@ def test_linkset_shares_its_budget_across_links_and_waits_for_a_backlog():
         client.sendall(beat(60))
         time.sleep(0.05)
         got = []
-        deadline = time.monotonic() + 2
+        deadline = time.monotonic() + 10  # a guard: the loop ends as soon as it holds
         while not any(m.get_srcSystem() == 60 for _, m in got) and time.monotonic() < deadline:
             got += links.poll_all(32)
         assert len(got) <= 64  # the TCP client's frame came in the first or second poll

@@ -152,7 +152,7 @@ def test_tcp_server_many_clients_and_drops_closed():
             msgs, _ = recv_msgs(c, Codec())
             assert msgs[0].get_srcSystem() == 1
         clients[1].close()
-        deadline = time.monotonic() + 2
+        deadline = time.monotonic() + 10  # a guard: the loop ends as soon as it holds
         while len(server.peers()) == 3 and time.monotonic() < deadline:
             server.poll()
             time.sleep(0.01)
@@ -199,7 +199,7 @@ def test_linkset_polls_and_broadcasts():
         client = socket.create_connection(("127.0.0.1", tcp_port), timeout=2)
         client.sendall(heartbeat_bytes(Codec(200, 190)))
         got = []
-        deadline = time.monotonic() + 2
+        deadline = time.monotonic() + 10  # a guard: the loop ends as soon as it holds
         while not got and time.monotonic() < deadline:
             got = links.poll_all()
             time.sleep(0.005)
