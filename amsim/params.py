@@ -250,6 +250,11 @@ class NavParams:
     wp_radius_m: float = _p(0.5, "NAV_WP_RADIUS", "m", "default waypoint acceptance radius",
                             0.05, 100.0)
     fly_speed_m_s: float = _p(2.0, "NAV_FLY_SPD", "m/s", "default horizontal flying speed", 0.1, 20.0)
+    # The fastest a DO_CHANGE_SPEED may set (ArduPilot Copter lets WPNAV_SPEED go to 20 m/s):
+    # 5 m/s because the position loop's LIM_XY_MAX 10 m target distance reaches about 4.9 m/s
+    # (docs/planner.md: the energy-optimal flying speed); NAV_FLY_SPD is allowed in any case.
+    fly_speed_max_m_s: float = _p(5.0, "NAV_FLY_SPD_MAX", "m/s", "fastest horizontal flying speed "
+                                  "a DO_CHANGE_SPEED may set (at least NAV_FLY_SPD)", 0.1, 20.0)
     arrive_alt_m: float = _p(0.3, "NAV_ALT_ACC", "m", "altitude acceptance of takeoff/waypoints",
                              0.05, 10.0)
     loiter_radius_m: float = _p(2.0, "NAV_LOIT_R", "m", "a parked rover or boat moves again when "

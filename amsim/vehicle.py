@@ -77,7 +77,7 @@ def _command(name: str):
 _PLANT = ("x", "env", "world", "time_s", "actuators", "battery", "last_touchdown_speed_m_s",
           "max_touchdown_speed_m_s", "surface", "velocity_ned_m_s", "height_above_surface_m")
 _AUTOPILOT = ("home", "armed", "mode", "landed_state", "events", "reached", "fence",
-              "fence_breach", "speed_cap_m_s", "_target", "failsafe_active", "home_ned",
+              "fence_breach", "speeds", "_target", "failsafe_active", "home_ned",
               "failure_emergency", "failure_critical")
 _MISSION = (("mission", "items"), ("mission_seq", "seq"), ("mission_done", "done"))
 _COMMANDS = ("say", "arm", "disarm", "prearm_failure", "set_mode", "takeoff", "land",

@@ -241,9 +241,11 @@ class Simulation:
              else self.vehicle.home_ned[2] - finite(relative_altitude_m, "relative altitude"))
         self.goto(n, e, d)
 
-    def set_speed(self, speed_m_s: float) -> None:
-        """Cap the horizontal speed (m/s; 0 or -1 lifts the cap), as DO_CHANGE_SPEED."""
-        self._do("speed", self.vehicle.set_speed(finite(speed_m_s, "speed")))
+    def set_speed(self, speed_m_s: float, speed_type: int = 1) -> None:
+        """Set the speed as DO_CHANGE_SPEED: ``speed_type`` 0/1 horizontal (flying up to
+        NAV_FLY_SPD_MAX, driving up to LIM_DRV_SPD, sailing up to LIM_SAIL_SPD), 2 climb,
+        3 descent (m/s; -2 or 0 back to the default, -1 no change)."""
+        self._do("speed", self.vehicle.set_speed(finite(speed_m_s, "speed"), speed_type))
 
     def start_mission(self, first: int | None = None) -> None:
         """Run the mission (AUTO) from item ``first`` (default: the current one)."""

@@ -26,6 +26,7 @@ from amsim.autopilot.guidance import Guidance
 from amsim.autopilot.land_detector import LandDetector, Touchdown, lift_shortfall, touchdown_text
 from amsim.autopilot.manual import ManualControl, Sticks
 from amsim.autopilot.mission import MissionExecutor
+from amsim.autopilot.speed import Speeds
 from amsim.autopilot.types import (
     ACCEPTED,
     ItemPhase,
@@ -74,7 +75,7 @@ class Autopilot(Guidance, Failsafes, FailureReactions):
         self.executor = MissionExecutor()
         self.fence = Geofence()
         self.fence_breach = ""  # why the fence is breached now ('' when it is not)
-        self.speed_cap_m_s = math.inf
+        self.speeds = Speeds()  # what DO_CHANGE_SPEED asked (amsim.autopilot.speed)
         self._land_detector = LandDetector()
         self.manual = ManualControl()  # the sticks (DESIGN §8)
         self._parked_goal: tuple[float, float] | None = None  # see _surface_goal
@@ -305,12 +306,15 @@ class Autopilot(Guidance, Failsafes, FailureReactions):
         self.say(f"Going to {n_m:.1f} N {e_m:.1f} E")
         return ACCEPTED
 
-    def set_speed(self, speed_m_s: float) -> Outcome:
-        """DO_CHANGE_SPEED: cap the horizontal speed (m/s; -1 or 0 resets)."""
-        if not math.isfinite(speed_m_s) or speed_m_s < -1.0:
-            return Outcome(Result.DENIED, f"speed {speed_m_s} is not valid")
-        self.speed_cap_m_s = math.inf if speed_m_s <= 0.0 else speed_m_s
-        return ACCEPTED
+    def set_speed(self, speed_m_s: float, speed_type: float = 1.0) -> Outcome:
+        """DO_CHANGE_SPEED: set the horizontal (type 0/1), climb (2) or descent (3) speed
+        (m/s) for this and later legs; -1 no change, -2 or 0 the default; above its limit
+        clamped, said in a STATUSTEXT (:class:`amsim.autopilot.speed.Speeds`)."""
+        outcome, text = self.speeds.change(speed_type, speed_m_s, self.params, self.env)
+        if text:
+            self.say(text, Severity.WARNING if " above " in text or " outside " in text
+                     else Severity.INFO)
+        return outcome
 
     def set_home(self, home: Home) -> None:
         """Move home (DO_SET_HOME); the local frame stays where it is."""

@@ -91,15 +91,16 @@ class Guidance:
         return (float(xe[ix.N]), float(xe[ix.E])) if self._parked_goal is not None else goal
 
     def setpoint(self) -> Setpoint:
-        """What the plant steers to over the next ticks: the target, capped in speed; a
+        """What the plant steers to over the next ticks: the target at the set speeds; a
         landing aims 1 m below the surface (contact stops it) at NAV_LAND_SPEED; on the
         surface the parked goal (:meth:`_surface_goal`), standing still when disarmed."""
         nav, t = self.params.nav, self._target
         if self.airborne:
-            d, climb = t[2], nav.climb_speed_m_s
+            d = t[2]
+            climb = self.speeds.vertical_m_s(self.params, climbing=d < self.xe[ix.D])
             if self.landed_state is LandedState.LANDING:
                 d, climb = self._surface_d_est() + 1.0, nav.land_speed_m_s
-            return Setpoint(t[0], t[1], d, t[3], min(nav.fly_speed_m_s, self.speed_cap_m_s), climb)
-        vmax = self.speed_cap_m_s if self.armed else 0.0
+            return Setpoint(t[0], t[1], d, t[3], self.speeds.fly_m_s(self.params), climb)
+        vmax = self.speeds.surface_m_s() if self.armed else 0.0
         tn, te = self._surface_goal()
         return Setpoint(tn, te, speed_m_s=vmax, cross_shore=nav.shore_action >= 0.5)

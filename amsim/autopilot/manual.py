@@ -181,7 +181,7 @@ class ManualControl:
         psi = self._heading(ap, s.r * mp.yaw_rate_rad_s)
         t[3] = psi
         v_ned = R_BE(xe[ix.ROLL], xe[ix.PITCH], xe[ix.YAW]) @ xe[ix.VEL_B]  # eq. 3
-        vmax = min(nav.fly_speed_m_s, ap.speed_cap_m_s)
+        vmax = ap.speeds.fly_m_s(ap.params)
         speed, climb = vmax, nav.climb_speed_m_s
         if s.x or s.y:  # eq. 3's yaw rotation, body x forward / y right -> north / east
             c, sn = math.cos(xe[ix.YAW]), math.sin(xe[ix.YAW])
@@ -227,7 +227,7 @@ class ManualControl:
             return None
         self._held["h"] = False
         psi = self._heading(ap, turn * mp.yaw_rate_rad_s)
-        speed = min(vmax, ap.speed_cap_m_s) * max(0.0, s.z)
+        speed = min(vmax, ap.speeds.surface_m_s()) * max(0.0, s.z)
         lead = max(CARROT_MIN_M, speed * CARROT_S)
         n, e = xe[ix.N] + lead * math.cos(psi), xe[ix.E] + lead * math.sin(psi)
         ap._target = np.array([n, e, xe[ix.D], psi])

@@ -176,7 +176,9 @@ def _return(ap, item: MissionItem, start: bool) -> bool:
 
 
 def _change_speed(ap, item: MissionItem, start: bool) -> bool:
-    ap.set_speed(item.param2)
+    outcome = ap.set_speed(item.param2, item.param1)
+    if not outcome.ok:
+        ap.say(f"DO_CHANGE_SPEED ignored: {outcome.reason}", Severity.WARNING)
     return True
 
 

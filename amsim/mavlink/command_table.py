@@ -136,7 +136,7 @@ def _reposition(mv: MavlinkVehicle, cmd: Command, _extra: list[MAVLinkMessage]) 
 
 
 def _change_speed(mv: MavlinkVehicle, cmd: Command, _extra: list[MAVLinkMessage]) -> Outcome:
-    return mv.vehicle.set_speed(cmd.params[1])
+    return mv.vehicle.set_speed(cmd.params[1], cmd.params[0])
 
 
 def _set_home(mv: MavlinkVehicle, cmd: Command, _extra: list[MAVLinkMessage]) -> Outcome:

@@ -12,7 +12,8 @@ Records (``docs/logs.md``), at 25 Hz (every other control period) unless said:
 - ``ATT``, ``EST`` the estimate (what navigation and telemetry use);
 - ``ACT`` actuators A–H of Table 1, normalised;
 - at 10 Hz: ``POS`` the estimate's latitude/longitude, ``CTUN`` the controller's target
-  (local NED position, yaw) and speed cap, ``RCOU`` A–H as pulse widths (µs), ``BAT``;
+  (local NED position, yaw) and the DO_CHANGE_SPEED speed (-1: default), ``RCOU`` A–H as
+  pulse widths (µs), ``BAT``;
 - ``GPS`` (5 Hz: the NEO-6M solution, with a GPS week/ms from the wall clock at arming, so
   readers give real UTC times);
 - on change: ``MODE``, ``ENV`` (environment, landed state, surface below, water sensor;
@@ -273,8 +274,7 @@ class OnboardLog:
         lat_e, lon_e, alt_e = vehicle.origin.lla_from_ned(xe[0], xe[1], xe[2])
         w.put(_POS, t, lat_e, lon_e, alt_e, vehicle.home_ned[2] - xe[2])
         tn, te, td, tyaw = controller_target(vehicle)
-        cap = vehicle.speed_cap_m_s
-        w.put(_CTUN, t, tn, te, td, _wrap_deg(tyaw), cap if math.isfinite(cap) else -1.0)
+        w.put(_CTUN, t, tn, te, td, _wrap_deg(tyaw), vehicle.speeds.logged_m_s())
         w.put(_RCOU, t, *pwm_us(act))
         b = vehicle.battery
         w.put(_BAT, t, 0, b.voltage_v, b.current_a, b.used_ah, round(b.remaining_pct))
