@@ -274,6 +274,12 @@ class NavParams:
                                "mission's NAV_LAND) standing still this long disarms (0 = off)",
                                0.0, 600.0)
 
+    @property
+    def fly_speed_limit_m_s(self) -> float:
+        """The fastest a DO_CHANGE_SPEED may make the robot fly: NAV_FLY_SPD_MAX, at least
+        NAV_FLY_SPD (m/s)."""
+        return max(self.fly_speed_max_m_s, self.fly_speed_m_s)
+
 
 @dataclass(frozen=True)
 class FailsafeParams:

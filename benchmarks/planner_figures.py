@@ -1,11 +1,14 @@
 """docs/planner.md's figures: planning time on a 1 km x 1 km flat world (CPU and wall, with
 the load average), the flying speed table (Wh/m against speed), every shipped world and
 objective planned, flown headless by amsim.api.Simulation, predicted against measured, the
-alternatives flown; the same for a vehicle whose NAV_FLY_SPD is the energy-optimal speed.
+alternatives flown (the paper's parameters: air legs ask up to NAV_FLY_SPD_MAX, 5 m/s, the
+energy-optimal speed); the same for a vehicle whose NAV_FLY_SPD_MAX is 2 m/s (as the planner
+asked before DO_CHANGE_SPEED could raise the speed).
 
-    .venv/bin/python benchmarks/planner_figures.py [--quick]
+    .venv/bin/python benchmarks/planner_figures.py [--quick | --default-only]
 
-``--quick``: the planning time and the speed table only (no flights).
+``--quick``: the planning time and the speed table only (no flights); ``--default-only``: the
+flights of the paper's parameters only.
 """
 
 from __future__ import annotations
@@ -116,8 +119,9 @@ def main() -> None:
     speed_table(params)
     if "--quick" in sys.argv[1:]:
         return
-    flights(params, "the paper's parameters (NAV_FLY_SPD 2 m/s)")
-    flights(with_values(params, {"NAV_FLY_SPD": 5.0}), "NAV_FLY_SPD 5 m/s (the energy-optimal speed)")
+    flights(params, "the paper's parameters (NAV_FLY_SPD_MAX 5 m/s: air legs ask up to 5 m/s)")
+    if "--default-only" not in sys.argv[1:]:
+        flights(with_values(params, {"NAV_FLY_SPD_MAX": 2.0}), "NAV_FLY_SPD_MAX 2 m/s (as before)")
 
 
 if __name__ == "__main__":

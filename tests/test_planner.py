@@ -215,23 +215,24 @@ def test_shore_crossings_cost_no_more_than_their_metres(cache):
     assert time_s < 1.0 and energy_wh < 0.1
 
 
-def test_the_energy_optimal_flying_speed_is_measured_and_asked_up_to_nav_fly_spd(cache):
+def test_the_energy_optimal_flying_speed_is_measured_and_asked_up_to_nav_fly_spd_max(cache):
     """Hover power dominates: energy per metre falls with speed up to the fastest measured
-    (5 m/s); the default vehicle (NAV_FLY_SPD 2) is asked 2 m/s, one with NAV_FLY_SPD 5 is
-    asked 5 m/s (DO_CHANGE_SPEED before its air leg), flies it and matches the prediction."""
+    (5 m/s); the default vehicle (NAV_FLY_SPD 2, NAV_FLY_SPD_MAX 5) is asked 5 m/s
+    (DO_CHANGE_SPEED before its air leg), flies it and matches the prediction; one with
+    NAV_FLY_SPD_MAX 2 is asked 2 m/s."""
     world = default_world(Home())
     model = cost_model(Params(), world)
     per_m = [e for _, _, e in model.air_speed_table()]
     assert per_m == sorted(per_m, reverse=True) and model.energy_optimal_fly_speed() == 5.0
-    assert max(model.speeds("air")) == 2.0
-    fast = with_values(Params(), {"NAV_FLY_SPD": 5.0})
-    fast_model = cost_model(fast, world)
-    assert max(fast_model.speeds("air")) == 5.0
-    route = plan_route(world, fast_model, (0.0, 0.0), (0.0, 110.0), "energy")
+    assert max(model.speeds("air")) == 5.0
+    slow = with_values(Params(), {"NAV_FLY_SPD_MAX": 2.0})
+    assert max(cost_model(slow, world).speeds("air")) == 2.0
+    # across the lake flying and driving are a near tie (docs/planner.md): the flight is asked
+    route = plan_route(world, model, (0.0, 0.0), (0.0, 110.0), "energy", modes=frozenset({"air"}))
     assert [(lp.leg.environment, lp.leg.speed_m_s) for lp in route.legs] == [("air", 5.0)]
     speeds = [it.param2 for it in mission_of(route, world).items if it.command == 178]
     assert speeds == [5.0]
-    time_s, energy_wh = _fly(world, route, fast)
+    time_s, energy_wh = _fly(world, route, Params())
     assert time_s == pytest.approx(route.totals["time_s"], rel=0.15)
     assert energy_wh == pytest.approx(route.totals["energy_wh"], rel=0.15)
 
@@ -244,4 +245,4 @@ def test_cruise_altitude_is_an_option(cache, tmp_path):
     items = json.loads(out.read_text())["mission"]["items"]
     takeoff = [it for it in items if it["command"] == 22]
     assert takeoff and all(it["params"][6] == 4.0 for it in takeoff)
-    assert "energy-optimal flying speed 5 m/s" in res.output and "NAV_FLY_SPD 2 caps them" in res.output
+    assert "energy-optimal flying speed 5 m/s" in res.output and "air legs ask 5 m/s" in res.output

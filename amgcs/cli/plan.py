@@ -60,7 +60,8 @@ def _speed_note(model: CostModel) -> str:
     note = (f"energy-optimal flying speed {best:g} m/s ({per_m[best]:.3f} Wh/m); "
             f"air legs ask {asked:g} m/s ({per_m[asked]:.3f} Wh/m)")
     if best > asked + 1e-9:
-        note += f": NAV_FLY_SPD {model.fly_speed_max_m_s:g} caps them (raise it and plan with --params)"
+        note += (f": NAV_FLY_SPD_MAX {model.fly_speed_max_m_s:g} bounds them (raise it and plan "
+                 "with --params)")
     return note
 
 

@@ -39,17 +39,21 @@ from amsim.world import CurrentConfig, WaterBody, WindConfig, World
 __all__ = ["ENVIRONMENTS", "VERSION", "CostModel", "Linear", "Weather", "cache_dir", "cost_model",
            "measure"]
 
-VERSION = 4  # bump when the runs change: the cache key includes it
+VERSION = 5  # bump when the runs change: the cache key includes it
 ENVIRONMENTS = ("air", "ground", "water")
 CRUISE_ALT_M = 3.0  # air legs fly this high above home (GLOBAL_RELATIVE_ALT) unless asked otherwise
 LENGTHS_M = {"air": (10.0, 50.0), "ground": (10.0, 30.0), "water": (5.0, 15.0)}
-# air: measured up to 5 m/s, the measuring vehicle's NAV_FLY_SPD raised to the speed (a plan asks
-# only up to the planned vehicle's NAV_FLY_SPD: DO_CHANGE_SPEED caps the speed, it cannot raise it)
+# air: measured up to 5 m/s, the measuring vehicle's NAV_FLY_SPD_MAX raised to the speed if need be
+# (a plan asks only up to the planned vehicle's NAV_FLY_SPD_MAX, the fastest DO_CHANGE_SPEED sets)
 SPEEDS_M_S = {"air": (1.0, 1.5, 2.0, 3.0, 4.0, 5.0), "ground": (1.0, 2.0), "water": (2.0,)}
 WATER_RADIUS_M = 1.0  # acceptance radius on water (as the shipped missions)
 SHORE_STRIP_E_M = (10.0, 30.0)  # the shore run's strip of water, east of home
 SHORE_AFTER_M = 15.0  # driven on after beaching
 REL = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
+# The runs fly with the data-sheet sensors and estimator (seed 0), as the flights they predict:
+# at 5 m/s a perfect-sensor run underpriced sailing and the settling at a waypoint after a fast
+# leg (wide_river's mix flew +20 % over its prediction; +11 % with these).
+PERFECT_SENSORS = False
 
 
 @dataclass(frozen=True)
@@ -93,8 +97,9 @@ class CostModel:
     weather: Weather
     runs: dict[str, dict[float, tuple[Linear, ...]]]
     water_hop_fixed: tuple[float, float]
-    #: the planned vehicle's NAV_FLY_SPD: the fastest an air leg may ask (DO_CHANGE_SPEED caps)
-    fly_speed_max_m_s: float = 2.0
+    #: the planned vehicle's NAV_FLY_SPD_MAX (at least NAV_FLY_SPD): the fastest an air leg may
+    #: ask (DO_CHANGE_SPEED sets the speed up to it)
+    fly_speed_max_m_s: float = 5.0
     #: the air legs' altitude above home, the runs' too
     cruise_alt_m: float = CRUISE_ALT_M
     #: per flying speed, what a waypoint in a straight air leg adds (time s, energy Wh): the
@@ -114,7 +119,7 @@ class CostModel:
 
     def energy_optimal_fly_speed(self) -> float:
         """The measured flying speed of least energy per metre (averaged over headings),
-        whatever NAV_FLY_SPD allows: the slowest of those within 0.5 % of the least."""
+        whatever NAV_FLY_SPD_MAX allows: the slowest of those within 0.5 % of the least."""
         table = [(v, float(np.mean([self.per_metre("air", v, h)[1] for h in (0.0, 90.0, 180.0, 270.0)])))
                  for v in sorted(self.runs["air"])]
         least = min(e for _, e in table)
@@ -190,11 +195,11 @@ def _world(weather: Weather, wet: bool, strip_e_m: tuple[float, float] | None = 
 
 
 def _flying_at(params: Params, speed: float) -> Params:
-    """``params`` with NAV_FLY_SPD at least ``speed`` (the measuring vehicle may fly faster
-    than the planned one; DO_CHANGE_SPEED then caps it at ``speed``)."""
-    if params.nav.fly_speed_m_s >= speed:
+    """``params`` whose DO_CHANGE_SPEED may set ``speed`` (NAV_FLY_SPD_MAX at least
+    ``speed``: the measuring vehicle may fly faster than the planned one may be asked)."""
+    if params.nav.fly_speed_limit_m_s >= speed:
         return params
-    return dataclasses.replace(params, nav=dataclasses.replace(params.nav, fly_speed_m_s=speed))
+    return dataclasses.replace(params, nav=dataclasses.replace(params.nav, fly_speed_max_m_s=speed))
 
 
 def run_once(params: Params, weather: Weather, env: str, speed: float, length_m: float,
@@ -204,7 +209,7 @@ def run_once(params: Params, weather: Weather, env: str, speed: float, length_m:
     ``via``: an air hop with one more waypoint half way."""
     if env == "air":
         params = _flying_at(params, speed)
-    sim = Simulation(params, _world(weather, wet), perfect_sensors=True)
+    sim = Simulation(params, _world(weather, wet), perfect_sensors=PERFECT_SENSORS)
     a = math.radians(heading_deg)
     n, e = length_m * math.cos(a), length_m * math.sin(a)
     if env == "air":
@@ -271,10 +276,10 @@ def measure(params: Params, weather: Weather, cruise_alt_m: float = CRUISE_ALT_M
         t0, e0 = run_once(params, weather, "air", v, length, 0.0, False, cruise_alt_m)
         t1, e1 = run_once(params, weather, "air", v, length, 0.0, False, cruise_alt_m, via=True)
         waypoint[v] = (max(0.0, t1 - t0), max(0.0, e1 - e0))
-    base = CostModel(weather, runs, (0.0, 0.0), params.nav.fly_speed_m_s, cruise_alt_m, waypoint)
+    base = CostModel(weather, runs, (0.0, 0.0), params.nav.fly_speed_limit_m_s, cruise_alt_m, waypoint)
     top = max(base.speeds("air"))
     per_t, per_e = base.per_metre("air", top, 90.0)
-    length = LENGTHS_M["air"][0]
+    length = LENGTHS_M["air"][1]  # long enough to reach the top speed: a landing from it
     t, e = run_once(params, weather, "air", top, length, 90.0, True, cruise_alt_m)
     return dataclasses.replace(base, water_hop_fixed=(t - per_t * length, e - per_e * length))
 

@@ -32,6 +32,9 @@ __all__ = ["MAX_SLOPE", "EdgeGraph", "Grid", "LayeredGraph", "Leg", "build_graph
 
 MAX_SLOPE = 0.25  # rise over run the rover is allowed to drive (planner assumption)
 MARGIN_M = 3.0  # a straightened leg keeps this far from another environment or a no-fly area
+# ... and an air leg at least this many seconds of its speed from a no-fly area or the terrain
+# (3 m at 2 m/s; at 5 m/s the robot cut a corner 3 m off a no-fly area into it)
+AIR_MARGIN_S = 1.5
 LAND_MARGIN_M = 3.0  # takeoffs and landings (but at the start and goal) keep this far from a shore
 CLEARANCE_M = 1.0  # terrain must stay this far under the cruise altitude
 RECUT_STEP_M = 0.25  # legs are cut at shorelines found to this step
@@ -335,7 +338,7 @@ def simplify(leg: Leg, world: World, grid: Grid) -> Leg:
     while k < len(pts) - 1:
         nxt = k + 1
         for m in range(len(pts) - 1, k + 1, -1):
-            if _clear(leg.environment, pts[k], pts[m], world, grid):
+            if _clear(leg.environment, pts[k], pts[m], world, grid, _margin_m(leg)):
                 nxt = m
                 break
         out.append(pts[nxt])
@@ -343,16 +346,24 @@ def simplify(leg: Leg, world: World, grid: Grid) -> Leg:
     return Leg(leg.environment, tuple(out), leg.speed_m_s)
 
 
-def _clear(env: str, a: tuple[float, float], b: tuple[float, float], world: World, grid: Grid) -> bool:
-    """Whether the straight segment and its sides (:data:`MARGIN_M` either way: the vehicle
-    cuts corners) stay in one environment."""
+def _margin_m(leg: Leg) -> float:
+    """How far a straightened leg keeps off what it must not touch (m)."""
+    if leg.environment != "air":
+        return MARGIN_M
+    return max(MARGIN_M, AIR_MARGIN_S * leg.speed_m_s)
+
+
+def _clear(env: str, a: tuple[float, float], b: tuple[float, float], world: World, grid: Grid,
+           margin_m: float = MARGIN_M) -> bool:
+    """Whether the straight segment and its sides (``margin_m`` either way: the vehicle cuts
+    corners) stay in one environment."""
     length = math.hypot(b[0] - a[0], b[1] - a[1])
     if length == 0.0:
         return True
     s = np.linspace(0.0, 1.0, max(2, math.ceil(length / 0.5) + 1))
     side = np.array([-(b[1] - a[1]), b[0] - a[0]]) / length
-    n = np.concatenate([a[0] + s * (b[0] - a[0]) + k * MARGIN_M * side[0] for k in (0, -1, 1)])
-    e = np.concatenate([a[1] + s * (b[1] - a[1]) + k * MARGIN_M * side[1] for k in (0, -1, 1)])
+    n = np.concatenate([a[0] + s * (b[0] - a[0]) + k * margin_m * side[0] for k in (0, -1, 1)])
+    e = np.concatenate([a[1] + s * (b[1] - a[1]) + k * margin_m * side[1] for k in (0, -1, 1)])
     if env == "air":
         if world.no_fly_many(n, e).any():
             return False

@@ -48,7 +48,7 @@ class Speeds:
         nav = params.nav
         if math.isnan(self.horizontal_m_s):
             return nav.fly_speed_m_s
-        return min(self.horizontal_m_s, fly_limit_m_s(params))
+        return min(self.horizontal_m_s, params.nav.fly_speed_limit_m_s)
 
     def surface_m_s(self) -> float:
         """Driving or sailing speed bound (the controllers clip at LIM_DRV_SPD/LIM_SAIL_SPD)."""
@@ -84,7 +84,7 @@ class Speeds:
             return ACCEPTED, f"Speed: default ({self.fly_m_s(params):.1f} m/s flying)"
         self.horizontal_m_s = speed_m_s
         limit, name = _surface_limit(params, env) if env is not Environment.AIR else (
-            fly_limit_m_s(params), "NAV_FLY_SPD_MAX")
+            params.nav.fly_speed_limit_m_s, "NAV_FLY_SPD_MAX")
         if speed_m_s > limit:
             return ACCEPTED, f"Speed {speed_m_s:.1f} m/s above {name}: {limit:.1f} m/s"
         return ACCEPTED, f"Speed: {speed_m_s:.1f} m/s"
@@ -103,11 +103,6 @@ class Speeds:
         else:
             self.descent_m_s = value
         return text
-
-
-def fly_limit_m_s(params: Params) -> float:
-    """The fastest a DO_CHANGE_SPEED may make the vehicle fly (m/s)."""
-    return max(params.nav.fly_speed_max_m_s, params.nav.fly_speed_m_s)
 
 
 def _surface_limit(params: Params, env: Environment) -> tuple[float, str]:
