@@ -98,15 +98,15 @@ def flights(params: Params, label: str) -> None:
         m = cost_model(params, world)
         for objective in ("energy", "time"):
             r = plan_route(world, m, (0.0, 0.0), goal, objective)
-            _, ts, ew = fly(world, r, params)
+            res, ts, ew = fly(world, r, params)
             cells = []
             for alt in alternatives(world, m, (0.0, 0.0), goal, objective, ALL).values():
                 if alt is None:
                     cells.append("—")
                     continue
-                _, alt_s, alt_wh = fly(world, alt, params)
-                cells.append(f"{alt_s:.1f} / {alt_wh:.2f}")
-            legs = "-".join(lp.leg.environment for lp in r.legs)
+                res, alt_s, alt_wh = fly(world, alt, params)
+                cells.append(f"{alt_s:.1f} / {alt_wh:.2f}" + ("" if res == "COMPLETE" else f" {res}"))
+            legs = "-".join(lp.leg.environment for lp in r.legs) + ("" if res == "COMPLETE" else f" {res}")
             t = r.totals
             err = (f"{100 * (ts / t['time_s'] - 1):+.1f} % / {100 * (ew / t['energy_wh'] - 1):+.1f} %")
             print(f"| {name} | {objective} | {legs} | {t['time_s']:.1f} / {t['energy_wh']:.2f} | "

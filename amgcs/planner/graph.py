@@ -32,9 +32,10 @@ __all__ = ["MAX_SLOPE", "EdgeGraph", "Grid", "LayeredGraph", "Leg", "build_graph
 
 MAX_SLOPE = 0.25  # rise over run the rover is allowed to drive (planner assumption)
 MARGIN_M = 3.0  # a straightened leg keeps this far from another environment or a no-fly area
-# ... and an air leg at least this many seconds of its speed from a no-fly area or the terrain
-# (3 m at 2 m/s; at 5 m/s the robot cut a corner 3 m off a no-fly area into it)
-AIR_MARGIN_S = 1.5
+# ... and an air leg AIR_MARGIN_M, or this many seconds of its speed if more, from a no-fly area
+# or the terrain: with the data-sheet GPS the robot cut a corner 5.7 m off a no-fly area into it
+# at 2 m/s (wide_river's air-only route) and at 5 m/s
+AIR_MARGIN_M, AIR_MARGIN_S = 6.0, 1.5
 LAND_MARGIN_M = 3.0  # takeoffs and landings (but at the start and goal) keep this far from a shore
 CLEARANCE_M = 1.0  # terrain must stay this far under the cruise altitude
 RECUT_STEP_M = 0.25  # legs are cut at shorelines found to this step
@@ -350,7 +351,7 @@ def _margin_m(leg: Leg) -> float:
     """How far a straightened leg keeps off what it must not touch (m)."""
     if leg.environment != "air":
         return MARGIN_M
-    return max(MARGIN_M, AIR_MARGIN_S * leg.speed_m_s)
+    return max(AIR_MARGIN_M, AIR_MARGIN_S * leg.speed_m_s)
 
 
 def _clear(env: str, a: tuple[float, float], b: tuple[float, float], world: World, grid: Grid,
