@@ -353,6 +353,8 @@ def test_missions_readme_documents_conventions() -> None:
         (item_of(176, 2, (1, float(4 << 16 | 6 << 24), 0, 0, 0, 0, 0)), "Set mode LAND"),
         (item_of(176, 2, (1, 9, 9, 0, 0, 0, 0)), "Set mode main 9 sub 9"),
         (item_of(178, 2, (1, 1.0, -1, 0, 0, 0, 0)), "Change speed to 1.0 m/s"),
+        (item_of(178, 2, (1, -2.0, -1, 0, 0, 0, 0)), "Change speed: default"),
+        (item_of(178, 2, (2, 0.8, -1, 0, 0, 0, 0)), "Change climb speed to 0.8 m/s"),
         (item_of(177, 2, (2, 3, 0, 0, 0, 0, 0)), "Jump to item 2, 3 times"),
         (item_of(177, 2, (0, 1, 0, 0, 0, 0, 0)), "Jump to item 0, 1 time"),
         (item_of(177, 2, (0, -1, 0, 0, 0, 0, 0)), "Jump to item 0, forever"),

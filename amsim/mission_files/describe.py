@@ -85,9 +85,12 @@ def _delay(item: MissionItem) -> str:
 
 
 def _change_speed(item: MissionItem) -> str:
-    if math.isfinite(item.param2) and item.param2 < 0:
-        return "Change speed: no change"
-    return f"Change speed to {item.param2:.1f} m/s"
+    what = {2.0: "climb speed", 3.0: "descent speed"}.get(item.param1, "speed")
+    if item.param2 == -1.0:
+        return f"Change {what}: no change"
+    if item.param2 in (-2.0, 0.0):
+        return f"Change {what}: default"
+    return f"Change {what} to {item.param2:.1f} m/s"
 
 
 def _jump(item: MissionItem) -> str:
