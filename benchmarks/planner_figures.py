@@ -1,11 +1,14 @@
 """docs/planner.md's figures: planning time on a 1 km x 1 km flat world (CPU and wall, with
 the load average), the flying speed table (Wh/m against speed), every shipped world and
 objective planned, flown headless by amsim.api.Simulation, predicted against measured, the
-alternatives flown; the same for a vehicle whose NAV_FLY_SPD is the energy-optimal speed.
+alternatives flown (the paper's parameters: air legs ask up to NAV_FLY_SPD_MAX, 5 m/s, the
+energy-optimal speed); the same for a vehicle whose NAV_FLY_SPD_MAX is 2 m/s (as the planner
+asked before DO_CHANGE_SPEED could raise the speed).
 
-    .venv/bin/python benchmarks/planner_figures.py [--quick]
+    .venv/bin/python benchmarks/planner_figures.py [--quick | --default-only]
 
-``--quick``: the planning time and the speed table only (no flights).
+``--quick``: the planning time and the speed table only (no flights); ``--default-only``: the
+flights of the paper's parameters only.
 """
 
 from __future__ import annotations
@@ -95,15 +98,15 @@ def flights(params: Params, label: str) -> None:
         m = cost_model(params, world)
         for objective in ("energy", "time"):
             r = plan_route(world, m, (0.0, 0.0), goal, objective)
-            _, ts, ew = fly(world, r, params)
+            res, ts, ew = fly(world, r, params)
             cells = []
             for alt in alternatives(world, m, (0.0, 0.0), goal, objective, ALL).values():
                 if alt is None:
                     cells.append("—")
                     continue
-                _, alt_s, alt_wh = fly(world, alt, params)
-                cells.append(f"{alt_s:.1f} / {alt_wh:.2f}")
-            legs = "-".join(lp.leg.environment for lp in r.legs)
+                res, alt_s, alt_wh = fly(world, alt, params)
+                cells.append(f"{alt_s:.1f} / {alt_wh:.2f}" + ("" if res == "COMPLETE" else f" {res}"))
+            legs = "-".join(lp.leg.environment for lp in r.legs) + ("" if res == "COMPLETE" else f" {res}")
             t = r.totals
             err = (f"{100 * (ts / t['time_s'] - 1):+.1f} % / {100 * (ew / t['energy_wh'] - 1):+.1f} %")
             print(f"| {name} | {objective} | {legs} | {t['time_s']:.1f} / {t['energy_wh']:.2f} | "
@@ -116,8 +119,9 @@ def main() -> None:
     speed_table(params)
     if "--quick" in sys.argv[1:]:
         return
-    flights(params, "the paper's parameters (NAV_FLY_SPD 2 m/s)")
-    flights(with_values(params, {"NAV_FLY_SPD": 5.0}), "NAV_FLY_SPD 5 m/s (the energy-optimal speed)")
+    flights(params, "the paper's parameters (NAV_FLY_SPD_MAX 5 m/s: air legs ask up to 5 m/s)")
+    if "--default-only" not in sys.argv[1:]:
+        flights(with_values(params, {"NAV_FLY_SPD_MAX": 2.0}), "NAV_FLY_SPD_MAX 2 m/s (as before)")
 
 
 if __name__ == "__main__":
