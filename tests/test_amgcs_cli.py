@@ -213,6 +213,11 @@ def test_mode_changes_from_separate_processes_each_take_effect(fresh):
 
 
 def test_arm_takeoff_goto_hold_land_rtl_disarm(fresh):
+    # every step is a new amgcs process: on a loaded machine they take seconds each, minutes of
+    # the vehicle's time at 20x, and 420 s of hovering reach the battery-low failsafe (RTL, then
+    # "land" is refused on the ground: it failed so in CI); the flow, not the battery, is tested here
+    for name in ("FS_BATT_LOW", "FS_BATT_CRIT"):
+        assert ok(amgcs("param", "set", name, "0", sitl=fresh)).split() == [name, "0"]
     assert "armed" in ok(amgcs("arm", sitl=fresh))
     assert state(fresh)["armed"] is True
     ok(amgcs("takeoff", "3", sitl=fresh))

@@ -30,7 +30,7 @@ from tests.helpers.amgcs_cli import ok
 from tests.helpers.lossy_rig import LOSS, Rig, start_rig, stop_rig
 
 M = mavlink
-TRIALS = 20
+TRIALS = 8  # in the suite; make soak runs 20 (test_amgcs_mission_transfers_soak_20_trials)
 ITEMS = 200
 RIGS = 4  # vehicles side by side (trials mostly wait on the link)
 RETRY_S = "0.01"  # as the test GCS of test_lossy_links.py
@@ -93,12 +93,12 @@ def make_plan(seed: int, n: int = ITEMS) -> mf.MissionPlan:
     return mf.MissionPlan(items=tuple(items))
 
 
-def _trials(worker: int, tmp: Path) -> list[tuple]:
+def _trials(worker: int, tmp: Path, trials: int) -> list[tuple]:
     """This worker's share of the trials, on its own vehicle and proxy."""
     rig = start_rig(seed=worker)
     out: list[tuple] = []
     try:
-        for trial in range(worker, TRIALS, RIGS):
+        for trial in range(worker, trials, RIGS):
             rig.proxy.reseed(2000 + trial)
             plan = make_plan(trial)
             src = tmp / f"trial{trial}.plan"
@@ -121,20 +121,30 @@ def _trials(worker: int, tmp: Path) -> list[tuple]:
     return out
 
 
-def test_amgcs_mission_upload_and_download_200_items_through_20_percent_loss(tmp_path):
-    """20 seeded trials: ``amgcs mission upload`` of 200 items, ``mission download -o``,
-    the two files' items identical, through 20 % loss each way (plus duplicates, delays and
-    reordering)."""
+def _upload_download_trials(tmp_path: Path, trials: int) -> None:
     with ThreadPoolExecutor(RIGS) as pool:
-        results = [r for part in pool.map(lambda w: _trials(w, tmp_path), range(RIGS)) for r in part]
+        results = [r for part in pool.map(lambda w: _trials(w, tmp_path, trials), range(RIGS))
+                   for r in part]
     done = sorted(r for r in results if r[0] >= 0)
-    assert [t for t, _ in done] == list(range(TRIALS))
+    assert [t for t, _ in done] == list(range(trials))
     for direction in (-1, -2):
         dropped = sum(r[1] for r in results if r[0] == direction)
         received = sum(r[2] for r in results if r[0] == direction)
         assert LOSS - 0.05 < dropped / received < LOSS + 0.05, (direction, dropped, received)
-    print(f"\n{TRIALS} trials x {ITEMS} items at {LOSS:.0%} loss: amgcs datagrams per trial "
+    print(f"\n{trials} trials x {ITEMS} items at {LOSS:.0%} loss: amgcs datagrams per trial "
           f"{[n for _, n in done]}; (dropped, received) {[r for r in results if r[0] < 0]}")
+
+
+def test_amgcs_mission_upload_and_download_200_items_through_20_percent_loss(tmp_path):
+    """Seeded trials: ``amgcs mission upload`` of 200 items, ``mission download -o``,
+    the two files' items identical, through 20 % loss each way (plus duplicates, delays and
+    reordering)."""
+    _upload_download_trials(tmp_path, TRIALS)
+
+
+@pytest.mark.soak
+def test_amgcs_mission_transfers_soak_20_trials(tmp_path):
+    _upload_download_trials(tmp_path, 20)
 
 
 @pytest.fixture(scope="module")

@@ -308,7 +308,7 @@ def cost_model(params: Params, world: World, cruise_alt_m: float = CRUISE_ALT_M)
         pass
     model = measure(params, weather, cruise_alt_m)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
+    tmp = path.with_suffix(f".{os.getpid()}.tmp")  # two planners measuring at once each write their own
     tmp.write_text(json.dumps(model.to_json(), indent=1), encoding="utf-8")
     os.replace(tmp, path)
     return model
