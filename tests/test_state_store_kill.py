@@ -106,12 +106,15 @@ def kill_9_torture(tmp_path: Path, kills: int, seed: int = 11) -> dict[str, int]
         stats["inside_write"] += bool(list(folder.glob(".*.tmp")))
         stats["in_flight"] += ledger.in_flight is not None
         if ledger.in_flight is not None:  # whichever it was, the next round starts from what is stored
+            # a file never written yet (killed inside the first upload or PARAM_SET) keeps nothing
             name, value = ledger.in_flight
             if name == "mission":
-                stored = parse_missions((folder / MISSIONS_FILE).read_text())[MISSION]
+                path = folder / MISSIONS_FILE
+                stored = parse_missions(path.read_text())[MISSION] if path.exists() else ()
                 if same(list(stored), value):
                     ledger.mission = value
-            elif parse_params((folder / PARAMS_FILE).read_text()).get(name) == value:
+            elif ((folder / PARAMS_FILE).exists()
+                  and parse_params((folder / PARAMS_FILE).read_text()).get(name) == value):
                 ledger.params[name] = value
             ledger.in_flight = None
     s = start_sitl(state=state)  # the vehicle loads what the files say
