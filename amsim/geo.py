@@ -13,7 +13,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 _A = 6378137.0  # WGS-84 semi-major axis, m
 _E2 = 6.69437999014e-3  # WGS-84 first eccentricity squared
@@ -117,13 +116,18 @@ class EvenOddRegion:
         allpts = np.concatenate(list(rings_ne_m))
         self._bbox = (float(allpts[:, 0].min()), float(allpts[:, 0].max()),
                       float(allpts[:, 1].min()), float(allpts[:, 1].max()))
+        # compiled (numba) and imported here, not with amsim.geo: the ground station's commands
+        # use Home without paying numba's import; a dispatcher pickles by reference
+        from amsim.even_odd import even_odd
+
+        self._even_odd = even_odd
 
     def contains(self, n_m: float, e_m: float) -> bool:
         """Whether (n, e) is inside (bounding box first, then a ray to +east)."""
         n_lo, n_hi, e_lo, e_hi = self._bbox
         if not (n_lo <= n_m <= n_hi and e_lo <= e_m <= e_hi):
             return False
-        return _even_odd(self._edges, float(n_m), float(e_m))
+        return self._even_odd(self._edges, float(n_m), float(e_m))
 
     def contains_many(self, n_m: np.ndarray, e_m: np.ndarray) -> np.ndarray:
         """:meth:`contains` for arrays of points."""
@@ -132,15 +136,3 @@ class EvenOddRegion:
         n1, n2, e1, slope = self._edges.T
         crossings = ((n1 > n) != (n2 > n)) & (e < e1 + (n - n1) * slope)
         return (np.count_nonzero(crossings, axis=1) % 2) == 1
-
-
-@njit(cache=True)
-def _even_odd(edges, n_m, e_m):
-    """The even-odd rule at (n, e) over ``edges`` rows (n1, n2, e1, de/dn): the crossings of a
-    ray to +east, edge by edge (the same comparisons as :meth:`EvenOddRegion.contains_many`)."""
-    inside = False
-    for i in range(edges.shape[0]):
-        n1, n2 = edges[i, 0], edges[i, 1]
-        if (n1 > n_m) != (n2 > n_m) and e_m < edges[i, 2] + (n_m - n1) * edges[i, 3]:
-            inside = not inside
-    return inside

@@ -28,7 +28,6 @@ import numpy as np
 from amsim.compiled import EntryPoints
 from amsim.disturbance import Disturbances
 from amsim.geo import Home
-from amsim.numpy_sums import rows_then_matvec
 from amsim.params import Params
 from amsim.world_file import (
     MAX_DISTANCE_M,
@@ -203,6 +202,10 @@ class World:
         self._gust_phase = np.zeros((3, k))
         self._gust_buf = np.empty((3, k))
         self._gust_call = EntryPoints()  # the gusts' sum, compiled (amsim.numpy_sums)
+        # imported here, not with amsim.world (numba): the ground station draws worlds without it
+        from amsim.numpy_sums import rows_then_matvec
+
+        self._gust_sum = rows_then_matvec
         # without gusts the wind is one constant: evaluated once (the same floats the sum of
         # zero-amplitude sinusoids gives at any time), copied out per call
         self._wind_steady: np.ndarray | None = None
@@ -243,7 +246,7 @@ class World:
         np.add(b, self._gust_phase, out=b)
         np.cos(b, out=b)
         np.multiply(self._gust_amp, b, out=b)
-        return self._gust_call(rows_then_matvec, b, self._gust_axes, self._wind_mean_ned)
+        return self._gust_call(self._gust_sum, b, self._gust_axes, self._wind_mean_ned)
 
     def wind_ned_series(self, times_s: np.ndarray) -> np.ndarray:
         """:meth:`wind_ned` at each of ``times_s``, shape (N, 3)."""

@@ -5,14 +5,13 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 
 from amgcs.cli.app import echo_json, main
 from amgcs.cli.viewing import linger, live_view, viewer_options
-from amgcs.planner.costs import CRUISE_ALT_M, CostModel, cost_model
-from amgcs.planner.plan_file import PlannedLeg, format_planned
-from amgcs.planner.route import Infeasible, Route, alternatives, mission_of, plan_route, planned_legs
+from amgcs.planner.plan_file import CRUISE_ALT_M, PlannedLeg, format_planned
 from amsim.geo import Home
 from amsim.mission_files import MissionFileError, MissionPlan, save
 from amsim.params import Params, ParamsError, load_toml
@@ -21,6 +20,10 @@ from amsim.world import World, WorldError, default_world, load_world
 __all__ = ["plan"]
 
 MODES = ("air", "ground", "water")
+
+if TYPE_CHECKING:
+    from amgcs.planner.costs import CostModel
+    from amgcs.planner.route import Route
 
 
 def _point(text: str, world: World, what: str) -> tuple[float, float]:
@@ -145,6 +148,11 @@ def plan(from_: str, to: str, world_file: str | None, objective: str, modes_text
         raise click.ClickException(str(exc).splitlines()[0]) from None
     start, goal = _point(from_, world, "FROM"), _point(to, world, "TO")
     modes = _modes(modes_text)
+    # the planner (the vehicle's API for its cost runs, scipy) only for this command: every other
+    # amgcs command starts without it
+    from amgcs.planner.costs import cost_model
+    from amgcs.planner.route import Infeasible, alternatives, mission_of, plan_route, planned_legs
+
     model = cost_model(_params(params_path, cruise_alt_m), world, cruise_alt_m)
     alts = alternatives(world, model, start, goal, objective, modes)
     try:

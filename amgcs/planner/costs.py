@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from amgcs.planner.plan_file import CRUISE_ALT_M
 from amsim.api import Params, Simulation
 from amsim.geo import Home
 from amsim.mavlink.dialect import mavlink
@@ -41,7 +42,6 @@ __all__ = ["ENVIRONMENTS", "VERSION", "CostModel", "Linear", "Weather", "cache_d
 
 VERSION = 5  # bump when the runs change: the cache key includes it
 ENVIRONMENTS = ("air", "ground", "water")
-CRUISE_ALT_M = 3.0  # air legs fly this high above home (GLOBAL_RELATIVE_ALT) unless asked otherwise
 LENGTHS_M = {"air": (10.0, 50.0), "ground": (10.0, 30.0), "water": (5.0, 15.0)}
 # air: measured up to 5 m/s, the measuring vehicle's NAV_FLY_SPD_MAX raised to the speed if need be
 # (a plan asks only up to the planned vehicle's NAV_FLY_SPD_MAX, the fastest DO_CHANGE_SPEED sets)

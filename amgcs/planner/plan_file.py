@@ -22,6 +22,8 @@ from typing import Any
 
 from amsim.mission_files import MissionPlan, format_plan
 
+CRUISE_ALT_M = 3.0  # air legs fly this high above home (GLOBAL_RELATIVE_ALT) unless asked otherwise
+
 __all__ = ["ENVIRONMENTS", "PLAN_KEY", "PlannedLeg", "format_planned", "leg_table", "read_legs"]
 
 PLAN_KEY = "amgcsPlanner"
