@@ -248,19 +248,24 @@ def _supervise(ctx: click.Context, config, count: int, processes: int, offset: i
     their exit status."""
     from dataclasses import replace
 
+    from amsim.mavlink.links import LinkError
     from amsim.supervisor import Supervisor, shares
     from amsim.swarm import Layout
 
-    try:
+    try:  # a user's ports or sizes that cannot be: one line, as _run_fleet says them
         layout = Layout(config.system_id, config.network_size)
-    except ValueError as exc:
+        lines = layout.describe(offset, count, config.urls)
+    except (LinkError, ValueError) as exc:
         raise click.ClickException(str(exc)) from None
     parts = [replace(p, offset=offset + p.offset) for p in shares(count, processes)]
     sup = Supervisor([_child_command(ctx, p) for p in parts], log=_log)
-    for line in layout.describe(offset, count, config.urls):
+    for line in lines:
         click.echo(f"amsim: {line}")
     sup.install_signal_handlers()
-    sup.start()
+    try:
+        sup.start()
+    except OSError as exc:
+        raise click.ClickException(f"cannot start the processes: {exc}") from None
     for k, (part, proc) in enumerate(zip(parts, sup.procs, strict=True)):
         last = part.offset + part.count - 1
         click.echo(f"amsim: process {k + 1} (pid {proc.pid}): vehicles {part.offset + 1}..{last + 1} "
