@@ -229,7 +229,7 @@ class Sitl:
             self.reboot()
         self.simulation.step()
         self.logs.update()  # the onboard log, before mav.tick drains the STATUSTEXTs
-        self._send(self.mav.tick())
+        self._send(self.mav.tick_outgoing())
         self._reads_left = self.read_budget
         self.serve_pending()
         now = time.monotonic()

@@ -23,12 +23,13 @@ Examples
 from __future__ import annotations
 
 import functools
+import hashlib
 import importlib.metadata
 import operator
 import re
 import struct
 from collections.abc import Callable, Iterable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from pymavlink.dialects.v20 import all as mavlink
 
@@ -147,6 +148,7 @@ def enum_name(enum: str, value: int) -> str | None:
     return entry.name[len(_enum_prefix(enum)):]
 
 _HEADER_V2 = struct.Struct("<BBBBBBBHB")
+_LINK_TIMESTAMP = struct.Struct("<BQ")
 _mcrf4xx = getattr(mavlink, "mcrf4xx", None)  # pymavlink's C CRC (fastcrc), when installed
 _fast_fields: dict[type, Callable[[MAVLinkMessage], tuple] | None] = {}  # a cache per class
 
@@ -369,7 +371,7 @@ class Codec:
             sig.secret_key, sig.sign_outgoing = self.signing.key, self.signing.key is not None
             if sig.sign_outgoing:
                 sig.link_id, sig.timestamp = self.link_id, self.signing.next_timestamp()
-        data = self._pack(msg)
+        data = self._frame(*msg) if type(msg) is tuple else self._pack(msg)
         self._mav.seq = (self._mav.seq + 1) % 256
         self._mav.total_packets_sent += 1
         self._mav.total_bytes_sent += len(data)
@@ -391,6 +393,28 @@ class Codec:
         body = header + payload
         crc = _mcrf4xx(body[1:] + bytes((msg.crc_extra,)), 0xFFFF)
         return body + bytes((crc & 0xFF, crc >> 8))
+
+    def _frame(self, kind: Any, args: tuple) -> bytes:
+        """The frame of ``(kind, args)`` (:class:`amsim.mavlink.frames.Kind`): what
+        ``kind.message(args).pack(mav)`` writes, signed or not, without building the message
+        (pymavlink's own pack without the C CRC or outside the checked releases)."""
+        mav = self._mav
+        if not FAST_PACKER:
+            return kind.message(args).pack(mav)
+        payload = kind.payload(args)
+        msg_id = kind.msg_id
+        sig = mav.signing
+        signed = sig.sign_outgoing
+        body = _HEADER_V2.pack(_STX_V2, len(payload), _SIGNED if signed else 0, 0, mav.seq,
+                               mav.srcSystem, mav.srcComponent, msg_id & 0xFFFF,
+                               msg_id >> 16) + payload
+        crc = _mcrf4xx(body[1:] + kind.crc_byte, 0xFFFF)
+        frame = body + bytes((crc & 0xFF, crc >> 8))
+        if not signed:
+            return frame
+        frame += _LINK_TIMESTAMP.pack(sig.link_id, sig.timestamp)[:7]  # as sign_packet does
+        sig.timestamp += 1
+        return frame + hashlib.sha256(sig.secret_key + frame).digest()[:6]
 
     def encode_all(self, msgs: Iterable[MAVLinkMessage]) -> bytes:
         """Encode several messages back to back."""

@@ -24,6 +24,7 @@ from amsim.mavlink.dialect import (
     mavlink,
     statustext_messages,
 )
+from amsim.mavlink.frames import Kind, materialize
 from amsim.mavlink.log_services import LOG_SERVICE_MESSAGES
 from amsim.mavlink.mission_items import MissionItem
 from amsim.mavlink.mission_protocol import MissionServer, mission_item_reached_message
@@ -322,8 +323,14 @@ class MavlinkVehicle:
     # ----------------------------------------------------------------- outbound
     def tick(self) -> list[MAVLinkMessage]:
         """What is due now: telemetry on sim time, events, protocol re-sends."""
+        return materialize(self.tick_outgoing())
+
+    def tick_outgoing(self) -> list:
+        """:meth:`tick` as the codec takes it: the streamed telemetry as ``(kind, args)``
+        pairs (:mod:`amsim.mavlink.frames`: packed without building the messages, the same
+        bytes), the rest as messages."""
         v = self.vehicle
-        out: list[MAVLinkMessage] = []
+        out: list = []
         wall = self._wall()
         self._gcs_failsafe()
         if self.link_off:
@@ -332,7 +339,12 @@ class MavlinkVehicle:
         out += self.param_server.tick(wall)
         if self.log_services is not None:
             out += self.log_services.tick(wall)  # LOG_DATA, FTP bursts
+        fields = self._fields
         for mid in self.streams.due(v.time_s):
+            packed = fields.get(mid)
+            if packed is not None:
+                out.append((packed[0], packed[1](v)))
+                continue
             msg = self.build(mid)
             if msg is not None:
                 out.extend(msg if isinstance(msg, list) else [msg])
@@ -365,6 +377,18 @@ class MavlinkVehicle:
         """Telemetry message ``msg_id`` as it stands now (None if not provided)."""
         builder = self._builders.get(msg_id)
         return builder(self.vehicle) if builder else None
+
+    @functools.cached_property
+    def _fields(self) -> dict[int, tuple[Kind, Callable[[Vehicle], tuple]]]:
+        """Message id → (kind, the arguments of its message now), for the builders that are
+        :class:`telemetry.Streamed` (the others: :attr:`_builders`)."""
+        out = {mid: (b.kind, b.fields) for mid, b in telemetry.VEHICLE_BUILDERS.items()
+               if isinstance(b, telemetry.Streamed)}
+        out[M.MAVLINK_MSG_ID_HEARTBEAT] = (
+            telemetry.heartbeat.kind, lambda v: telemetry.heartbeat.fields(v, self._gcs_lost))
+        out[M.MAVLINK_MSG_ID_SYSTEM_TIME] = (
+            telemetry.system_time.kind, lambda v: telemetry.system_time.fields(v, time.time()))
+        return out
 
     @functools.cached_property
     def _builders(self) -> dict[int, Callable[[Vehicle], MAVLinkMessage | list[MAVLinkMessage]]]:
