@@ -134,6 +134,7 @@ class Sitl:
         self.read_budget = reads_per_pass(config.speedup)
         self._reads_left = self.read_budget
         self._refusals = RefusalNotice()
+        self.tcp = any(url.startswith("tcp") for url in config.urls)  # sockets come and go
         self.state_lines = self.load_state(stored)
 
     def _boot(self) -> StoredState | None:
@@ -225,17 +226,28 @@ class Sitl:
     def step(self) -> None:
         """One control period: the simulation's step, telemetry, links (a new read budget);
         first a reboot a command asked for (its ACK went out when it was read)."""
+        self.advance()
+        self.serve_pending()
+        self.notices(time.monotonic())
+
+    def advance(self) -> None:
+        """:meth:`step` without reading the links (a fleet reads only the vehicles whose
+        sockets have input, :meth:`Fleet.step`): the simulation's step, the onboard log,
+        the telemetry sent, a new read budget."""
         if self.mav.reboot_requested:
             self.reboot()
         self.simulation.step()
         self.logs.update()  # the onboard log, before mav.tick drains the STATUSTEXTs
         self._send(self.mav.tick_outgoing())
         self._reads_left = self.read_budget
-        self.serve_pending()
-        now = time.monotonic()
+
+    def notices(self, now: float) -> None:
+        """The signing warning and the refused TCP clients, told when due (wall time ``now``)."""
         warning = self.signing.warning(now)
         if warning is not None:
             self.vehicle.say(warning, Severity.WARNING)
+        if not self.tcp:
+            return  # (only a TCP server refuses clients)
         refused = self._refusals.due(self.links.refused_clients(), now)
         if refused:
             cap = self.config.max_tcp_clients
@@ -413,10 +425,24 @@ class Fleet:
         self.stop_requested = True
 
     def step(self) -> None:
-        """One control period of every vehicle (physics, telemetry, links), in sysid order."""
-        for i, unit in enumerate(self.units):
-            unit.step()
-            self._watcher.sync(i, unit.links.sockets())
+        """One control period of every vehicle (physics, telemetry, links), in sysid order:
+        every vehicle advances and sends, then one wait without blocking over every
+        vehicle's sockets says which have input, and only those (and the links with work
+        left: a backlog, TCP output to flush, a client gone) are read, not every socket of
+        every vehicle each period."""
+        units = self.units
+        for unit in units:
+            unit.advance()
+        ready = self._watcher.wait(0.0)
+        for i, unit in enumerate(units):
+            if i in ready or not unit.links.quiet():
+                unit.serve_pending()
+                self._watcher.sync(i, unit.links.sockets())
+            elif unit.tcp:  # a client dropped in a send is not watched any more
+                self._watcher.sync(i, unit.links.sockets())
+        now = time.monotonic()
+        for unit in units:
+            unit.notices(now)
 
     def _wait(self, timeout_s: float) -> None:
         """Block until a socket of any vehicle has input (or ``timeout_s``); serve those

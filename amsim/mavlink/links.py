@@ -104,6 +104,10 @@ class _UdpBase:
         """Messages read and not yet returned."""
         return len(self._backlog)
 
+    def quiet(self) -> bool:
+        """Nothing for :meth:`poll` to do unless the socket has input (no backlog)."""
+        return not self._backlog
+
     def poll(self, budget: int = READ_BUDGET) -> list[tuple[PeerId, MAVLinkMessage]]:
         """Up to ``budget`` messages from at most ``budget`` datagrams; one parser per
         source address. What is not read waits in the socket's (large) buffer."""
@@ -334,6 +338,16 @@ class LinkSet:
     def pending(self) -> int:
         """Messages read from the sockets that a poll has not returned yet."""
         return sum(link.pending() for link in self._links)
+
+    def quiet(self) -> bool:
+        """Whether a poll would do nothing unless a socket has input: every link says so
+        (``quiet()``: no backlog, no TCP output to flush, no client gone); a link without
+        ``quiet`` is never quiet (it is polled every control period)."""
+        for link in self._links:
+            quiet = getattr(link, "quiet", None)
+            if quiet is None or not quiet():
+                return False
+        return True
 
     def sockets(self) -> list[socket.socket]:
         """Every socket of every link."""

@@ -111,6 +111,11 @@ class TcpServer:
         """Messages read from clients and not yet returned."""
         return sum(len(c.backlog) for c in self._clients.values())
 
+    def quiet(self) -> bool:
+        """Nothing for :meth:`poll` to do unless a socket has input: no backlog, no output
+        waiting to be flushed, no client gone (to drop)."""
+        return not any(c.backlog or c.outbuf or c.closed for c in self._clients.values())
+
     def poll(self, budget: int = READ_BUDGET) -> list[tuple[PeerId, MAVLinkMessage]]:
         """Read up to ``budget`` messages in turns (each client with input gets an equal
         share, a client that has less leaves its share to the others), accept new
