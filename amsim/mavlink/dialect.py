@@ -417,8 +417,28 @@ class Codec:
         return frame + hashlib.sha256(sig.secret_key + frame).digest()[:6]
 
     def encode_all(self, msgs: Iterable[MAVLinkMessage]) -> bytes:
-        """Encode several messages back to back."""
-        return b"".join(self.encode(m) for m in msgs)
+        """Encode several messages back to back (messages or ``(kind, args)`` pairs)."""
+        if self.signing is not None or not FAST_PACKER:
+            return b"".join(self.encode(m) for m in msgs)
+        # the loop's path (unsigned): the pairs' frames packed in one loop, as _frame packs
+        # them; the sequence numbers and counters as encode leaves them
+        mav = self._mav
+        frames = []
+        for m in msgs:
+            if type(m) is not tuple:
+                frames.append(self.encode(m))
+                continue
+            kind, args = m
+            payload = kind.payload(args)
+            body = _HEADER_V2.pack(_STX_V2, len(payload), 0, 0, mav.seq, mav.srcSystem,
+                                   mav.srcComponent, kind.msg_id & 0xFFFF,
+                                   kind.msg_id >> 16) + payload
+            crc = _mcrf4xx(body[1:] + kind.crc_byte, 0xFFFF)
+            frames.append(body + bytes((crc & 0xFF, crc >> 8)))
+            mav.seq = (mav.seq + 1) % 256
+            mav.total_packets_sent += 1
+            mav.total_bytes_sent += len(body) + 2
+        return b"".join(frames)
 
     def parse(self, data: bytes, datagram: bool = False) -> list[MAVLinkMessage]:
         """Feed received bytes; return the messages completed by them.

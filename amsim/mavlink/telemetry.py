@@ -142,15 +142,16 @@ def sys_status(v: Vehicle) -> tuple:
 @_streamed(M.MAVLink_attitude_message)
 def attitude(v: Vehicle) -> tuple:
     """ATTITUDE (estimate): roll, pitch, yaw in (-π, π], body rates."""
-    x = v.nav.estimate
-    return (boot_ms(v), x[3], x[4], x[5] % (2 * math.pi) - (
-        2 * math.pi if x[5] % (2 * math.pi) > math.pi else 0.0), x[9], x[10], x[11])
+    x = v.nav.estimate.tolist()  # (Python floats: the same values, faster to index and pack)
+    yaw = x[5] % (2 * math.pi)
+    return (boot_ms(v), x[3], x[4], yaw - (2 * math.pi if yaw > math.pi else 0.0),
+            x[9], x[10], x[11])
 
 
 @_streamed(M.MAVLink_attitude_quaternion_message)
 def attitude_quaternion(v: Vehicle) -> tuple:
     """ATTITUDE_QUATERNION (estimate)."""
-    x = v.nav.estimate
+    x = v.nav.estimate.tolist()
     q = quaternion_from_euler(x[3], x[4], x[5])
     return (boot_ms(v), *q, x[9], x[10], x[11])
 
@@ -158,9 +159,9 @@ def attitude_quaternion(v: Vehicle) -> tuple:
 @_streamed(M.MAVLink_global_position_int_message)
 def global_position_int(v: Vehicle) -> tuple:
     """GLOBAL_POSITION_INT (estimate): position, altitude AMSL and above home, NED velocity."""
-    x = v.nav.estimate
-    lat, lon, alt = v.origin.lla_from_ned(float(x[0]), float(x[1]), float(x[2]))
-    vel = v.nav.velocity_ned_m_s
+    x = v.nav.estimate.tolist()
+    lat, lon, alt = v.origin.lla_from_ned(x[0], x[1], x[2])
+    vel = v.nav.velocity_ned_m_s.tolist()
     rel = (v.home_ned[2] - x[2])
     hdg = int(math.degrees(x[5]) % 360 * 100)
     return (
@@ -188,22 +189,20 @@ def gps_raw_int(v: Vehicle) -> tuple:
 @_streamed(M.MAVLink_local_position_ned_message)
 def local_position_ned(v: Vehicle) -> tuple:
     """LOCAL_POSITION_NED (estimate), in the frame at the origin."""
-    x = v.nav.estimate
-    vel = v.nav.velocity_ned_m_s
-    return (boot_ms(v), x[0], x[1], x[2],
-                                                vel[0], vel[1], vel[2])
+    x = v.nav.estimate.tolist()
+    vel = v.nav.velocity_ned_m_s.tolist()
+    return (boot_ms(v), x[0], x[1], x[2], vel[0], vel[1], vel[2])
 
 
 @_streamed(M.MAVLink_vfr_hud_message)
 def vfr_hud(v: Vehicle) -> tuple:
     """VFR_HUD (estimate): ground speed, heading, throttle (rotors or wheels/pumps)."""
-    x = v.nav.estimate
-    vel = v.nav.velocity_ned_m_s
+    x = v.nav.estimate.tolist()
+    vel = v.nav.velocity_ned_m_s.tolist()
     gs = math.hypot(vel[0], vel[1])
-    throttle = int(100 * float(np.max(v.actuators[0:4]) if v.airborne
-                               else np.max(np.abs(v.actuators[4:8]))))
-    return (gs, gs, int(math.degrees(x[5]) % 360), throttle,
-                                     v.origin.alt_m - x[2], -vel[2])
+    act = v.actuators.tolist()  # (max of Python floats: the same largest element as np.max)
+    throttle = int(100 * (max(act[0:4]) if v.airborne else max(abs(a) for a in act[4:8])))
+    return (gs, gs, int(math.degrees(x[5]) % 360), throttle, v.origin.alt_m - x[2], -vel[2])
 
 
 @_streamed(M.MAVLink_extended_sys_state_message)
@@ -254,15 +253,14 @@ def mission_current(v: Vehicle) -> tuple:
 @_streamed(M.MAVLink_servo_output_raw_message)
 def servo_output_raw(v: Vehicle) -> tuple:
     """SERVO_OUTPUT_RAW: actuators A–H as PWM (Table 1)."""
-    return (int(v.time_s * 1e6) & 0xFFFFFFFF, 0,
-                                              *pwm_us(v.actuators))
+    return (int(v.time_s * 1e6) & 0xFFFFFFFF, 0, *pwm_us(v.actuators.tolist()))
 
 
 @_streamed(M.MAVLink_scaled_imu_message)
 def scaled_imu(v: Vehicle) -> tuple:
     """SCALED_IMU: the last IMU sample (ADXL345, L3G4200D, HMC5883L: mG, mrad/s, mgauss)."""
     imu, g0 = v.nav.imu, G0_M_S2
-    a, w, m = imu.accel_b_m_s2, imu.gyro_b_rad_s, imu.mag_b_gauss
+    a, w, m = imu.accel_b_m_s2.tolist(), imu.gyro_b_rad_s.tolist(), imu.mag_b_gauss.tolist()
     temp_cdeg = round(v.nav.baro.temperature_degC * 100)
     return (
         boot_ms(v), round(a[0] / g0 * 1000), round(a[1] / g0 * 1000),
@@ -274,8 +272,7 @@ def scaled_imu(v: Vehicle) -> tuple:
 def scaled_pressure(v: Vehicle) -> tuple:
     """SCALED_PRESSURE: the last barometer sample (BMP085, amsim.sensors.Bmp085Spec)."""
     b = v.nav.baro
-    return (boot_ms(v), b.pressure_hPa, 0.0,
-                                             round(b.temperature_degC * 100))
+    return (boot_ms(v), b.pressure_hPa, 0.0, round(b.temperature_degC * 100))
 
 
 @_streamed(M.MAVLink_system_time_message)

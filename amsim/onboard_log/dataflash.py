@@ -115,6 +115,11 @@ class RecordType:
         The usual case (values in range) takes a fast path: only the scaled and text fields
         are converted; a value struct refuses (out of range, NaN in an integer field, a float
         for an integer) sends the record through the field-by-field conversion."""
+        if not self._scaled and not self._texts:  # floats and integers only: packed as given
+            try:
+                return self._head + self._struct.pack(*values)
+            except (struct.error, TypeError, ValueError, OverflowError):
+                pass
         vals = list(values)
         try:
             for i, scale in self._scaled:

@@ -193,7 +193,10 @@ class OnboardLog:
     def _new_events(self, vehicle: Any) -> list:
         """STATUSTEXTs queued since the last update (the queue may or may not be drained
         by the MAVLink side between two updates)."""
-        items = list(vehicle.events)
+        events = vehicle.events
+        if not events or events[-1] is self._last_event:
+            return []  # nothing new (most periods): no copy of the queue
+        items = list(events)
         start = 0
         if self._last_event is not None:
             for i in range(len(items) - 1, -1, -1):
