@@ -144,11 +144,12 @@ def profile(n: int, sim_s: float = 10.0) -> None:
     parts = {
         "vehicle step (Simulation.step)": cum("amsim/simulation.py:step"),
         "onboard log (LogServices.update)": cum("amsim/mavlink/log_services.py:update"),
-        "telemetry due + built (MavlinkVehicle.tick)": cum("amsim/mavlink/vehicle.py:tick"),
+        "telemetry due + built (MavlinkVehicle.tick_outgoing)": cum("amsim/mavlink/vehicle.py:tick_outgoing"),
         "encoding (Codec.encode_all)": cum("amsim/mavlink/dialect.py:encode_all"),
         "sending (LinkSet.broadcast)": cum("amsim/mavlink/links.py:broadcast"),
         "reading the links (Sitl.serve_pending)": cum("amsim/sitl.py:serve_pending"),
         "watcher sync (SocketWatcher.sync)": cum("amsim/mavlink/sockets.py:sync"),
+        "one wait over every socket (SocketWatcher.wait)": cum("amsim/mavlink/sockets.py:wait"),
     }
     print(f"profile  {n} vehicles hovering, {sim_s:g} s of sim time at --speedup 0, one core: "
           f"{cpu:.2f} s CPU = {1000 * cpu / (sim_s * n):.2f} ms CPU per sim s per vehicle "

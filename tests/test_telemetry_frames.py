@@ -40,8 +40,10 @@ def _vehicles() -> list[tuple[str, Vehicle, MavlinkVehicle]]:
     out.append(("climbing", v, MavlinkVehicle(v, 200)))
     v = Vehicle(Params(), Home(lat_deg=-33.9, lon_deg=151.2), sensors=SensorConfig(seed=5))
     v.advance()
-    v.set_mission((MissionItem(seq=0, frame=M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, command=M.MAV_CMD_NAV_TAKEOFF, z=5.0),
-                   MissionItem(seq=1, frame=M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, command=M.MAV_CMD_NAV_WAYPOINT, x=-339001000, y=1512001000, z=5.0)))
+    rel = M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+    v.set_mission((MissionItem(seq=0, frame=rel, command=M.MAV_CMD_NAV_TAKEOFF, z=5.0),
+                   MissionItem(seq=1, frame=rel, command=M.MAV_CMD_NAV_WAYPOINT, x=-339001000,
+                               y=1512001000, z=5.0)))
     out.append(("a mission, the southern hemisphere", v, MavlinkVehicle(v, 255)))
     return out
 

@@ -291,6 +291,8 @@ class MissionServer:
         list of MAVLinkMessage
             Re-requests, cancellation ACKs and repeated final ACKs.
         """
+        if not self._uploads and not self._last_acks:
+            return []  # (every control period of a vehicle nobody uploads to)
         out: list[MAVLinkMessage] = []
         for mission_type, up in list(self._uploads.items()):
             if now_s - up.progress_s >= self.timeout_s:
