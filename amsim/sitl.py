@@ -433,7 +433,7 @@ class Fleet:
         units = self.units
         for unit in units:
             unit.advance()
-        ready = self._watcher.wait(0.0)
+        ready = self._watcher.wait(0.0) if self._watcher.watching else set()
         for i, unit in enumerate(units):
             if i in ready or not unit.links.quiet():
                 unit.serve_pending()

@@ -118,6 +118,24 @@ def test_materialize_gives_the_messages_and_keeps_messages():
     assert (att.roll, att.pitch) == (v.nav.estimate[3], v.nav.estimate[4])
 
 
+def test_every_builder_gives_its_message_as_the_adapter_asks_for_it():
+    """The adapter's builders (keyword arguments too: AUTOPILOT_VERSION's ``ftp``) give the
+    message of their kind, with the arguments their fields give."""
+    v = Vehicle(Params(), Home())
+    v.advance()
+    mav = MavlinkVehicle(v, 9)
+    mav.log_services = object()  # (only whether there is one: FTP advertised)
+    msg = mav.build(M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+    assert msg.get_type() == "AUTOPILOT_VERSION" and msg.capabilities & M.MAV_PROTOCOL_CAPABILITY_FTP
+    assert telemetry.autopilot_version(9, ftp=False).capabilities & M.MAV_PROTOCOL_CAPABILITY_FTP == 0
+    for mid, builder in telemetry.VEHICLE_BUILDERS.items():
+        msg = mav.build(mid)
+        assert msg.get_msgId() == mid
+        if isinstance(builder, telemetry.Streamed):
+            assert msg.pack(M.MAVLink(None)) == builder.kind.message(builder.fields(v)).pack(
+                M.MAVLink(None)), builder.__name__
+
+
 def test_a_class_with_text_fields_is_not_a_kind():
     with pytest.raises(ValueError, match="STATUSTEXT"):
         Kind(M.MAVLink_statustext_message)

@@ -149,6 +149,15 @@ def enum_name(enum: str, value: int) -> str | None:
 
 _HEADER_V2 = struct.Struct("<BBBBBBBHB")
 _LINK_TIMESTAMP = struct.Struct("<BQ")
+
+
+def _frame_of(kind: Any, args: tuple, mav: mavlink.MAVLink, flags: int) -> bytes:
+    """Header, payload and CRC of ``(kind, args)`` with ``mav``'s ids and sequence number."""
+    payload = kind.payload(args)
+    body = _HEADER_V2.pack(_STX_V2, len(payload), flags, 0, mav.seq, mav.srcSystem,
+                           mav.srcComponent, kind.msg_id & 0xFFFF, kind.msg_id >> 16) + payload
+    crc = _mcrf4xx(body[1:] + kind.crc_byte, 0xFFFF)
+    return body + bytes((crc & 0xFF, crc >> 8))
 _mcrf4xx = getattr(mavlink, "mcrf4xx", None)  # pymavlink's C CRC (fastcrc), when installed
 _fast_fields: dict[type, Callable[[MAVLinkMessage], tuple] | None] = {}  # a cache per class
 
@@ -401,17 +410,10 @@ class Codec:
         mav = self._mav
         if not FAST_PACKER:
             return kind.message(args).pack(mav)
-        payload = kind.payload(args)
-        msg_id = kind.msg_id
         sig = mav.signing
-        signed = sig.sign_outgoing
-        body = _HEADER_V2.pack(_STX_V2, len(payload), _SIGNED if signed else 0, 0, mav.seq,
-                               mav.srcSystem, mav.srcComponent, msg_id & 0xFFFF,
-                               msg_id >> 16) + payload
-        crc = _mcrf4xx(body[1:] + kind.crc_byte, 0xFFFF)
-        frame = body + bytes((crc & 0xFF, crc >> 8))
-        if not signed:
-            return frame
+        if not sig.sign_outgoing:
+            return _frame_of(kind, args, mav, 0)
+        frame = _frame_of(kind, args, mav, _SIGNED)
         frame += _LINK_TIMESTAMP.pack(sig.link_id, sig.timestamp)[:7]  # as sign_packet does
         sig.timestamp += 1
         return frame + hashlib.sha256(sig.secret_key + frame).digest()[:6]
@@ -420,24 +422,16 @@ class Codec:
         """Encode several messages back to back (messages or ``(kind, args)`` pairs)."""
         if self.signing is not None or not FAST_PACKER:
             return b"".join(self.encode(m) for m in msgs)
-        # the loop's path (unsigned): the pairs' frames packed in one loop, as _frame packs
-        # them; the sequence numbers and counters as encode leaves them
-        mav = self._mav
+        mav = self._mav  # the loop's path (unsigned): encode's work without its checks
         frames = []
         for m in msgs:
             if type(m) is not tuple:
                 frames.append(self.encode(m))
                 continue
-            kind, args = m
-            payload = kind.payload(args)
-            body = _HEADER_V2.pack(_STX_V2, len(payload), 0, 0, mav.seq, mav.srcSystem,
-                                   mav.srcComponent, kind.msg_id & 0xFFFF,
-                                   kind.msg_id >> 16) + payload
-            crc = _mcrf4xx(body[1:] + kind.crc_byte, 0xFFFF)
-            frames.append(body + bytes((crc & 0xFF, crc >> 8)))
+            frames.append(data := _frame_of(m[0], m[1], mav, 0))
             mav.seq = (mav.seq + 1) % 256
             mav.total_packets_sent += 1
-            mav.total_bytes_sent += len(body) + 2
+            mav.total_bytes_sent += len(data)
         return b"".join(frames)
 
     def parse(self, data: bytes, datagram: bool = False) -> list[MAVLinkMessage]:

@@ -55,6 +55,11 @@ class SocketWatcher:
         with contextlib.suppress(KeyError, ValueError):  # not (or no longer) registered
             self._selector.unregister(fd)
 
+    @property
+    def watching(self) -> bool:
+        """Whether any socket is watched."""
+        return bool(self._owner)
+
     def wait(self, timeout_s: float) -> set[Hashable]:
         """Groups with input, after at most ``timeout_s`` (empty: none came)."""
         timeout_s = max(timeout_s, 0.0)

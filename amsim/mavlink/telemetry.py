@@ -82,8 +82,8 @@ class Streamed:
         self.kind, self.fields = kind, fields
         self.__name__, self.__doc__ = fields.__name__, fields.__doc__
 
-    def __call__(self, *args: Any) -> MAVLinkMessage:
-        return self.kind.cls(*self.fields(*args))
+    def __call__(self, *args: Any, **kwargs: Any) -> MAVLinkMessage:
+        return self.kind.cls(*self.fields(*args, **kwargs))
 
 
 def _streamed(cls: type) -> Callable[[Callable[..., tuple]], Streamed]:
