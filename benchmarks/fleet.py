@@ -20,6 +20,10 @@ N also split over two processes, as ``amsim run --count N --processes 2`` does (
 children with ``--instance-offset``, each pinned to its own core): the speed is the slower
 child's, the CPU the sum of both.
 
+``python benchmarks/fleet.py --split [idle|hover]`` times one vehicle's control period part by
+part without a profiler (the vehicle step, the onboard log, telemetry built, encoding, sending,
+reading), robust to a loaded machine (the periods above the 90th percentile left out).
+
 ``python benchmarks/fleet.py --profile [N]`` (default 50) profiles a hovering fleet with
 cProfile over 10 s of sim time at ``--speedup 0`` and says where the time goes: the vehicle
 step (physics, sensors, estimator, autopilot), telemetry (choosing and building the due
@@ -29,6 +33,7 @@ messages, encoding them), the sockets (sendto, polling), the rest of the loop.
 from __future__ import annotations
 
 import json
+import math
 import os
 import platform
 import subprocess
@@ -160,6 +165,54 @@ def profile(n: int, sim_s: float = 10.0) -> None:
     stats.sort_stats("tottime").print_stats(15)
 
 
+def split(scenario: str, periods: int = 500, runs: int = 5) -> None:
+    """Where one vehicle's control period goes, part by part, without a profiler: the loop's
+    own steps timed with ``time.perf_counter`` (one vehicle, one core; each part the mean of
+    the periods below its 90th percentile — a preempted period is left out —, the best of
+    ``runs`` runs). The reading is timed as a lone vehicle reads (every period); in a fleet a
+    vehicle without input is not read at all (one wait over every socket per pass)."""
+    cores = sorted(os.sched_getaffinity(0))
+    os.sched_setaffinity(0, {1 if 1 in cores else cores[-1]})
+    from amsim.sitl import Sitl, SitlConfig
+
+    clock, keep = time.perf_counter, int(periods * 0.9)
+    best: dict[str, float] = {}
+    for _ in range(runs):
+        u = Sitl(SitlConfig(urls=["udpout:127.0.0.1:14550"], speedup=0.0))
+        if scenario == "hover":
+            u.vehicle.arm()
+            u.vehicle.takeoff(2.0)
+        for _ in range(150):
+            u.step()
+        tick = getattr(u.mav, "tick_outgoing", u.mav.tick)  # (main before 2026-12-18: tick)
+        times: dict[str, list[float]] = {k: [] for k in ("vehicle", "log", "telemetry", "encoding",
+                                                         "sending", "reading")}
+        for _ in range(periods):
+            t0 = clock()
+            u.simulation.step()
+            t1 = clock()
+            u.logs.update()
+            t2 = clock()
+            msgs = tick()
+            t3 = clock()
+            data = u.codec.encode_all(msgs) if msgs else b""
+            t4 = clock()
+            if msgs:
+                u.links.broadcast(data)
+            t5 = clock()
+            u.serve_links()
+            t6 = clock()
+            for k, d in zip(times, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5), strict=True):
+                times[k].append(d)
+        u.close()
+        for k, ds in times.items():
+            best[k] = min(best.get(k, math.inf), 1e6 * sum(sorted(ds)[:keep]) / keep)
+    print(f"split  {scenario}, one vehicle, us per 20 ms period: "
+          + ", ".join(f"{k} {v:.1f}" for k, v in best.items())
+          + f"; all but the vehicle {sum(best.values()) - best['vehicle']:.1f} "
+          f"(load {os.getloadavg()[0]:.1f})")
+
+
 def main() -> None:
     window_s = float(os.environ.get("FLEET_WINDOW_S", "20"))
     most = int(os.environ.get("FLEET_MAX", "250"))
@@ -200,6 +253,9 @@ if __name__ == "__main__":
     if len(sys.argv) > 1 and sys.argv[1] == "--child":
         extra = [int(a) for a in sys.argv[5:7]]
         print(json.dumps(_child(int(sys.argv[2]), sys.argv[3], float(sys.argv[4]), *extra)))
+    elif len(sys.argv) > 1 and sys.argv[1] == "--split":
+        for name in sys.argv[2:] or ["idle", "hover"]:
+            split(name)
     elif len(sys.argv) > 1 and sys.argv[1] == "--profile":
         profile(int(sys.argv[2]) if len(sys.argv) > 2 else 50)
     else:
