@@ -329,6 +329,9 @@ class FtpServer:
     # ----------------------------------------------------------------- outbound
     def tick(self, now_s: float) -> list[MAVLinkMessage]:
         """The burst packets the budget allows now."""
+        if not self._sessions and self._tokens == self.max_per_tick:
+            self._last_tick_s = now_s  # (a full budget stays full: what the update gives)
+            return []
         if self._last_tick_s is not None:
             self._tokens = min(float(self.max_per_tick),
                                self._tokens + max(0.0, now_s - self._last_tick_s) * self.rate_packets_s)
