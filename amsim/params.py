@@ -335,7 +335,7 @@ class StreamParams:
 @dataclass(frozen=True)
 class SimParams:
     """Failure injection (docs/failures.md): whether MAV_CMD_INJECT_FAILURE is allowed, one
-    fault scheduled at a sim time (MAVLink's FAILURE_UNIT/FAILURE_TYPE numbers) and how big
+    fault scheduled at a sim time or a mission item (MAVLink's FAILURE_UNIT/FAILURE_TYPE numbers) and how big
     the faults are."""
 
     fail_enable: float = _p(1.0, "SIM_FAIL_EN", "-", "allow MAV_CMD_INJECT_FAILURE (0: DENIED)",
@@ -348,6 +348,8 @@ class SimParams:
                               "actuators A-H, 0 all)", 0.0, 8.0, integer=True)
     fail_time_s: float = _p(-1.0, "SIM_FAIL_T_S", "s", "scheduled fault: sim time it starts "
                             "(< 0 never)", -1.0, 1e7)
+    fail_item: float = _p(-1.0, "SIM_FAIL_ITEM", "-", "scheduled fault: or when the mission runs "
+                          "item (seq) this or later in AUTO (< 0 never)", -1.0, 65535.0, integer=True)
     link_off_s: float = _p(10.0, "SIM_FAIL_LINK_S", "s", "a MAVLink signal failure lasts this long",
                            0.0, 3600.0)
     battery_drop_pct: float = _p(50.0, "SIM_BATT_DROP", "%", "a battery failure takes this much "

@@ -48,6 +48,7 @@ from amsim.autopilot.types import (  # noqa: F401  (re-exported)
 )
 from amsim.failures import SUPPORTED, Failures, Kind, Unit, kind_of, unit_of
 from amsim.geo import Home
+from amsim.mavlink.modes import Mode
 from amsim.navigation import Navigation
 from amsim.params import Params
 from amsim.physics import state as ix
@@ -186,11 +187,14 @@ class Vehicle:
             self.failures.active.pop((Unit.LINK, 1), None)
 
     def _scheduled_failure(self) -> None:
-        """SIM_FAIL_UNIT/TYPE/INST at SIM_FAIL_T_S (once; not guarded by SIM_FAIL_EN)."""
+        """SIM_FAIL_UNIT/TYPE/INST at SIM_FAIL_T_S, or once the mission runs item
+        SIM_FAIL_ITEM (or a later one) in AUTO, whichever comes first (once; not guarded by
+        SIM_FAIL_EN)."""
         sim = self.params.sim
-        if self._scheduled_done or sim.fail_time_s < 0 or sim.fail_unit < 0:
+        if self._scheduled_done or sim.fail_unit < 0 or (sim.fail_time_s < 0 and sim.fail_item < 0):
             return
-        if self.time_s >= sim.fail_time_s:
+        if ((0 <= sim.fail_time_s <= self.time_s)
+                or (0 <= sim.fail_item <= self.executor.seq and self.autopilot.mode is Mode.AUTO)):
             self._scheduled_done = True
             out = self.inject_failure(sim.fail_unit, sim.fail_type, sim.fail_instance, guard=False)
             if out.result is not Result.ACCEPTED:

@@ -151,6 +151,35 @@ def test_failure_at_a_mission_item(tmp_path: Path) -> None:
     assert slow["items_reached"] == 2 < healthy["items_reached"]  # items 0 and 1 reached
 
 
+def test_failure_at_a_mission_item_is_replayed_by_the_sitl_schedule(tmp_path: Path) -> None:
+    """The report's replay schedules the failure by item (SIM_FAIL_ITEM) in the parameters
+    file ``amsim run --params`` reads: the vehicle flown with that file alone (no campaign
+    schedule) breaks at the same item, within the campaign's 0.1 s slice, and lands."""
+    from amsim.api import MissionResult, Simulation
+    from amsim.campaign.report import write_report
+    from amsim.params import load_toml
+
+    (tmp_path / "out").mkdir()
+    camp = Campaign(load_spec(_spec(tmp_path, HOP)), tmp_path / "out")
+    rows = [run_one(task) for task in camp.tasks(camp.runs)]
+    page = write_report(camp, rows).read_text()
+    slow = rows[0]
+    params_file = tmp_path / "out" / "replay" / f"run-{slow['run']:06d}.params.toml"
+    assert f"--seed {slow['seed']} --params replay/{params_file.name}" in page
+    params = load_toml(params_file)
+    assert (params.sim.fail_unit, params.sim.fail_type, params.sim.fail_item, params.sim.fail_time_s) \
+        == (101, 5, 2, -1)
+    sim = Simulation(params, seed=slow["seed"], perfect_sensors=True, plan=MISSIONS / "ground_hop.plan")
+    sim.arm()
+    sim.start_mission()
+    outcome = sim.run_mission(timeout_s=60.0)
+    assert outcome.result is MissionResult.INTERRUPTED and "LAND" in outcome.reason, outcome
+    assert sim.mission_progress.current == 2 and sim.vehicle.failures.active
+    injected_s = float(slow["reason"].split("injected at ")[1].split(" s")[0])
+    said = [e for e in sim.events if e.text.startswith("Failure: every motor failed (slow)")]
+    assert said and abs(said[0].time_s - injected_s) <= 0.12, (said, injected_s)
+
+
 # ------------------------------------------------------------------ steps
 @pytest.mark.parametrize("test", ["fly", "drive", "sail"])
 def test_step_with_perfect_sensors_is_the_paper_run(tmp_path: Path, test: str) -> None:
@@ -220,7 +249,28 @@ def test_step_with_a_failure_after_the_command(tmp_path: Path) -> None:
     """A pump off 5 s after the sail step's command: HOLD, the boat stops short."""
     text = ('[campaign]\nkind = "step"\ntest = "sail"\nperfect_sensors = true\n'
             '[[failures]]\nunit = "MOTOR"\ninstance = 8\nat_s = 5.0\n')
-    row, = _runs(_spec(tmp_path, text), tmp_path / "out")
+    (tmp_path / "out").mkdir()
+    camp = Campaign(load_spec(_spec(tmp_path, text)), tmp_path / "out")
+    row, = [run_one(task) for task in camp.tasks(camp.runs)]
     assert row["outcome"] == "interrupted" and row["failures_injected"] == 1, row
     assert row["reason"].startswith("MOTOR 8 OFF at 5 s (injected at ")
     assert row["x_final_m"] < 2.5 and math.isnan(row["x_steady_state_time_s"])
+    # the report's replay: the SITL at 1x, arm, the go-to of the step from home, the pump 5 s later
+    import html
+
+    from amsim.campaign.report import write_report
+    from amsim.campaign.spec import STEP_HOMES
+    from amsim.geo import Home
+
+    page = html.unescape(write_report(camp, [row]).read_text())
+    replay = page[page.index("Replay in the SITL"):]
+    lat, lon, _ = Home.parse(STEP_HOMES["sail"]).lla_from_ned(5.0, 5.0, 0.0)
+    lines = replay[replay.index("<pre>") + 5:replay.index("</pre>")].splitlines()
+    assert lines[0].startswith(f"amsim run --speedup 1 --state off --seed {row['seed']} --params replay/")
+    assert "--perfect-sensors" in lines[0] and f"--home {STEP_HOMES['sail']}" in lines[0]
+    assert lines[2].startswith("amgcs watch --save run-000000.rrd --duration 45")
+    assert lines[3:] == ["amgcs arm", f"amgcs goto {lat:.7f} {lon:.7f}", "sleep 5",
+                         "amgcs failure MOTOR OFF --instance 8"], lines
+    from amsim.params import load_toml
+
+    assert load_toml(tmp_path / "out" / "replay" / "run-000000.params.toml").sim.fail_unit == -1

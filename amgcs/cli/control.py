@@ -7,6 +7,7 @@ import click
 
 from amgcs.cli.app import main, vehicle
 from amgcs.link import mode_by_name
+from amgcs.link.commands import FAILURE_KINDS, FAILURE_UNITS
 
 __all__ = ["arm", "disarm", "goto", "hold", "land", "mode", "rtl", "takeoff"]
 
@@ -90,3 +91,19 @@ def goto(ctx: click.Context, lat: float, lon: float, alt_m: float | None) -> Non
         client.goto(lat, lon, alt_m)
         click.echo(f"go to {lat:.7f}, {lon:.7f}" + (f" at {alt_m:g} m" if alt_m is not None else "")
                    + ": accepted")
+
+
+@main.command()
+@click.argument("unit", type=click.Choice(list(FAILURE_UNITS), case_sensitive=False))
+@click.argument("kind", type=click.Choice(list(FAILURE_KINDS), case_sensitive=False), default="OFF")
+@click.option("--instance", type=click.IntRange(0, 255), default=0, show_default=True,
+              help="which one (0: all; motors 1-8 are the actuators A-H)")
+@click.pass_context
+def failure(ctx: click.Context, unit: str, kind: str, instance: int) -> None:
+    """Break a part of the vehicle as KIND (default OFF; OK repairs it): MAV_CMD_INJECT_FAILURE,
+    as PX4's `failure gps off`. The SITL simulates GYRO, ACCEL, MAG, BARO, GPS, BATTERY, MOTOR
+    and MAVLINK_SIGNAL (docs/failures.md); it refuses the rest, and all while SIM_FAIL_EN is 0."""
+    u, k = unit.upper(), kind.upper()
+    with vehicle(ctx) as client:
+        client.inject_failure(FAILURE_UNITS[u], FAILURE_KINDS[k], instance)
+        click.echo(f"failure {u} {k} (instance {instance}): accepted")

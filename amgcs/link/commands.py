@@ -10,10 +10,31 @@ from amgcs.link.errors import CommandRefused, CommandTimeout, UnknownMode
 from amsim.mavlink.dialect import ARM_FORCE_MAGIC, mavlink
 from amsim.mavlink.modes import Mode
 
-__all__ = ["COMMAND_RETRIES", "COMMAND_RETRY_S", "CommandsMixin", "mode_by_name"]
+__all__ = ["COMMAND_RETRIES", "COMMAND_RETRY_S", "FAILURE_KINDS", "FAILURE_UNITS", "CommandsMixin",
+           "mode_by_name"]
 
 COMMAND_RETRY_S = 1.0  # wait for a COMMAND_ACK before re-sending (confirmation + 1)
 COMMAND_RETRIES = 6  # re-sends of a command: 7 tries in all
+
+
+def _short_names(enum: str, prefixes: tuple[str, ...]) -> dict[str, int]:
+    """MAVLink's ``enum`` by short name (``FAILURE_UNIT_SENSOR_GPS`` -> ``GPS``)."""
+    names = {}
+    for value, entry in mavlink.enums[enum].items():
+        if entry.name.endswith("_ENUM_END"):
+            continue
+        name = entry.name
+        for prefix in prefixes:
+            name = name.removeprefix(prefix)
+        names[name] = value
+    return names
+
+
+#: MAVLink's FAILURE_UNIT by short name (GYRO, ACCEL, MAG, BARO, GPS, ..., BATTERY, MOTOR,
+#: ..., MAVLINK_SIGNAL); the vehicle answers UNSUPPORTED for a unit it does not simulate
+FAILURE_UNITS = _short_names("FAILURE_UNIT", ("FAILURE_UNIT_SENSOR_", "FAILURE_UNIT_SYSTEM_"))
+#: MAVLink's FAILURE_TYPE by short name (OK repairs, OFF, STUCK, GARBAGE, WRONG, SLOW, ...)
+FAILURE_KINDS = _short_names("FAILURE_TYPE", ("FAILURE_TYPE_",))
 
 
 def mode_by_name(name: str) -> Mode:
@@ -133,6 +154,11 @@ class CommandsMixin:
     def rtl(self) -> None:
         """MAV_CMD_NAV_RETURN_TO_LAUNCH."""
         self.command(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, (0,) * 7, "return to launch")
+
+    def inject_failure(self, unit: int, kind: int, instance: int = 0) -> None:
+        """MAV_CMD_INJECT_FAILURE: FAILURE_UNIT ``unit`` fails as FAILURE_TYPE ``kind``
+        (FAILURE_TYPE_OK repairs it); ``instance`` 0 is every one of that unit."""
+        self.command(mavlink.MAV_CMD_INJECT_FAILURE, (unit, kind, instance, 0, 0, 0, 0), "inject failure")
 
     def hold(self) -> None:
         """Mode HOLD."""

@@ -11,10 +11,8 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+from amsim.campaign.replay import replay_html
 from amsim.campaign.run import ENVIRONMENTS, OUTCOMES
-from amsim.campaign.spec import SENSORS_KEY, is_param_key, is_world_key
-from amsim.campaign.worlds import world_path
-from amsim.params import Params, dump_toml, with_values
 
 __all__ = ["FIGURES", "success_interval", "worst_runs", "write_report"]
 
@@ -105,36 +103,6 @@ def _by_value(plt: Any, rows: list[dict[str, Any]], keys: list[str], path: Path)
     plt.close(fig)
 
 
-def _replay(camp: Any, row: dict[str, Any], folder: Path) -> str:
-    """Write the run's parameters (and world, if world values were set) beside the report;
-    the commands that replay it in the SITL with ``amgcs fly``."""
-    folder.mkdir(exist_ok=True)
-    run = next(r for r in camp.runs if r.run == row["run"])
-    values = run.value_map()
-    params = with_values(Params(), {**{k: v for k, v in values.items() if is_param_key(k)},
-                                    **_scheduled(camp.spec.failures, values)})
-    stem = f"run-{run.run:06d}"
-    (folder / f"{stem}.params.toml").write_text(dump_toml(params), encoding="utf-8")
-    world = (camp.worlds.write(run.world, values, folder / f"{stem}.world.json")
-             if any(is_world_key(k) for k in values) else world_path(run.world))
-    sensors = " --perfect-sensors" if values.get(SENSORS_KEY) else ""
-    if camp.spec.home is not None:
-        sensors += f" --home {camp.spec.home}"
-    return (f"amsim run --speedup 10 --state off --seed {run.seed} --params "
-            f"{folder.name}/{stem}.params.toml --world {world}{sensors} &\n"
-            f"amgcs fly {camp.spec.mission} --save {stem}.rrd")
-
-
-def _scheduled(failures: tuple, values: dict[str, float]) -> dict[str, float]:
-    """The first failure due by time as the SITL's schedule (``SIM_FAIL_*``, docs/failures.md):
-    the SITL schedules one; failures by mission item or more than one are not replayed."""
-    for fail in failures:
-        if fail.trigger == "at_s":
-            return {"SIM_FAIL_UNIT": float(fail.unit), "SIM_FAIL_TYPE": float(fail.kind),
-                    "SIM_FAIL_INST": values[fail.key("instance")], "SIM_FAIL_T_S": values[fail.key("at_s")]}
-    return {}
-
-
 def _table(rows: list[dict[str, Any]], cols: list[str]) -> str:
     head = "".join(f"<th>{html.escape(c)}</th>" for c in cols)
     body = "".join("<tr>" + "".join(f"<td>{html.escape(_fmt(r.get(c)))}</td>" for c in cols) + "</tr>"
@@ -163,8 +131,7 @@ def write_report(camp: Any, rows: list[dict[str, Any]]) -> Path:
     ok = sum(r["outcome"] == "completed" for r in rows)
     rate, low, high = success_interval(ok, len(rows))
     worst = worst_runs(rows)
-    replays = "".join(f"<h3>run {r['run']} ({html.escape(r['outcome'])}: {html.escape(r['reason'])})</h3>"
-                      f"<pre>{html.escape(_replay(camp, r, out / 'replay'))}</pre>" for r in worst[:3])
+    replays = replay_html(camp, worst[:3], out / "replay")
     summary = [{"quantity": q, "mean": sum(r[c] for r in rows) / len(rows) if rows else 0.0,
                 "max": max((r[c] for r in rows), default=0.0)}
                for q, c in (("sim time s", "sim_time_s"), ("energy Wh", "energy_wh"),

@@ -1,6 +1,7 @@
 """The report of a step campaign (``kind = "step"``): Table 5's metrics as distributions over
 the runs (seeds, sweeps) beside the paper's figure, and the final error by each swept value
-(``DIR/report.html``, ``step_metrics.png``, ``step_by_value.png``; matplotlib, Agg)."""
+(``DIR/report.html``, ``step_metrics.png``, ``step_by_value.png``; matplotlib, Agg), and the
+worst runs with the commands that replay them in the SITL (``amsim.campaign.replay``)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from amsim.campaign.replay import replay_html
 from amsim.campaign.step import AXES, METRICS, STEP_OFFSETS_M, paper_value
 
 __all__ = ["STEP_FIGURES", "metric_summary", "write_step_report"]
@@ -109,6 +111,8 @@ def write_step_report(camp: Any, rows: list[dict[str, Any]], table: Any, style: 
     keys = list(spec.swept_keys)
     _plots(rows, spec.test, keys, out)
     counts = Counter(r["outcome"] for r in rows)
+    worst = _worst(rows, spec.test)
+    replays = replay_html(camp, worst[:3], out / "replay")
     cols = ["run", "seed", *keys, "outcome", *(f"{a}_error_m" for a in AXES[spec.test]),
             *(f"{a}_steady_state_time_s" for a in AXES[spec.test]), "max_track_error_m"]
     page = f"""<!doctype html><html><head><meta charset="utf-8"><title>{html.escape(spec.name)}</title>
@@ -126,7 +130,12 @@ docs/paper-notes.md).</p>
 <h2>Figures</h2>
 {"".join(f'<img src="{f}" alt="{f}">' for f in STEP_FIGURES)}
 <h2>Worst runs</h2>
-{table(_worst(rows, spec.test), cols)}
+{table(worst, cols)}
+<h2>Replay in the SITL</h2>
+<p>From this folder; the parameters of each run are in <code>replay/</code>: the same parameters,
+world and seed, the step commanded with <code>amgcs</code> (a live run over MAVLink on the wall clock,
+so near the campaign's run, not bit for bit). Watch it with <code>rerun run-NNNNNN.rrd</code>.</p>
+{replays}
 </body></html>
 """
     path = out / "report.html"

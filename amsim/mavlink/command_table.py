@@ -232,7 +232,10 @@ def _inject_failure(mv: MavlinkVehicle, cmd: Command, _extra: list[MAVLinkMessag
     p = cmd.params  # FAILURE_UNIT, FAILURE_TYPE, instance (0 all); DENIED while SIM_FAIL_EN = 0
     if not (finite(p[0]) and finite(p[1])):
         return Outcome(Result.DENIED, "param1, param2 must be FAILURE_UNIT, FAILURE_TYPE")
-    return mv.vehicle.inject_failure(p[0], p[1], p[2] if finite(p[2]) else 0.0)
+    out = mv.vehicle.inject_failure(p[0], p[1], p[2] if finite(p[2]) else 0.0)
+    if out.result is not Result.ACCEPTED:  # the reason reaches the GCS, as a refused mode's
+        mv.vehicle.say(f"Failure injection refused: {out.reason}", Severity.WARNING)
+    return out
 
 
 COMMANDS: Mapping[int, Handler] = MappingProxyType({
