@@ -83,6 +83,7 @@ def main() -> None:
     bench_mavlink()
     bench_issue7()
     bench_fleet()
+    bench_fleet_mission()
     bench_gcs()
     bench_campaign()
 
@@ -122,6 +123,14 @@ def bench_fleet() -> None:
     import fleet  # benchmarks/ is on sys.path: this file runs as a script
 
     fleet.main()
+
+
+def bench_fleet_mission() -> None:
+    """The headline mission flown by 100 vehicles at once at 1x in two processes
+    (benchmarks/fleet_mission.py; figures kept in benchmarks/RESULTS.md)."""
+    import fleet_mission  # benchmarks/ is on sys.path: this file runs as a script
+
+    fleet_mission.report()
 
 
 def bench_sitl() -> None:
