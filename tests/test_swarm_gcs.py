@@ -4,6 +4,7 @@ links, the fleet table, one Rerun entity tree per sysid. A real 10-vehicle ``ams
 from __future__ import annotations
 
 import json
+import math
 import socket
 import subprocess
 import sys
@@ -15,7 +16,7 @@ from pymavlink import mavutil
 
 from amgcs.telemetry import VehicleState
 from amgcs.telemetry.fleet_table import COLUMNS, WIDTH, FleetRow, format_fleet
-from tests.helpers.rrd_read import chunks_by_entity
+from tests.helpers.rrd_read import chunks_by_entity, static_rows
 from tests.helpers.sitl import ROOT, free_port_block
 
 mavutil.set_dialect("all")
@@ -23,27 +24,41 @@ M = mavutil.mavlink
 N = 10
 
 
-@pytest.fixture(scope="module")
-def fleet10() -> Iterator[int]:
-    """``amsim run --count 10``; its first TCP port (vehicle i on + 10 i)."""
-    tcp = free_port_block(N)
-    udp = free_port_block(N, socket.SOCK_DGRAM)
-    proc = subprocess.Popen([sys.executable, "-m", "amsim.cli", "run", "--count", str(N), "--tcp",
+def _start_fleet(n: int, *options: str) -> tuple[subprocess.Popen, int]:
+    """``amsim run --count n`` (and ``options``) once its last vehicle answers on TCP; the
+    process and its first TCP port (vehicle i on + 10 i)."""
+    tcp = free_port_block(n)
+    udp = free_port_block(n, socket.SOCK_DGRAM)
+    proc = subprocess.Popen([sys.executable, "-m", "amsim.cli", "run", "--count", str(n), "--tcp",
                              f"127.0.0.1:{tcp}", "--out", f"udpout:127.0.0.1:{udp}", "--speedup", "2",
-                             "--state", "off"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                             "--state", "off", *options], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             text=True, cwd=ROOT)
     deadline = time.monotonic() + 120
     while True:
         try:
-            with socket.create_connection(("127.0.0.1", tcp + 10 * (N - 1)), timeout=0.2) as c:
+            with socket.create_connection(("127.0.0.1", tcp + 10 * (n - 1)), timeout=0.2) as c:
                 c.settimeout(5)
                 if c.recv(1):
-                    break
+                    return proc, tcp
         except OSError:
             if proc.poll() is not None or time.monotonic() > deadline:
                 proc.kill()
                 raise RuntimeError(proc.communicate()[1]) from None
             time.sleep(0.1)
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    proc.terminate()
+    try:
+        proc.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
+@pytest.fixture(scope="module")
+def fleet10() -> Iterator[int]:
+    """``amsim run --count 10``; its first TCP port (vehicle i on + 10 i)."""
+    proc, tcp = _start_fleet(N)
     # vehicle 4 armed: one row differs from the others
     conn = mavutil.mavlink_connection(f"tcp:127.0.0.1:{tcp + 30}", source_system=250, source_component=190)
     try:
@@ -54,11 +69,7 @@ def fleet10() -> Iterator[int]:
     finally:
         conn.close()
     yield tcp
-    proc.terminate()
-    try:
-        proc.wait(timeout=20)
-    except subprocess.TimeoutExpired:
-        proc.kill()
+    _stop(proc)
 
 
 def _amgcs(*args: str) -> subprocess.CompletedProcess[str]:
@@ -110,6 +121,33 @@ def test_watch_of_three_links_draws_one_entity_tree_per_sysid(fleet10, tmp_path)
     assert tables and all(len(block.splitlines()) == 2 + 3 for block in tables)
     trees = {e.split("/")[2] for e in chunks_by_entity(rrd) if e.startswith("world/vehicles/")}
     assert trees == {"1", "5", "10"}
+
+
+def test_watch_of_two_networks_draws_the_same_sysid_twice(tmp_path):
+    """``--count 3 --network-size 2``: sysids 1, 2 in network 1 and 1 again in network 2; the
+    view draws three vehicles, the second system 1 as ``1-link3``, and says so."""
+    proc, tcp = _start_fleet(3, "--network-size", "2")
+    try:
+        rrd = tmp_path / "nets.rrd"
+        r = _amgcs("--connect", f"tcp:127.0.0.1:{tcp}", "watch", "--count", "3", "--duration", "3",
+                   "--interval", "1", "--save", str(rrd), "--world", "none")
+    finally:
+        _stop(proc)
+    assert r.returncode == 0, r.stderr
+    assert f"view: system 1 on tcp:127.0.0.1:{tcp + 20} is drawn as 1-link3" in r.stderr, r.stderr
+    trees = {e.split("/")[2] for e in chunks_by_entity(rrd) if e.startswith("world/vehicles/")}
+    assert trees == {"1", "2", "1-link3"}
+    # each tree is its own vehicle: the homes are 5 m apart east (instance 0, 1, 2)
+    from amgcs.view import vehicle_prefix
+    from amsim import viz_blueprint as vb
+
+    chunks = chunks_by_entity(rrd)
+    lon = {name: float(static_rows(chunks[f"{vb.vehicle_entities(vehicle_prefix(name)).map}/home"],
+                                   "GeoPoints:positions")[-1][0][1]) for name in trees}
+    east_m = {name: (value - lon["1"]) * 111_320.0 * math.cos(math.radians(47.397742))
+              for name, value in lon.items()}
+    assert east_m["2"] == pytest.approx(5.0, abs=0.1), east_m
+    assert east_m["1-link3"] == pytest.approx(10.0, abs=0.1), east_m
 
 
 def test_other_commands_refuse_several_links():

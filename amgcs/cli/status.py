@@ -172,26 +172,29 @@ def _show(lines: list[str], tty: bool) -> None:
 
 
 def _feed_fleet_viewer(group: LinkGroup, viewer: Any) -> None:
-    """Every vehicle of every link into the view, one entity tree per sysid: a sysid heard
-    on two links (two networks) is drawn for the first link that had it, and said once."""
+    """Every vehicle of every link into the view, one entity tree each: a sysid is
+    ``world/vehicles/<sysid>`` for the first link that has it; the same sysid on another link
+    (another MAVLink network, docs/swarms.md) is ``<sysid>-link<K>`` (K: that link's place in
+    the ``--connect`` list, from 1), said once."""
     if viewer is None:
         return
-    owner: dict[int, int] = {}
+    names: dict[tuple[int, int], str] = {}
 
     def draw(k: int, link: Link, msg: Any) -> None:
         sysid = msg.get_srcSystem()
         state = link.fleet.get(sysid)
         if state is None:
             return
-        if owner.setdefault(sysid, k) != k:
-            if (sysid, k) not in told:
-                told.add((sysid, k))
-                click.echo(f"view: system {sysid} on {link.url} is not drawn: system {sysid} of "
-                           f"{group.links[owner[sysid]].url} is (one view per MAVLink network)", err=True)
-            return
-        viewer.log_state(state, msg.get_type())
+        name = names.get((k, sysid))
+        if name is None:  # the first link with this sysid among those heard (open() heard them all)
+            first = min((j for j, other in enumerate(group.links) if sysid in other.fleet.sysids), default=k)
+            first = min(first, k)
+            name = names[(k, sysid)] = str(sysid) if first == k else f"{sysid}-link{k + 1}"
+            if first != k:
+                click.echo(f"view: system {sysid} on {link.url} is drawn as {name} (system {sysid} of "
+                           f"{group.links[first].url} is {sysid}: another MAVLink network)", err=True)
+        viewer.log_state(state, msg.get_type(), name)
 
-    told: set[tuple[int, int]] = set()
     group.add_listener(draw)
 
 

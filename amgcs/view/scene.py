@@ -97,9 +97,11 @@ _LEVELS = {mavlink.MAV_SEVERITY_EMERGENCY: "CRITICAL", mavlink.MAV_SEVERITY_ALER
 _REVERSIBLE = (False, False, False, False, True, True, False, False)
 
 
-def vehicle_prefix(sysid: int) -> str:
-    """The entity prefix of MAVLink system ``sysid``: ``world/vehicles/<sysid>``."""
-    return f"{vb.WORLD}/vehicles/{int(sysid)}"
+def vehicle_prefix(sysid: int | str) -> str:
+    """The entity prefix of MAVLink system ``sysid``: ``world/vehicles/<sysid>``; or of a
+    vehicle named otherwise (a sysid heard on a second network: ``5-link2``, see
+    :meth:`LiveViewer.log_state`)."""
+    return f"{vb.WORLD}/vehicles/{sysid if isinstance(sysid, str) else int(sysid)}"
 
 
 def _or_nan(value: float | None) -> float:
@@ -139,7 +141,7 @@ class LiveViewer:
         self.url = url
         self._params = params or Params()
         self._on_close = on_close
-        self._vehicles: dict[int, Track] = {}
+        self._vehicles: dict[str, Track] = {}  # by name: the sysid, or "<sysid>-link<K>"
         self._origin: Home | None = None
         self._world: Any = None
         self._world_logged = False
@@ -178,10 +180,18 @@ class LiveViewer:
     @property
     def sysids(self) -> list[int]:
         """The system ids seen so far, in order of appearance."""
+        return [v.sysid for v in self._vehicles.values()]
+
+    @property
+    def names(self) -> list[str]:
+        """The vehicles' names in the entity tree, in order of appearance."""
         return list(self._vehicles)
 
-    def log_state(self, state: VehicleState, kind: str) -> None:
+    def log_state(self, state: VehicleState, kind: str, name: str | None = None) -> None:
         """Draw what the message of type ``kind`` changed in vehicle ``state.sysid``'s state.
+
+        ``name``: the vehicle's entity tree ``world/vehicles/<name>`` (default the sysid; a
+        fleet's view names a sysid heard on a second MAVLink network ``<sysid>-link<K>``).
 
         Types the view does not use are ignored, as is a state the message did not change
         (:attr:`VehicleState.updates`: a second battery, another servo port). Cheap: samples
@@ -190,7 +200,8 @@ class LiveViewer:
         handler = self._handlers.get(kind)
         if handler is None or self._closed or state.sysid is None:
             return
-        v = self._vehicles.get(state.sysid) or self._add_vehicle(state.sysid)
+        key = str(state.sysid) if name is None else name
+        v = self._vehicles.get(key) or self._add_vehicle(state.sysid, key)
         if state.updates <= v.updates:
             return
         v.updates = state.updates
@@ -220,13 +231,15 @@ class LiveViewer:
             return False
         return True
 
-    def log_mission(self, sysid: int, plan: MissionPlan) -> None:
-        """Draw ``plan`` as vehicle ``sysid``'s mission: waypoints and planned path (static).
+    def log_mission(self, sysid: int, plan: MissionPlan, name: str | None = None) -> None:
+        """Draw ``plan`` as vehicle ``sysid``'s (or ``name``'s) mission: waypoints and planned
+        path (static).
 
         Before the view's frame is known (no position or home yet) the mission is kept and
         drawn as soon as it is; it is drawn again when the vehicle's home changes.
         """
-        v = self._vehicles.get(int(sysid)) or self._add_vehicle(int(sysid))
+        key = str(int(sysid)) if name is None else name
+        v = self._vehicles.get(key) or self._add_vehicle(int(sysid), key)
         v.plan = plan
         if self._draw_mission(v):
             self._draw_home(v)
@@ -279,24 +292,24 @@ class LiveViewer:
         self.close()
 
     # ------------------------------------------------------------------ vehicles
-    def _add_vehicle(self, sysid: int) -> Track:
-        prefix = vehicle_prefix(sysid)
+    def _add_vehicle(self, sysid: int, name: str) -> Track:
+        prefix = vehicle_prefix(name)
         ent = vb.vehicle_entities(prefix)
         series: dict[str, tuple[list[int], list[tuple[float, ...]]]] = {}
         paths: dict[str, str] = {}
         for g in vb.LIVE_SERIES:
             series[g.name] = ([], [])
             paths[g.name] = ent.group(g.name)
-        v = Track(sysid, len(self._vehicles), ent, series, paths)
-        self._vehicles[sysid] = v
+        v = Track(sysid, len(self._vehicles), ent, series, paths, name=name)
+        self._vehicles[name] = v
         color = vb.vehicle_color(v.index)
-        vb.log_vehicle_geometry(self._rec, prefix, self._params, color=color, label=str(sysid))
+        vb.log_vehicle_geometry(self._rec, prefix, self._params, color=color, label=name)
         vb.log_group_styles(self._rec, prefix, vb.LIVE_SERIES)
         self._rec.log(f"{ent.mission}/current",
                       rr.Points3D.from_fields(colors=[_WAYPOINT_COLOR], radii=_CURRENT_R), static=True)
         self._rec.log(f"{ent.map}/position", rr.GeoPoints.from_fields(colors=[color], radii=_CURRENT_R),
                       static=True)
-        self._rec.send_blueprint(vb.build_blueprint([vehicle_prefix(s) for s in self._vehicles],
+        self._rec.send_blueprint(vb.build_blueprint([vehicle_prefix(k) for k in self._vehicles],
                                                     series=vb.LIVE_SERIES, plot_window_s=PLOT_WINDOW_S,
                                                     live=True))
         return v
@@ -445,7 +458,7 @@ class LiveViewer:
     def _draw_home(self, v: Track) -> None:
         if self._origin is None or v.home is None:
             return
-        label = " · ".join((f"home {v.sysid}", *v.at_home))
+        label = " · ".join((f"home {v.name}", *v.at_home))
         self._rec.log(v.entities.home, rr.Points3D([self._origin.ned_from_lla(*v.home)], radii=_HOME_R,
                                                    colors=[_HOME_COLOR], labels=[label],
                                                    show_labels=True), static=True)

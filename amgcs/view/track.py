@@ -48,6 +48,7 @@ class Track:
     t_ms: int = 0  # ... and in ms: buffers hold ms, so the timeline is exact
     updates: int = -1  # VehicleState.updates of the last state drawn
     early: list = field(default_factory=list)  # (state, kind) before the first time
+    name: str = ""  # its entity tree's name: the sysid, or "<sysid>-link<K>" on another network
     flushed_t: float = 0.0
     flushed_wall: float = 0.0
     # pose
