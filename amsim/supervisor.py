@@ -6,12 +6,15 @@ with the user's other options, and then only waits: Ctrl-C and SIGTERM are forwa
 every child (each stops within a control period, as a lone ``amsim run`` does); when a child
 ends with a non-zero status (or by a signal) while nobody asked to stop, the others are
 stopped and the supervisor exits non-zero. It exits 0 when every child ended with 0 (after
-``--duration``, or stopped by the signal it forwarded).
+``--duration``, or stopped by the signal it forwarded). A supervisor killed outright
+(SIGKILL, nothing to forward) takes its children with it: on Linux each child is started with
+the parent-death signal SIGTERM (``prctl(PR_SET_PDEATHSIG)``) and stops as after Ctrl-C.
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import os
 import signal
 import subprocess
@@ -19,6 +22,25 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 __all__ = ["Share", "Supervisor", "shares"]
+
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def _parent_death_signal(parent_pid: int) -> Callable[[], None] | None:
+    """A ``preexec_fn`` giving the child SIGTERM when ``parent_pid`` dies (Linux; None
+    elsewhere). If the parent died before the call took effect, the child ends at once."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        prctl = libc.prctl
+    except (OSError, AttributeError):
+        return None
+
+    def preexec() -> None:
+        prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+        if os.getppid() != parent_pid:
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    return preexec
 
 
 @dataclass(frozen=True)
@@ -59,9 +81,10 @@ class Supervisor:
 
     def start(self) -> None:
         """Start every child (a failed start stops the ones started: OSError)."""
+        preexec = _parent_death_signal(os.getpid())
         try:
             for cmd in self.commands:
-                self.procs.append(subprocess.Popen(list(cmd)))
+                self.procs.append(subprocess.Popen(list(cmd), preexec_fn=preexec))
         except OSError:
             self.stop(signal.SIGTERM)
             raise

@@ -175,6 +175,43 @@ def test_a_child_that_dies_stops_the_others_and_the_supervisor_fails():
         pass
 
 
+def _gone(pid: int) -> bool:
+    """The process ``pid`` has ended (no such process, or a zombie nobody reaped yet)."""
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] == "Z"
+    except FileNotFoundError:
+        return True
+
+
+def test_a_supervisor_killed_outright_takes_its_children_with_it():
+    """SIGKILL leaves nothing to forward: the children stop on their parent-death signal
+    (they were left running, holding their ports)."""
+    tcp = free_port_block(2)
+    proc = _start("--count", "2", "--processes", "2", "--tcp", f"127.0.0.1:{tcp}", "--out",
+                  f"udpout:127.0.0.1:{free_port_block(2, socket.SOCK_DGRAM)}", "--speedup", "5",
+                  "--state", "off", ready_tcp=tcp + 10)
+    try:
+        deadline = time.monotonic() + 30
+        pids: list[int] = []
+        text = ""
+        while len(pids) < 2 and time.monotonic() < deadline:
+            text += proc.stdout.readline()
+            pids = [int(p) for p in re.findall(r"process \d \(pid (\d+)\)", text)]
+        assert len(pids) == 2
+        proc.kill()
+        proc.wait(timeout=30)
+        deadline = time.monotonic() + 30  # a guard, not a speed claim
+        while not all(_gone(pid) for pid in pids) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert all(_gone(pid) for pid in pids), pids
+    finally:
+        _stop(proc)
+    for port in (tcp, tcp + 10):
+        with pytest.raises(OSError), socket.create_connection(("127.0.0.1", port), timeout=1):
+            pass
+
+
 def test_instance_offset_alone_is_vehicle_i_of_the_swarm():
     tcp = free_port_block(3)
     proc = _start("--instance-offset", "2", "--tcp", f"127.0.0.1:{tcp}", "--out",
