@@ -130,10 +130,22 @@ def test_watch_of_two_networks_draws_the_same_sysid_twice(tmp_path):
     try:
         rrd = tmp_path / "nets.rrd"
         r = _amgcs("--connect", f"tcp:127.0.0.1:{tcp}", "watch", "--count", "3", "--duration", "3",
-                   "--interval", "1", "--save", str(rrd), "--world", "none")
+                   "--interval", "1", "--save", str(rrd), "--world", "none",
+                   "--tlog", str(tmp_path / "f.tlog"))
     finally:
         _stop(proc)
     assert r.returncode == 0, r.stderr
+    # --tlog: a file per link, each holding its own vehicle only (two of them sysid 1)
+    from amgcs.link import iter_tlog
+
+    tlogs = [tmp_path / f"f-link{k}.tlog" for k in (1, 2, 3)]
+    assert f"files, one per link: {tlogs[0]} … {tlogs[2]}" in r.stderr, r.stderr
+    homes = []
+    for path, sysid in zip(tlogs, (1, 2, 1), strict=True):
+        msgs = [m for m in iter_tlog(path) if m.get_srcComponent() == 1]
+        assert msgs and {m.get_srcSystem() for m in msgs} == {sysid}, path
+        homes.append(next(m.longitude for m in msgs if m.get_type() == "HOME_POSITION"))
+    assert len(set(homes)) == 3  # three vehicles
     assert f"view: system 1 on tcp:127.0.0.1:{tcp + 20} is drawn as 1-link3" in r.stderr, r.stderr
     trees = {e.split("/")[2] for e in chunks_by_entity(rrd) if e.startswith("world/vehicles/")}
     assert trees == {"1", "2", "1-link3"}

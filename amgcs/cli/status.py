@@ -7,6 +7,7 @@ import contextlib
 import shutil
 import sys
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import click
@@ -42,11 +43,21 @@ def _fleet_urls(ctx: click.Context, fleet: bool, count: int) -> list[str] | None
     return expand_urls(urls, count)
 
 
+def tlog_paths(tlog: str, count: int) -> list[Path]:
+    """A fleet's ``--tlog FILE``: one file per link, ``FILE``'s stem + ``-link<K>`` (K from 1),
+    so that a sysid of one network is never mixed with the same sysid of another."""
+    path = Path(tlog)
+    suffix = path.suffix or ".tlog"
+    return [path.with_name(f"{path.stem}-link{k + 1}{suffix}") for k in range(count)]
+
+
 @contextlib.contextmanager
-def _group(ctx: click.Context, urls: list[str]) -> Iterator[LinkGroup]:
+def _group(ctx: click.Context, urls: list[str], tlog: str | None = None) -> Iterator[LinkGroup]:
     o = ctx.find_root().obj
     key = signing_key(ctx)
-    links = [Link(u, o["sysid"], o["timeout_s"], signing_key=key) for u in urls]
+    tlogs: list[Path | None] = list(tlog_paths(tlog, len(urls))) if tlog else [None] * len(urls)
+    links = [Link(u, o["sysid"], o["timeout_s"], tlog=t, signing_key=key)
+             for u, t in zip(urls, tlogs, strict=True)]
     group = LinkGroup(links)
     try:
         group.open(o["timeout_s"])
@@ -124,7 +135,8 @@ def status(ctx: click.Context, as_json: bool, fleet: bool, count: int) -> None:
 @rerun_options
 @plan_option
 @click.option("--tlog", metavar="FILE", type=click.Path(dir_okay=False), default=None,
-              help="record every received frame to a .tlog")
+              help="record every received frame to a .tlog (several links: one file each, FILE's "
+                   "name + -link1, -link2, ...)")
 @click.option("--interval", "interval_s", type=click.FloatRange(min=0.05), default=1.0, show_default=True,
               help="seconds between screen updates")
 @click.option("--duration", "duration_s", type=click.FloatRange(min=0.0), default=None,
@@ -140,10 +152,13 @@ def watch(ctx: click.Context, rerun: bool, spawn: bool, web: bool, save: str | N
     opts = viewer_options(spawn, web, save, connect_rerun, default=wants) if wants else None
     urls = _fleet_urls(ctx, fleet, count)
     if urls is not None:
-        if tlog:
-            raise click.ClickException("--tlog records one link: give one --connect")
-        with opened_viewer(opts) as viewer, _group(ctx, urls) as group:
+        with opened_viewer(opts) as viewer, _group(ctx, urls, tlog) as group:
             _watch_fleet(group, viewer, interval_s, duration_s)
+            if tlog:
+                paths = tlog_paths(tlog, len(urls))
+                frames = sum(link.tlog.frames for link in group.links if link.tlog is not None)
+                click.echo(f"recorded {frames} frames to {len(paths)} files, one per link: {paths[0]}"
+                           + (f" … {paths[-1]}" if len(paths) > 1 else ""), err=True)
         return
     tty = sys.stdout.isatty()
     with opened_viewer(opts) as viewer, vehicle(ctx, tlog) as client:
