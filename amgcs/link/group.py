@@ -19,13 +19,14 @@ from typing import Any
 from amgcs.link.connection import Link
 from amgcs.link.errors import LinkLost, NoHeartbeat
 from amgcs.telemetry import VehicleState
+from amsim.swarm import PORT_STEP
 
 __all__ = ["LinkGroup", "expand_urls"]
 
 
-def expand_urls(urls: Sequence[str], count: int, step: int = 10) -> list[str]:
+def expand_urls(urls: Sequence[str], count: int, step: int = PORT_STEP) -> list[str]:
     """Each URL and its ``count - 1`` successors ``step`` ports up (the ports of ``amsim run
-    --count``'s vehicles); serial devices as given."""
+    --count``'s vehicles, :data:`amsim.swarm.PORT_STEP` apart); serial devices as given."""
     out: list[str] = []
     for url in urls:
         head, sep, port = url.rpartition(":")
