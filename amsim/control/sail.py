@@ -19,37 +19,58 @@ from numba import njit
 
 from amsim.control.pid import clip, pid
 from amsim.physics.frames import ssa
-from amsim.physics.water import pump_allocation
+from amsim.physics.water import allocate_pumps
 
 N_CTRL = 1
 N_DEBUG = 4
 DEBUG_NAMES = ("u_des_m_s", "F_act_des_N", "psi_des_rad", "M_z_des_N_m")
 
+# The gains and limits array the compiled code takes (:func:`params_array`): these fields of
+# SailGains, then these of Limits, then the pumps' of WaterParams.
+GAINS = ("K_ptXY", "K_pa", "K_phXY", "K_ppsi", "K_ppsidot", "K_ipsidot", "hold_radius_m")
+LIMITS = ("sail_speed_max_m_s", "sail_force_max_N", "sail_moment_max_N_m")
+PUMPS = ("pump_offset_m", "pump_thrust_max_N")
+(K_PTXY, K_PA, K_PHXY, K_PPSI, K_PPSIDOT, K_IPSIDOT, K_HOLD, L_SPEED, L_FORCE, L_MOMENT,
+ W_OFFSET, W_FMAX) = range(len(GAINS) + len(LIMITS) + len(PUMPS))
+
+
+def params_array(gains, limits, water) -> np.ndarray:
+    """SailGains, Limits and WaterParams (or their kernel tuples) as the float64 array of
+    :data:`GAINS`, :data:`LIMITS`, :data:`PUMPS` that :func:`control_into` reads."""
+    return np.array([float(getattr(gains, n)) for n in GAINS]
+                    + [float(getattr(limits, n)) for n in LIMITS]
+                    + [float(getattr(water, n)) for n in PUMPS])
+
 
 @njit(cache=True)
-def control(x, target, ctrl, k, lim, wp, dt):
-    """One update; ``x`` is ``[n, e, psi, u, v, r]``; returns ``(pumps[2] in N, new ctrl,
-    debug[4])``."""
+def control_into(x, target, ctrl, K, dt):
+    """One update on ``x = [n, e, psi, u, v, r]``; ``ctrl`` (1) updated in place; ``K`` the
+    :func:`params_array`. Returns ``(F_port, F_stbd, u_des, F_des, psi_des, M_des)``."""
     dx, dy = target[0] - x[0], target[1] - x[1]
     dist = math.hypot(dx, dy)
-    u_des = clip(k.K_ptXY * dist, 0.0, min(lim.sail_speed_max_m_s, target[2]))  # eq. 47
-    new = ctrl.copy()
-    if dist > k.hold_radius_m:
-        psi_des = clip(k.K_phXY * math.atan2(dy, dx), -math.pi, math.pi)  # eq. 48
+    u_des = clip(K[K_PTXY] * dist, 0.0, min(K[L_SPEED], target[2]))  # eq. 47
+    if dist > K[K_HOLD]:
+        psi_des = clip(K[K_PHXY] * math.atan2(dy, dx), -math.pi, math.pi)  # eq. 48
     else:
         psi_des, u_des = x[2], 0.0
     e_psi = ssa(psi_des - x[2])
-    F_des = clip(k.K_pa * u_des, 0.0, lim.sail_force_max_N)
-    psidot_des = k.K_ppsi * e_psi
+    F_des = clip(K[K_PA] * u_des, 0.0, K[L_FORCE])
+    psidot_des = K[K_PPSI] * e_psi
     e = psidot_des - x[5]
-    m_lim = lim.sail_moment_max_N_m
-    M_des, new[0] = pid(e, 0.0, ctrl[0], k.K_ppsidot, k.K_ipsidot, 0.0, -m_lim, m_lim, dt)
-    fp, fs = pump_allocation(F_des, M_des, wp)  # eq. 26
-    pumps = np.empty(2)
-    pumps[0], pumps[1] = fp, fs
-    debug = np.empty(N_DEBUG)
-    debug[0], debug[1], debug[2], debug[3] = u_des, F_des, psi_des, M_des
-    return pumps, new, debug
+    m_lim = K[L_MOMENT]
+    M_des, ctrl[0] = pid(e, 0.0, ctrl[0], K[K_PPSIDOT], K[K_IPSIDOT], 0.0, -m_lim, m_lim, dt)
+    fp, fs = allocate_pumps(F_des, M_des, K[W_OFFSET], K[W_FMAX])  # eq. 26
+    return fp, fs, u_des, F_des, psi_des, M_des
+
+
+def control(x, target, ctrl, k, lim, wp, dt):
+    """One update; ``x`` is ``[n, e, psi, u, v, r]``; returns ``(pumps[2] in N, new ctrl,
+    debug[4])`` (``k``, ``lim``, ``wp``: SailGains, Limits, WaterParams)."""
+    new = np.array(ctrl, dtype=float)
+    out = control_into(np.ascontiguousarray(x, dtype=float),
+                       np.ascontiguousarray(target, dtype=float), new,
+                       params_array(k, lim, wp), float(dt))
+    return np.array(out[:2]), new, np.array(out[2:])
 
 
 def make_target(x_m: float, y_m: float, u_max_m_s: float = math.inf) -> np.ndarray:

@@ -22,7 +22,8 @@ from enum import IntEnum
 import numpy as np
 from numba import njit
 
-from amsim.physics.rk4 import combine
+from amsim.physics.exact import lu_factors, lu_solve
+from amsim.physics.rk4 import combine_into, stage_into
 
 N_STATE = 6
 N_INPUT = 7
@@ -105,49 +106,116 @@ def pump_wrench(F_port, F_stbd, p):
 
 
 @njit(cache=True)
-def pump_allocation(F_x, M_z, p):
+def allocate_pumps(F_x, M_z, offset_m, thrust_max_N):
     """``(F_act_x, M_act_z)`` wanted -> ``(F_port, F_stbd)`` (eq. 26), each in
     ``[0, F_max]``: the pumps only push forward (Table 1)."""
     half = F_x / 2.0
-    turn = M_z / (2.0 * p.pump_offset_m)
-    hi = p.pump_thrust_max_N
+    turn = M_z / (2.0 * offset_m)
+    hi = thrust_max_N
     return min(max(half + turn, 0.0), hi), min(max(half - turn, 0.0), hi)
 
 
 @njit(cache=True)
-def derivatives(t, x, u, p, m, Iz):
-    """``xdot = f(t, x, u, p)`` of the vessel (eq. 19, eq. 36); ``m``, ``Iz`` (kg, kg m^2)
-    are the airframe's (Table 2), shared by every environment."""
-    psi = x[2]
-    nu = x[3:6]
-    c, s = math.cos(psi), math.sin(psi)
-    # current in the body frame; the damping acts on the relative velocity (eq. 29)
-    nu_r = nu.copy()
-    nu_r[0] -= c * u[2] + s * u[3]
-    nu_r[1] -= -s * u[2] + c * u[3]
-    tau = pump_wrench(u[0], u[1], p)
-    tau[0] += u[4]
-    tau[1] += u[5]
-    tau[2] += u[6]
-    rhs = tau - coriolis(nu, nu_r, p, m) - damping(nu_r, p)
-    nu_dot = np.linalg.solve(mass_matrix(p, m, Iz), rhs)
-    xdot = np.empty(N_STATE)
-    # kinematics, eq. 19
-    xdot[0] = c * nu[0] - s * nu[1]
-    xdot[1] = s * nu[0] + c * nu[1]
-    xdot[2] = nu[2]
-    xdot[3:6] = nu_dot
-    return xdot
+def pump_allocation(F_x, M_z, p):
+    """:func:`allocate_pumps` with the vessel's parameters ``p``."""
+    return allocate_pumps(F_x, M_z, p.pump_offset_m, p.pump_thrust_max_N)
+
+
+# The parameter array the compiled code takes (:func:`params_array`, built once per set of
+# parameters): these fields of WaterParams, the airframe's mass and yaw inertia, then the
+# LU factors of M = M_RB + M_A (12 floats, amsim.physics.exact.lu_factors).
+PARAMS = ("X_udot_kg", "X_u_kg_s", "X_uu_kg_m", "Y_vdot_kg", "Y_rdot_kg_m", "Y_v_kg_s",
+          "Y_r_kg_m_s", "Y_vv_kg_m", "N_v_kg_m_s", "N_r_kg_m2_s", "N_rr_kg_m2", "x_g_m",
+          "pump_offset_m", "ca_model")
+(P_X_UDOT, P_X_U, P_X_UU, P_Y_VDOT, P_Y_RDOT, P_Y_V, P_Y_R, P_Y_VV, P_N_V, P_N_R, P_N_RR,
+ P_X_G, P_OFFSET, P_CA, P_MASS, P_IZ, P_LU) = range(len(PARAMS) + 3)
+N_PARAMS = P_LU + 12
+
+
+def params_array(p, m: float, Iz: float) -> np.ndarray:
+    """The vessel's parameters (WaterParams or its kernel tuple), the mass ``m`` (kg) and
+    yaw inertia ``Iz`` (kg m^2) as the float64 array the compiled functions read."""
+    from amsim.params import kernel
+
+    kp = p if isinstance(p, tuple) else kernel(p)
+    M = mass_matrix(kp, float(m), float(Iz))
+    return np.concatenate([[float(getattr(p, n)) for n in PARAMS], [float(m), float(Iz)],
+                           lu_factors(M)])
 
 
 @njit(cache=True)
+def derivatives_into(xdot, x, F_port, F_stbd, cur_n, cur_e, tau_x, tau_y, tau_n, W):
+    """``xdot = f(t, x, u)`` of the vessel (eq. 19, eq. 36) written into ``xdot`` (6): pump
+    thrusts, the current (NED), the other body forces; ``W`` the :func:`params_array`.
+    Scalars only; ``M^-1`` as ``np.linalg.solve`` applied it (:func:`amsim.physics.exact.lu_solve`)."""
+    psi = x[2]
+    u, v, r = x[3], x[4], x[5]
+    m = W[P_MASS]
+    c, s = math.cos(psi), math.sin(psi)
+    # current in the body frame; the damping acts on the relative velocity (eq. 29)
+    ur = u - (c * cur_n + s * cur_e)
+    vr = v - (-s * cur_n + c * cur_e)
+    # pumps (eq. 25) and the rest of tau
+    t0 = F_port + F_stbd + tau_x
+    t1 = 0.0 + tau_y
+    t2 = W[P_OFFSET] * (F_port - F_stbd) + tau_n
+    # C_RB(nu) nu (eq. 23) + C_A(nu_r) nu_r (eq. 31, chosen by WTR_CA_MODEL; coriolis())
+    a = -m * (W[P_X_G] * r + v)
+    c0 = a * r
+    c1 = m * u * r
+    c2 = -a * u - m * u * v
+    ca = W[P_CA]
+    if ca != _CA_NONE:
+        ya = W[P_Y_VV] if ca == _CA_AS_PRINTED else W[P_Y_VDOT] * vr + W[P_Y_RDOT] * r
+        xu = W[P_X_UDOT]
+        c0 += ya * r
+        c1 += -xu * ur * r
+        c2 += -ya * ur + xu * ur * vr
+    # D(nu_r) nu_r, eq. 32
+    d0 = -W[P_X_U] * ur - W[P_X_UU] * abs(ur) * ur
+    d1 = -W[P_Y_V] * vr - W[P_Y_R] * r - W[P_Y_VV] * abs(vr) * vr
+    d2 = -W[P_N_V] * vr - W[P_N_R] * r - W[P_N_RR] * abs(r) * r
+    n0, n1, n2 = lu_solve(W, P_LU, t0 - c0 - d0, t1 - c1 - d1, t2 - c2 - d2)
+    # kinematics, eq. 19
+    xdot[0] = c * u - s * v
+    xdot[1] = s * u + c * v
+    xdot[2] = r
+    xdot[3], xdot[4], xdot[5] = n0, n1, n2
+
+
+@njit(cache=True)
+def step_into(x_out, x, F_port, F_stbd, cur_n, cur_e, tau_x, tau_y, tau_n, W, dt, work):
+    """One RK4 step (:mod:`amsim.physics.rk4`) of :func:`derivatives_into`
+    from ``x`` into ``x_out`` (may be ``x``); ``work`` (5 x 6) holds the stages."""
+    xs = work[4]
+    h = 0.5 * dt
+    derivatives_into(work[0], x, F_port, F_stbd, cur_n, cur_e, tau_x, tau_y, tau_n, W)
+    stage_into(xs, x, work[0], h)
+    derivatives_into(work[1], xs, F_port, F_stbd, cur_n, cur_e, tau_x, tau_y, tau_n, W)
+    stage_into(xs, x, work[1], h)
+    derivatives_into(work[2], xs, F_port, F_stbd, cur_n, cur_e, tau_x, tau_y, tau_n, W)
+    stage_into(xs, x, work[2], dt)
+    derivatives_into(work[3], xs, F_port, F_stbd, cur_n, cur_e, tau_x, tau_y, tau_n, W)
+    combine_into(x_out, x, work, dt)
+
+
+def derivatives(t, x, u, p, m, Iz):
+    """``xdot = f(t, x, u, p)`` of the vessel (eq. 19, eq. 36); ``m``, ``Iz`` (kg, kg m^2)
+    are the airframe's (Table 2), shared by every environment."""
+    xdot = np.empty(N_STATE)
+    u = np.asarray(u, dtype=float)
+    derivatives_into(xdot, np.ascontiguousarray(x, dtype=float), *(float(v) for v in u[:7]),
+                     params_array(p, m, Iz))
+    return xdot
+
+
 def step(x, u, p, m, Iz, dt):
     """One RK4 step of :func:`derivatives`; returns the new state."""
-    k1 = derivatives(0.0, x, u, p, m, Iz)
-    k2 = derivatives(0.0, x + 0.5 * dt * k1, u, p, m, Iz)
-    k3 = derivatives(0.0, x + 0.5 * dt * k2, u, p, m, Iz)
-    k4 = derivatives(0.0, x + dt * k3, u, p, m, Iz)
-    return combine(x, k1, k2, k3, k4, dt)
+    out = np.empty(N_STATE)
+    u = np.asarray(u, dtype=float)
+    step_into(out, np.ascontiguousarray(x, dtype=float), *(float(v) for v in u[:7]),
+              params_array(p, m, Iz), float(dt), np.empty((5, N_STATE)))
+    return out
 
 
 def steady_surge_speed(F_x_N, p):

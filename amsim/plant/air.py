@@ -16,15 +16,17 @@ from amsim.plant.core import Contact, PlantStep, Setpoint
 def advance(plant, sp: Setpoint, err: np.ndarray, armed: bool, ticks: int,
             dt: float) -> PlantStep:
     """``ticks`` steps of flight toward ``sp``; the contact at the end."""
-    k, params = plant.kernels, plant.params
+    lp, params = plant.loop_params, plant.params
     kind, surf_d = plant.surface
     target = fly_ctl.make_target(sp.n_m, sp.e_m, sp.d_m, sp.psi_rad, sp.speed_m_s, sp.climb_m_s)
-    plant.x, plant.ctrl_fly, last, impact = plant.run(
-        closed_loop.run_fly_estimated,
-        plant.x, target, plant.ctrl_fly, plant.world.wind_ned(plant.time_s), k["fly"],
-        k["limits"], k["air"], float(dt), int(ticks), False, float(surf_d), bool(armed), err,
-        plant.failures.rotor_fault())
-    cmd = last[0, ix.N_STATE:ix.N_STATE + 4]  # rotor commands of the last step (0 disarmed)
+    x_new, last = np.empty(ix.N_STATE), plant.loop_row[Environment.AIR]
+    impact = plant.run(
+        closed_loop.fly_loop, plant.x, x_new, target, plant.ctrl_fly,
+        plant.world.wind_ned(plant.time_s), lp["air"], lp["fly"], float(dt), int(ticks),
+        float(surf_d), bool(armed), err, plant.failures.rotor_fault(), last, False,
+        plant.loop_work[Environment.AIR])
+    plant.x = x_new
+    cmd = last[0, ix.N_STATE:ix.N_STATE + 4].copy()  # rotor commands of the last step (0 disarmed)
     plant.commands[0:4] = cmd
     plant.actuators = normalised(Environment.AIR, cmd, params)
     plant.last_touchdown_speed_m_s = max(plant.last_touchdown_speed_m_s, impact)

@@ -18,13 +18,13 @@ from amsim.plant.core import PlantStep, Setpoint
 def advance(plant, sp: Setpoint, err: np.ndarray, armed: bool, ticks: int,
             dt: float) -> PlantStep:
     """``ticks`` steps of driving toward ``sp``; a shoreline reached, if one is."""
-    k, params = plant.kernels, plant.params
-    x3, plant.ctrl_drive, last = plant.run(
-        closed_loop.run_drive_estimated, ix.ground_of(plant.x),
-        drive_ctl.make_target(sp.n_m, sp.e_m, sp.speed_m_s), plant.ctrl_drive, k["drive"],
-        k["limits"], k["ground"], float(dt), int(ticks), False, ix.ground_of(err),
-        plant.failures.pair_fault(0))
-    wheels = last[0, 3:5]
+    k, lp, params = plant.kernels, plant.loop_params, plant.params
+    x3, last = ix.ground_of(plant.x), plant.loop_row[Environment.GROUND]
+    plant.run(closed_loop.drive_loop, x3, drive_ctl.make_target(sp.n_m, sp.e_m, sp.speed_m_s),
+              plant.ctrl_drive, lp["drive"], lp["ground"], float(dt), int(ticks),
+              ix.ground_of(err), plant.failures.pair_fault(0), last, False,
+              plant.loop_work[Environment.GROUND])
+    wheels = last[0, 3:5].copy()
     plant.commands[4:6] = wheels  # what a stuck wheel keeps
     u, r = plant.run(model.body_velocity, float(wheels[0]), float(wheels[1]), k["ground"])
     kind, surf_d = plant.surface_under(float(x3[0]), float(x3[1]))

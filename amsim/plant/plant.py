@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from amsim import closed_loop
 from amsim.actuators import Environment
 from amsim.battery import Battery
 from amsim.compiled import compiled as _compiled
@@ -15,7 +16,10 @@ from amsim.control import sail as sail_ctl
 from amsim.failures import Failures
 from amsim.geo import Home
 from amsim.params import Params, kernel
+from amsim.physics import air as air_model
+from amsim.physics import ground as ground_model
 from amsim.physics import state as ix
+from amsim.physics import water as water_model
 from amsim.physics.frames import R_BE
 from amsim.plant import air, ground, water
 from amsim.plant.core import PlantStep, Setpoint, environment_on
@@ -73,6 +77,13 @@ class Plant:
         self.ctrl_fly = np.zeros(fly_ctl.N_CTRL)
         self.ctrl_drive = np.zeros(drive_ctl.N_CTRL)
         self.ctrl_sail = np.zeros(sail_ctl.N_CTRL)
+        # the compiled loops' own arrays: their work space and the last step's history row
+        self.loop_work = {env: np.zeros((closed_loop.WORK_ROWS, n)) for env, n in
+                          ((Environment.AIR, ix.N_STATE), (Environment.GROUND, 3),
+                           (Environment.WATER, 6))}
+        self.loop_row = {Environment.AIR: np.zeros((1, closed_loop.FLY_COLUMNS)),
+                         Environment.GROUND: np.zeros((1, closed_loop.DRIVE_COLUMNS)),
+                         Environment.WATER: np.zeros((1, closed_loop.SAIL_COLUMNS))}
         self.set_params(params)
 
     def set_params(self, params: Params) -> None:
@@ -84,6 +95,15 @@ class Plant:
             "water": kernel(params.water), "fly": kernel(params.fly),
             "drive": kernel(params.drive), "sail": kernel(params.sail),
             "limits": kernel(params.limits),
+        }
+        a = params.air
+        # the compiled loops' parameter arrays (amsim.closed_loop), built once per parameters
+        self.loop_params = {
+            "air": air_model.params_array(a), "fly": fly_ctl.params_array(params.fly, params.limits),
+            "ground": ground_model.params_array(params.ground),
+            "drive": drive_ctl.params_array(params.drive, params.limits),
+            "water": water_model.params_array(params.water, a.mass_kg, a.Izz_kg_m2),
+            "sail": sail_ctl.params_array(params.sail, params.limits, params.water),
         }
 
     def run(self, dispatcher, *args):

@@ -18,15 +18,13 @@ from amsim.plant.core import PlantStep, Setpoint
 def advance(plant, sp: Setpoint, err: np.ndarray, armed: bool, ticks: int,
             dt: float) -> PlantStep:
     """``ticks`` steps of sailing toward ``sp``; a shoreline reached, if one is."""
-    k, params = plant.kernels, plant.params
+    lp, params = plant.loop_params, plant.params
     tgt = sail_ctl.make_target(sp.n_m, sp.e_m, sp.speed_m_s)
-    x6, plant.ctrl_sail, last = plant.run(
-        closed_loop.run_sail_estimated, ix.water_of(plant.x), tgt, plant.ctrl_sail,
-        plant.hull_disturbance(),
-        k["sail"], k["limits"], k["water"], float(params.air.mass_kg),
-        float(params.air.Izz_kg_m2), float(dt), int(ticks), False, ix.water_of(err),
-        plant.failures.pair_fault(1))
-    pumps = last[0, 6:8]
+    x6, last = ix.water_of(plant.x), plant.loop_row[Environment.WATER]
+    plant.run(closed_loop.sail_loop, x6, tgt, plant.ctrl_sail, plant.hull_disturbance(), lp["sail"],
+              lp["water"], float(dt), int(ticks), ix.water_of(err), plant.failures.pair_fault(1),
+              last, False, plant.loop_work[Environment.WATER])
+    pumps = last[0, 6:8].copy()
     plant.commands[6:8] = pumps  # what a stuck pump keeps
     kind, surf_d = plant.surface_under(float(x6[0]), float(x6[1]))
     shore = contact.shoreline(plant, kind, Environment.WATER, sp.cross_shore)
