@@ -218,44 +218,55 @@ ENV_GOALS = {"fly": 200.0, "drive": 500.0, "sail": 500.0}
 
 def environments_cpu(repeats: int = 5) -> dict[str, tuple[float, float, float, float]]:
     """Sim seconds per CPU second of each environment's compiled model + controller at
-    400 Hz, as the vehicle calls it (8 steps per call) and in one 10 s call; with the cost of
-    one call (``n = 0``: argument unboxing and the history array) and of one step, best of
-    ``repeats`` (the issue's figure is per CPU second; run.py's is per wall second)."""
+    400 Hz, as the vehicle calls it (8 steps per call, the plant's compiled loop through its
+    entry point with its own parameter and work arrays) and in one 10 s call; with the cost
+    of one call (``n = 0``: argument unboxing) and of one step, best of ``repeats`` (the
+    issue's figure is per CPU second; run.py's is per wall second)."""
 
     from amsim import closed_loop
+    from amsim.compiled import compiled
     from amsim.control import drive as drive_ctl
     from amsim.control import fly as fly_ctl
     from amsim.control import sail as sail_ctl
     from amsim.params import Params, kernel
-    from amsim.physics import air
+    from amsim.physics import air, ground, water
 
     p = Params()
-    ap, gp, wp = kernel(p.air), kernel(p.ground), kernel(p.water)
-    fk, dk, sk, lk = kernel(p.fly), kernel(p.drive), kernel(p.sail), kernel(p.limits)
-    dt, m, Iz = 1.0 / 400.0, p.air.mass_kg, p.air.Izz_kg_m2
+    dt = 1.0 / 400.0
     x_fly = np.zeros(air.N_STATE)
     x_fly[2] = -2.0
-    x_fly[12:16] = air.hover_rotor_speed(ap)
-    fly_t, drive_t, sail_t = (fly_ctl.make_target(2, 2, -2), drive_ctl.make_target(8, 8),
-                              sail_ctl.make_target(5, 5))
-    z_fly, z3, z1, z5 = np.zeros(fly_ctl.N_CTRL), np.zeros(3), np.zeros(1), np.zeros(5)
-    x_drive = np.array([0.0, 0.0, math.pi])
-    calls = {
-        "fly": lambda n: closed_loop.run_fly(x_fly, fly_t, z_fly, z3, fk, lk, ap, dt, n, False),
-        "drive": lambda n: closed_loop.run_drive(x_drive, drive_t, z1, dk, lk, gp, dt, n, False),
-        "sail": lambda n: closed_loop.run_sail(np.zeros(6), sail_t, z1, z5, sk, lk, wp, m, Iz, dt, n,
-                                               False),
+    x_fly[12:16] = air.hover_rotor_speed(kernel(p.air))
+    rows, cols = closed_loop.WORK_ROWS, {"fly": closed_loop.FLY_COLUMNS,
+                                         "drive": closed_loop.DRIVE_COLUMNS,
+                                         "sail": closed_loop.SAIL_COLUMNS}
+    args = {
+        "fly": lambda n: (x_fly, np.empty(16), fly_ctl.make_target(2, 2, -2), np.zeros(fly_ctl.N_CTRL),
+                          np.zeros(3), air.params_array(p.air), fly_ctl.params_array(p.fly, p.limits),
+                          dt, n, math.inf, True, np.zeros(16), closed_loop.NO_ROTOR_FAULT,
+                          np.empty((1, cols["fly"])), False, np.empty((rows, 16))),
+        "drive": lambda n: (np.array([0.0, 0.0, math.pi]), drive_ctl.make_target(8, 8), np.zeros(1),
+                            drive_ctl.params_array(p.drive, p.limits), ground.params_array(p.ground),
+                            dt, n, np.zeros(3), closed_loop.NO_PAIR_FAULT,
+                            np.empty((1, cols["drive"])), False, np.empty((rows, 3))),
+        "sail": lambda n: (np.zeros(6), sail_ctl.make_target(5, 5), np.zeros(1), np.zeros(5),
+                           sail_ctl.params_array(p.sail, p.limits, p.water),
+                           water.params_array(p.water, p.air.mass_kg, p.air.Izz_kg_m2), dt, n,
+                           np.zeros(6), closed_loop.NO_PAIR_FAULT, np.empty((1, cols["sail"])),
+                           False, np.empty((rows, 6))),
     }
+    loops = {"fly": closed_loop.fly_loop, "drive": closed_loop.drive_loop,
+             "sail": closed_loop.sail_loop}
     out = {}
-    for name, f in calls.items():
-        f(8)  # load / compile
+    for name, make in args.items():
         cost = {}
         for n, reps in ((0, 5000), (8, 5000), (4000, 20)):
+            a = make(n)
+            f = compiled(loops[name], a)  # load / compile
             best = math.inf
             for _ in range(repeats):
                 t0 = time.process_time()
                 for _ in range(reps):
-                    f(n)
+                    f(*a)
                 best = min(best, (time.process_time() - t0) / reps)
             cost[n] = best
         out[name] = (8 * dt / cost[8], 4000 * dt / cost[4000], cost[0] * 1e6, cost[4000] / 4000 * 1e6)
