@@ -32,11 +32,15 @@ from amsim.physics.exact import dot
 FLY_COLUMNS = air.N_STATE + 4 + fly_ctl.N_DEBUG
 DRIVE_COLUMNS = ground.N_STATE + 2 + drive_ctl.N_DEBUG
 SAIL_COLUMNS = water.N_STATE + 2 + sail_ctl.N_DEBUG
-WORK_ROWS = 6  # a loop's work array: the four RK4 stages, the stage state, the estimate
+# a loop's work array: the four RK4 stages, the stage state, the estimate; a surface
+# period's (sail_period, drive_period) also the model's state, its error and the target
+WORK_ROWS = 9
 # places in the 16-vector (module-level ints: numba freezes them as constants)
 NO_ROTOR_FAULT = np.array([1.0, 1.0, 1.0, 1.0, -1.0, -1.0, -1.0, -1.0])  # healthy rotors
 NO_PAIR_FAULT = np.array([1.0, 1.0, -1.0, -1.0])  # healthy wheels or pumps
-_D, _ROLL, _PITCH, _U, _V, _W, _R = ix.D, ix.ROLL, ix.PITCH, ix.U, ix.V, ix.W, ix.R
+_N, _E, _D, _ROLL, _PITCH, _YAW = ix.N, ix.E, ix.D, ix.ROLL, ix.PITCH, ix.YAW
+_U, _V, _W, _R = ix.U, ix.V, ix.W, ix.R
+_WATER, _GROUND = ix.WATER_STATE, ix.GROUND_STATE  # the surface models' places in the 16-vector
 
 
 def _f64(a) -> np.ndarray:
@@ -193,3 +197,59 @@ def run_sail_estimated(x, target, ctrl, disturbance, k, lim, wp, m, Iz, dt, n, r
               water.params_array(wp, m, Iz), float(dt), int(n), _f64(x_err), _f64(pump_fault),
               hist, bool(record), np.empty((WORK_ROWS, water.N_STATE)))
     return x_out, ctrl_out, hist
+
+
+# ------------------------------------------------------------ the plant's surface periods
+
+
+@njit(cache=True)
+def _model_state(x16, estimate, places, x_out, err_out):
+    """A surface model's state (``places`` of the 16-vector) and the estimator's error
+    there (estimate minus truth, the heading wrapped to [-pi, pi) as
+    :meth:`amsim.plant.Plant.estimate_error` does)."""
+    for j in range(len(places)):
+        k = places[j]
+        x_out[j] = x16[k]
+        e = estimate[k] - x16[k]
+        if k == _YAW:
+            e = (e + math.pi) % (2.0 * math.pi) - math.pi
+        err_out[j] = e
+
+
+@njit(cache=True)
+def sail_period(x16, estimate, n_m, e_m, u_max, ctrl, disturbance, K, W, dt, n, pump_fault,
+                hist, work):
+    """The plant's sailing period: :func:`sail_loop` from the truth ``x16`` toward
+    ``(n_m, e_m)`` at up to ``u_max``, the controller seeing ``estimate``; the new
+    ``(n, e, psi, u, v, r)`` in ``work[6]``, the last step's row in ``hist[0]``
+    (``work``: ``WORK_ROWS`` x 6). ``x16`` itself is untouched (:func:`settle`)."""
+    x6, err, target = work[6], work[7], work[8]
+    _model_state(x16, estimate, _WATER, x6, err)
+    target[0], target[1], target[2] = n_m, e_m, u_max
+    sail_loop(x6, target, ctrl, disturbance, K, W, dt, n, err, pump_fault, hist, False, work)
+
+
+@njit(cache=True)
+def drive_period(x16, estimate, n_m, e_m, u_max, ctrl, K, G, dt, n, wheel_fault, hist, work):
+    """The plant's driving period, as :func:`sail_period` with :func:`drive_loop`: the new
+    ``(n, e, psi)`` in ``work[6]``; returns the body velocities ``(u, r)`` of the last
+    step's wheel speeds (eq. 16-17)."""
+    x3, err, target = work[6], work[7], work[8]
+    _model_state(x16, estimate, _GROUND, x3, err)
+    target[0], target[1], target[2] = n_m, e_m, u_max
+    drive_loop(x3, target, ctrl, K, G, dt, n, err, wheel_fault, hist, False, work)
+    return ground.body_velocity_rl(hist[0, 3], hist[0, 4], G[ground.P_RADIUS], G[ground.P_TRACK])
+
+
+@njit(cache=True)
+def settle(x16, xs, surface_d, u, v, r):
+    """Put the truth at the surface model's new ``(n, e, psi)`` (``xs``), on the surface
+    there (its height ``surface_d``, NED down), level, still, rotors stopped, with the
+    planar velocities ``u, v, r`` (:func:`amsim.plant.contact.settle`)."""
+    x16[_N], x16[_E], x16[_YAW] = xs[0], xs[1], xs[2]
+    x16[_D] = surface_d
+    x16[_ROLL] = 0.0
+    x16[_PITCH] = 0.0
+    for j in range(_U, x16.shape[0]):
+        x16[j] = 0.0
+    x16[_U], x16[_V], x16[_R] = u, v, r

@@ -13,9 +13,10 @@ from amsim.physics import state as ix
 from amsim.plant.core import Contact, PlantStep, Setpoint
 
 
-def advance(plant, sp: Setpoint, err: np.ndarray, armed: bool, ticks: int,
+def advance(plant, sp: Setpoint, estimate: np.ndarray, armed: bool, ticks: int,
             dt: float) -> PlantStep:
-    """``ticks`` steps of flight toward ``sp``; the contact at the end."""
+    """``ticks`` steps of flight toward ``sp`` (the controller on ``estimate``); the contact
+    at the end."""
     lp, params = plant.loop_params, plant.params
     kind, surf_d = plant.surface
     target = fly_ctl.make_target(sp.n_m, sp.e_m, sp.d_m, sp.psi_rad, sp.speed_m_s, sp.climb_m_s)
@@ -23,8 +24,8 @@ def advance(plant, sp: Setpoint, err: np.ndarray, armed: bool, ticks: int,
     impact = plant.run(
         closed_loop.fly_loop, plant.x, x_new, target, plant.ctrl_fly,
         plant.world.wind_ned(plant.time_s), lp["air"], lp["fly"], float(dt), int(ticks),
-        float(surf_d), bool(armed), err, plant.failures.rotor_fault(), last, False,
-        plant.loop_work[Environment.AIR])
+        float(surf_d), bool(armed), plant.estimate_error(estimate), plant.failures.rotor_fault(),
+        last, False, plant.loop_work[Environment.AIR])
     plant.x = x_new
     cmd = last[0, ix.N_STATE:ix.N_STATE + 4].copy()  # rotor commands of the last step (0 disarmed)
     plant.commands[0:4] = cmd

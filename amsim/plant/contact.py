@@ -1,5 +1,5 @@
-"""What the surface models share: resting on the surface, the heave after a splash-down,
-and the shoreline rule (docs/environments.md)."""
+"""What the surface models share: the heave after a splash-down and the shoreline rule
+(docs/environments.md); resting on the surface is compiled (:func:`amsim.closed_loop.settle`)."""
 
 from __future__ import annotations
 
@@ -11,17 +11,6 @@ from amsim.actuators import Environment
 from amsim.physics import state as ix
 from amsim.plant.core import Shoreline, environment_on
 from amsim.world import SurfaceKind
-
-
-def settle(plant, n_m: float, e_m: float, psi_rad: float, surface_d_m: float) -> None:
-    """Put the state at (n, e, psi) on the surface there (its height ``surface_d_m``,
-    NED down), level, still, rotors stopped; the caller then sets the planar velocities
-    its model moves."""
-    x = plant.x
-    x[ix.N], x[ix.E], x[ix.YAW] = n_m, e_m, psi_rad
-    x[ix.D] = surface_d_m
-    x[ix.TILT] = 0.0
-    x[ix.STILL] = 0.0
 
 
 def heave(plant, duration_s: float, dt: float) -> None:

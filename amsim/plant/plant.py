@@ -119,8 +119,9 @@ class Plant:
         """Run ``ticks`` physics steps of the active environment's closed loop toward
         ``setpoint``; the controller sees the truth plus the estimator's error
         (``estimate - x``), held over the ticks. The clock is the caller's (:attr:`time_s`)."""
-        return _MODELS[self.env].advance(self, setpoint, self.estimate_error(estimate),
-                                         armed, ticks, 1.0 / PHYSICS_RATE_HZ)
+        estimate = np.ascontiguousarray(estimate, dtype=np.float64)  # compiled code reads it
+        return _MODELS[self.env].advance(self, setpoint, estimate, armed, ticks,
+                                         1.0 / PHYSICS_RATE_HZ)
 
     def estimate_error(self, estimate: np.ndarray) -> np.ndarray:
         """Estimate minus truth (16), the heading wrapped to [-pi, pi)."""
