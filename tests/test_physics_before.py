@@ -98,3 +98,23 @@ def test_driving_loop_is_the_array_code_bit_for_bit():
             fault[2 + rng.integers(2)] = 5.0
         args = (x, target, rng.normal(0, 0.1, 1), dk, lk, gp, DT, STEPS, True, err, fault)
         _same(closed_loop.run_drive_estimated(*args), before.run_drive_estimated(*args))
+
+
+def test_surface_period_error_is_the_plants_estimate_error():
+    """sail_period/drive_period take the estimate's error in the compiled call: the same
+    bits as Plant.estimate_error (the heading wrapped), for headings far apart too."""
+    from amsim.geo import Home
+    from amsim.physics import state as ix
+    from amsim.plant import Plant
+    from amsim.world import default_world
+
+    plant, rng = Plant(Params(), Home(), default_world(Home(), 1)), np.random.default_rng(14)
+    for places in (ix.WATER_STATE, ix.GROUND_STATE):
+        x_out, err_out = np.empty(len(places)), np.empty(len(places))
+        for _ in range(2000):
+            plant.x = rng.normal(0, 3, 16)
+            estimate = plant.x + rng.normal(0, 1, 16) * np.exp(rng.normal(0, 2, 16))
+            closed_loop._model_state(plant.x, estimate, places, x_out, err_out)
+            want = plant.estimate_error(estimate)[list(places)]
+            assert err_out.tobytes() == want.tobytes()
+            assert x_out.tobytes() == plant.x[list(places)].tobytes()
