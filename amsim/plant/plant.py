@@ -15,7 +15,7 @@ from amsim.control import fly as fly_ctl
 from amsim.control import sail as sail_ctl
 from amsim.failures import Failures
 from amsim.geo import Home
-from amsim.params import Params, kernel
+from amsim.params import Params
 from amsim.physics import air as air_model
 from amsim.physics import ground as ground_model
 from amsim.physics import state as ix
@@ -90,12 +90,6 @@ class Plant:
         """Use ``params`` from the next tick on."""
         self.params = params
         self._entry: dict = {}  # compiled entry points per numba function (amsim.compiled)
-        self.kernels = {
-            "air": kernel(params.air), "ground": kernel(params.ground),
-            "water": kernel(params.water), "fly": kernel(params.fly),
-            "drive": kernel(params.drive), "sail": kernel(params.sail),
-            "limits": kernel(params.limits),
-        }
         a = params.air
         # the compiled loops' parameter arrays (amsim.closed_loop), built once per parameters
         self.loop_params = {
