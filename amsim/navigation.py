@@ -19,6 +19,7 @@ import numpy as np
 from amsim.compiled import EntryPoints
 from amsim.estimator import ComplementaryEstimator
 from amsim.failures import Failures, Unit
+from amsim import nav_period as npd
 from amsim.params import Params
 from amsim.physics import state as ix
 from amsim.physics.frames import R_BE
@@ -92,18 +93,22 @@ class Navigation:
         if self.perfect:
             zero3 = np.zeros(3)
             self._accel_bias, gyro_bias, self._mag_offset = zero3, zero3.copy(), zero3.copy()
-            self._gps_err = zero3.copy()
-            self._baro_offset, self._baro_drift, self._temp_offset = 0.0, 0.0, 0.0
+            self._baro_offset, baro_drift, self._temp_offset = 0.0, 0.0, 0.0
         else:
             self._accel_bias = s.accel.bias_sigma_m_s2 * rng.standard_normal(3)
             gyro_bias = s.gyro.bias_sigma_rad_s * rng.standard_normal(3)
             self._mag_offset = s.mag.offset_sigma_gauss * rng.standard_normal(3)
-            self._gps_err = rng.standard_normal(3)  # in units of the per-axis sigma
+            gps_err = rng.standard_normal(3)  # in units of the per-axis sigma
             lo, hi = s.baro.offset_range_hpa
             self._baro_offset = float(np.clip(s.baro.offset_mean_hpa + s.baro.offset_sigma_hpa
                                               * rng.standard_normal(), lo, hi))
-            self._baro_drift = s.baro.drift_sigma_hpa * float(rng.standard_normal())
+            baro_drift = s.baro.drift_sigma_hpa * float(rng.standard_normal())
             self._temp_offset = s.baro.temperature_sigma_degC * float(rng.standard_normal())
+        # the noise processes' state (amsim.nav_period's W): baro drift (hPa), GPS error
+        self._W = np.zeros(npd.N_W)
+        self._W[npd.W_DRIFT] = baro_drift
+        if not self.perfect:
+            self._W[npd.W_GPS:npd.W_GPS + 3] = gps_err
         self._imu_noise = np.array([s.gyro.noise_rad_s] * 3 + list(s.accel.noise_m_s2))
         self._imu_lsb = np.array([s.gyro.lsb_rad_s] * 3 + [s.accel.lsb_m_s2] * 3)
         self._imu_range = np.array([s.gyro.range_rad_s] * 3 + [s.accel.range_m_s2] * 3)
@@ -126,8 +131,26 @@ class Navigation:
         self.water_detected = False
         self.failures = Failures(config.seed)  # the vehicle's (amsim.failures)
         self.water_fail = 0  # SIM_WTR_FAIL: 0 ok, 1 off, 2 stuck, 4 wrong
-        self._n = [0] * len(_SENSORS)  # samples produced, per sensor (index in _SENSORS)
-        self._last_s = [-math.inf] * len(_SENSORS)  # time of the last sample
+        self._n = np.zeros(len(_SENSORS), dtype=np.int64)  # samples produced, per sensor
+        self._last_s = np.full(len(_SENSORS), -math.inf)  # time of the last sample
+        # the compiled period's constants and buffers (amsim.nav_period)
+        self._tick_rates = np.array([s.gyro.rate_hz, s.gyro.rate_hz, s.mag.rate_hz,
+                                     s.baro.rate_hz, s.gps.rate_hz, s.water.rate_hz])
+        P = self._P = np.zeros(npd.N_P)
+        P[npd.P_MAG_NOISE], P[npd.P_MAG_LSB], P[npd.P_MAG_RANGE] = (
+            s.mag.noise_gauss, s.mag.lsb_gauss, s.mag.range_gauss)
+        b = s.baro
+        P[npd.P_BARO_RATE], P[npd.P_DRIFT_SIGMA], P[npd.P_DRIFT_TAU] = (
+            b.rate_hz, b.drift_sigma_hpa, b.drift_tau_s)
+        P[npd.P_BARO_OFFSET], P[npd.P_BARO_NOISE], P[npd.P_BARO_LSB] = (
+            self._baro_offset, b.noise_hpa, b.lsb_hpa)
+        P[npd.P_TEMP_OFFSET], P[npd.P_TEMP_LSB] = self._temp_offset, b.temperature_lsb_degC
+        P[npd.P_GPS_RATE], P[npd.P_GPS_TAU] = s.gps.rate_hz, s.gps.tau_s
+        P[npd.P_GPS_SIG:npd.P_GPS_SIG + 3] = self._gps_sigma_m
+        P[npd.P_GPS_VSIG:npd.P_GPS_VSIG + 3] = self._gps_vel_sigma_m_s
+        self._kk = np.zeros(12, dtype=np.int64)
+        self._mean, self._scratch3, self._baro_out = np.empty(6), np.empty(3), np.empty(3)
+        self._imu_bufs = (np.empty(6), np.empty(6))
 
     def set_params(self, params: Params) -> None:
         """Use ``params`` from the next update on: the estimator's gravity is ``AIR_G``."""
@@ -151,7 +174,15 @@ class Navigation:
         The gyro samples of one update are interpolated linearly between the last truth and
         this one (the specific force is already the update's mean); the slower sensors
         sample this update's truth (a zero-order hold of at most one 20 ms update).
-        ``contact_d_m``: the surface the vehicle rests on (NED down, m), see ``estimator.step``."""
+        ``contact_d_m``: the surface the vehicle rests on (NED down, m), see ``estimator.step``.
+
+        After the first call, with noisy sensors, no failure and the truth's kinematics at
+        hand (:meth:`Truth.of_plant`), the period is one compiled call
+        (:mod:`amsim.nav_period`: the same operations in the same order as here)."""
+        if (self.truth is not None and not self.perfect and not self.failures.active
+                and truth.R_be is not None and truth.v_ned_m_s is not None):
+            self._update_compiled(truth, contact_d_m)
+            return
         t0, t1 = self.time_s, truth.time_s
         first = self.truth is None
         s, rng, perfect = self.specs, self._rng, self.perfect
@@ -204,9 +235,10 @@ class Navigation:
             temp = isa_temperature_degC(alt)
             if not perfect:
                 z = rng.standard_normal(2)
-                self._baro_drift = _gauss_markov(self._baro_drift, b.drift_sigma_hpa, b.drift_tau_s,
-                                                 (k1 - k0) / b.rate_hz, float(z[0]))
-                press += self._baro_offset + self._baro_drift + b.noise_hpa * float(z[1])
+                W = self._W
+                W[npd.W_DRIFT] = _gauss_markov(float(W[npd.W_DRIFT]), b.drift_sigma_hpa,
+                                               b.drift_tau_s, (k1 - k0) / b.rate_hz, float(z[0]))
+                press += self._baro_offset + float(W[npd.W_DRIFT]) + b.noise_hpa * float(z[1])
                 press = round(press / b.lsb_hpa) * b.lsb_hpa
                 temp = round((temp + self._temp_offset) / b.temperature_lsb_degC) \
                     * b.temperature_lsb_degC
@@ -234,6 +266,52 @@ class Navigation:
         self.truth = truth
         self.time_s = t1
 
+    def _update_compiled(self, truth: Truth, contact_d_m: float | None) -> None:
+        """:meth:`update` in one compiled call (:mod:`amsim.nav_period`)."""
+        t0, t1, call, kk = self.time_s, truth.time_s, self._call, self._kk
+        rates = self._tick_rates
+        z = self._rng.standard_normal(call(npd.due, float(t0), float(t1), rates, kk))
+        k = kk.tolist()
+        n_imu, has_mag = k[1] - k[0], k[5] > k[4]
+        a_gm, b_gm = self._gm_coefficients(n_imu) if n_imu > 0 else (1.0, 0.0)
+        prev = self._imu_prev
+        bufs = self._imu_bufs
+        now = bufs[0] if prev is not bufs[0] else bufs[1]
+        last = np.empty(6) if n_imu > 0 else self._mean
+        mag = np.empty(3) if has_mag else self._scratch3
+        has_gps = k[9] > k[8]
+        gps_ned, gps_vel = (np.empty(3), np.empty(3)) if has_gps else (self._scratch3,
+                                                                       self._scratch3)
+        est, x, E = np.empty(ix.N_STATE), truth.x, self.estimator
+        call(npd.period, x, truth.accel_b_m_s2, truth.R_be, truth.v_ned_m_s,
+             now if prev is None else prev, now, float(t0), float(t1), kk, rates,
+             self._bias_row, float(a_gm), float(b_gm), self._imu_noise, self._imu_lsb,
+             self._imu_range, z, self._P, self._field_ned, self._mag_offset,
+             float(truth.origin.alt_m), self._W, E._S, E.R, E._K, contact_d_m is not None,
+             0.0 if contact_d_m is None else float(contact_d_m), self._n, self._last_s,
+             self._mean, last, mag, gps_ned, gps_vel, est, self._baro_out)
+        self._imu_prev = now
+        if n_imu > 0 or has_mag:
+            old = self._imu
+            t_imu, acc, gyro, mag_b = (self._imu_parts if old is None else
+                                       (old.time_s, old.accel_b_m_s2, old.gyro_b_rad_s,
+                                        old.mag_b_gauss))
+            if n_imu > 0:
+                t_imu, acc, gyro = (k[1] - 1) / self.specs.gyro.rate_hz, last[3:6], last[0:3]
+            self._imu, self._imu_parts = None, (t_imu, acc, gyro, mag if has_mag else mag_b)
+        if k[7] > k[6]:
+            press, temp, _ = self._baro_out.tolist()
+            self._baro, self._baro_parts = None, ((k[7] - 1) / self.specs.baro.rate_hz, press,
+                                                  temp)
+        if has_gps:
+            self._gps, self._gps_parts = None, ((k[9] - 1) / self.specs.gps.rate_hz,
+                                                truth.origin, gps_ned, gps_vel)
+        if k[11] > k[10]:
+            self._detect_water(truth)
+        self.estimate = est
+        self.truth = truth
+        self.time_s = t1
+
     def _faulty_imu(self, mean: np.ndarray, acc: np.ndarray, gyro: np.ndarray):
         """The IMU's readings with the gyro's and accelerometer's failures (off reads 0)."""
         f, mean = self.failures, mean.copy()
@@ -255,9 +333,9 @@ class Navigation:
             gps_ned = x[ix.POS].copy()
             if not self.perfect:
                 z = self._rng.standard_normal(6)
-                self._gps_err = _gauss_markov(self._gps_err, 1.0, g_s.tau_s,
-                                              (k1 - k0) / g_s.rate_hz, z[0:3])
-                gps_ned += self._gps_sigma_m * self._gps_err
+                err = self._W[npd.W_GPS:npd.W_GPS + 3]
+                err[:] = _gauss_markov(err, 1.0, g_s.tau_s, (k1 - k0) / g_s.rate_hz, z[0:3])
+                gps_ned += self._gps_sigma_m * err
                 gps_vel += self._gps_vel_sigma_m_s * z[3:6]
             gps_ned, gps_vel = self._faulty_gps(gps_ned, gps_vel)
         if gps_ned is not None:
@@ -278,13 +356,17 @@ class Navigation:
         w = self.specs.water
         k0, k1 = _ticks(t0, t1, w.rate_hz)
         if k1 > k0:
-            wet = bool(truth.surface_is_water
-                       and truth.surface_d_m - truth.x[ix.D] <= w.immersion_m)
-            fail = self.water_fail
-            self.water_detected = (wet if fail == 0 else False if fail == 1
-                                   else self.water_detected if fail == 2 else not wet if fail == 4
-                                   else wet)
+            self._detect_water(truth)
             self._count(_WATER, k0, k1, w.rate_hz)
+
+    def _detect_water(self, truth: Truth) -> None:
+        """One reading of the water detector."""
+        wet = bool(truth.surface_is_water
+                   and truth.surface_d_m - truth.x[ix.D] <= self.specs.water.immersion_m)
+        fail = self.water_fail
+        self.water_detected = (wet if fail == 0 else False if fail == 1
+                               else self.water_detected if fail == 2 else not wet if fail == 4
+                               else wet)
 
     def _fused(self, mag_b, baro_alt_m, gps_ned, gps_vel):
         """What the estimator still takes: nothing from a failed compass, barometer or GPS
@@ -313,7 +395,7 @@ class Navigation:
                  + self._imu_noise[3:6] / math.sqrt(n_imu) * rng.standard_normal(3))
         alt = truth.origin.alt_m - truth.x[ix.D]
         n_baro = BOOT_CALIBRATION_S * s.baro.rate_hz
-        press = (isa_pressure_hpa(alt) + self._baro_offset + self._baro_drift
+        press = (isa_pressure_hpa(alt) + self._baro_offset + float(self._W[npd.W_DRIFT])
                  + s.baro.noise_hpa / math.sqrt(n_baro) * float(rng.standard_normal()))
         return accel, mag_b, gps_ned, isa_altitude_m(press)
 
@@ -329,19 +411,61 @@ class Navigation:
     def _count(self, i: int, k0: int, k1: int, rate_hz: float) -> float:
         """Book samples ``k0..k1-1`` of sensor ``i``; the time of the last one."""
         self._n[i] += k1 - k0
-        self._last_s[i] = (k1 - 1) / rate_hz
-        return self._last_s[i]
+        t = self._last_s[i] = (k1 - 1) / rate_hz
+        return t
+
+    # the latest samples, made when read (the compiled period keeps only their parts)
+    @property
+    def imu(self) -> ImuSample:
+        """The latest accelerometer, gyro and compass readings."""
+        sample = self._imu
+        if sample is None:
+            sample = self._imu = ImuSample(*self._imu_parts)
+        return sample
+
+    @imu.setter
+    def imu(self, sample: ImuSample) -> None:
+        self._imu = sample
+
+    @property
+    def baro(self) -> BaroSample:
+        """The latest barometer reading."""
+        sample = self._baro
+        if sample is None:
+            sample = self._baro = BaroSample(*self._baro_parts)
+        return sample
+
+    @baro.setter
+    def baro(self, sample: BaroSample) -> None:
+        self._baro = sample
+
+    @property
+    def gps(self) -> GpsSample:
+        """The latest GPS solution."""
+        sample = self._gps
+        if sample is None:
+            t_g, origin, ned, vel = self._gps_parts
+            lat, lon, alt = origin.lla_from_ned(float(ned[0]), float(ned[1]), float(ned[2]))
+            g_s = self.specs.gps
+            sample = self._gps = GpsSample(t_g, lat, lon, alt, vel, GpsFix.FIX_3D, g_s.satellites,
+                                           round(g_s.hdop * 100), round(g_s.vdop * 100),
+                                           *self._gps_acc)
+        return sample
+
+    @gps.setter
+    def gps(self, sample: GpsSample) -> None:
+        self._gps = sample
 
     @property
     def samples(self) -> dict[Sensor, int]:
         """How many samples each sensor has produced."""
-        return dict(zip(_SENSORS, self._n, strict=True))
+        return dict(zip(_SENSORS, self._n.tolist(), strict=True))
 
     @property
     def healthy(self) -> dict[Sensor, bool]:
         """Per sensor: a sample within its last five periods (GPS: and a 3D fix)."""
-        rates = self._rates_hz
-        out = {s: self.time_s - self._last_s[i] <= 5.0 / rates[s] for i, s in enumerate(_SENSORS)}
+        rates, last_s = self._rates_hz, self._last_s.tolist()
+        out = {s: self.time_s - last_s[i] <= 5.0 / rates[s] for i, s in enumerate(_SENSORS)}
         out[Sensor.GPS] = out[Sensor.GPS] and self.gps.fix_type is GpsFix.FIX_3D
         for unit in self.failures.active_sensors():  # a failed sensor is flagged unhealthy
             out[_SENSOR_OF[unit]] = False

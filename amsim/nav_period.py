@@ -1,0 +1,108 @@
+"""One control period of :class:`amsim.navigation.Navigation`, compiled: every sensor due,
+its counter and the estimator step in one call (docs/sensors.md).
+
+:meth:`Navigation.update` takes this path once the run has started, with noisy sensors and
+no failure: :func:`due` finds the samples of each sensor in ``(t0, t1]`` and how many normal
+draws they take, the caller draws them in one ``standard_normal`` call (NumPy's Generator
+fills an array draw after draw, so the stream is the one the per-sensor draws gave), and
+:func:`period` does what the Python path does, operation for operation and in its order: the
+IMU (:func:`amsim.sensors._imu_step`), the compass (:func:`amsim.sensors._mag_sample`), the
+barometer and the GPS (their Gauss–Markov steps, noise and quantisation as
+:meth:`Navigation.update` writes them), then :func:`amsim.estimator._step`.
+
+The period's draws ``z``: ``6 n`` IMU samples, 3 for the gyro bias' step, 3 for the compass,
+then 2 for the barometer (drift, noise) when it is due, then 6 for the GPS (position error,
+velocity noise) when it is due.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from amsim.estimator import _step
+from amsim.physics import state as ix
+from amsim.sensors import _imu_step, _mag_sample
+
+# places in the 16-vector (module-level ints: numba freezes them as constants)
+_XD, _XP, _XROTOR = ix.D, ix.P, ix.ROTOR0
+# the parameter vector ``P`` of :func:`period` (Navigation builds it once)
+(P_MAG_NOISE, P_MAG_LSB, P_MAG_RANGE, P_BARO_RATE, P_DRIFT_SIGMA, P_DRIFT_TAU, P_BARO_OFFSET,
+ P_BARO_NOISE, P_BARO_LSB, P_TEMP_OFFSET, P_TEMP_LSB, P_GPS_RATE, P_GPS_TAU) = range(13)
+P_GPS_SIG, P_GPS_VSIG = 13, 16  # 3 each: the GPS's position and velocity sigmas per axis
+N_P = 19
+# the noise state ``W``: the barometer's drift (hPa), the GPS's position error (in sigmas)
+W_DRIFT, W_GPS = 0, 1
+N_W = 4
+# the ticks ``kk``: k0, k1 per sensor, in amsim.sensors._SENSORS' order (the accelerometer
+# shares the gyro's)
+_GYRO, _ACCEL, _MAG, _BARO, _GPS, _WATER = range(6)
+
+
+@njit(cache=True)
+def due(t0, t1, rates, kk):
+    """The samples of each sensor in ``(t0, t1]`` (``t0`` finite) into ``kk`` as k0, k1 pairs
+    (:func:`amsim.sensors._ticks`' arithmetic); returns how many normal draws they take."""
+    for i in range(6):
+        r = rates[i]
+        kk[2 * i] = math.floor(t0 * r + 1e-6) + 1
+        kk[2 * i + 1] = math.floor(t1 * r + 1e-6) + 1
+    kk[2 * _ACCEL], kk[2 * _ACCEL + 1] = kk[2 * _GYRO], kk[2 * _GYRO + 1]
+    n = 6 * (kk[1] - kk[0]) + 6
+    if kk[2 * _BARO + 1] > kk[2 * _BARO]:
+        n += 2
+    if kk[2 * _GPS + 1] > kk[2 * _GPS]:
+        n += 6
+    return n
+
+
+@njit(cache=True)
+def period(x, accel_b, R, v_ned, imu_prev, imu_now, t0, t1, kk, rates, bias, a_gm, b_gm, noise,
+           lsb, rng_, z, P, field, mag_offset, alt0_m, W, S, R_est, K, has_contact, contact_d,
+           counts, last_s, mean, last, mag, gps_ned, gps_vel, est, baro_out):
+    """The period's samples and the estimator step (the module docstring); writes the IMU's
+    mean and last sample, the compass, the GPS's position and velocity, the estimate
+    (``est``), ``baro_out`` = pressure, temperature, altitude and books the samples."""
+    imu_now[0:3] = x[_XP:_XP + 3]
+    imu_now[3:6] = accel_b
+    k0, k1 = kk[0], kk[1]
+    n = k1 - k0
+    m = 6 * n + 6
+    if n > 0:
+        _imu_step(imu_prev, imu_now, t0, t1, k0, k1, rates[0], False, True, bias, a_gm, b_gm,
+                  noise, lsb, rng_, z[:m], mean, last)
+    has_mag = kk[2 * _MAG + 1] > kk[2 * _MAG]
+    if has_mag:
+        _mag_sample(R, field, mag_offset, P[P_MAG_NOISE], P[P_MAG_LSB], P[P_MAG_RANGE],
+                    z[m - 3:m], True, mag)
+    nb = kk[2 * _BARO + 1] - kk[2 * _BARO]
+    baro_alt = 0.0
+    if nb > 0:
+        alt = alt0_m - x[_XD]
+        press = 1013.25 * (1.0 - 2.25577e-5 * alt) ** 5.25588  # sensors.isa_pressure_hpa
+        temp = 15.0 - 6.5e-3 * alt  # sensors.isa_temperature_degC
+        a = math.exp(-(nb / P[P_BARO_RATE]) / P[P_DRIFT_TAU])  # sensors._gauss_markov
+        W[W_DRIFT] = a * W[W_DRIFT] + P[P_DRIFT_SIGMA] * math.sqrt(1.0 - a * a) * z[m]
+        press += P[P_BARO_OFFSET] + W[W_DRIFT] + P[P_BARO_NOISE] * z[m + 1]
+        press = np.rint(press / P[P_BARO_LSB]) * P[P_BARO_LSB]
+        temp = np.rint((temp + P[P_TEMP_OFFSET]) / P[P_TEMP_LSB]) * P[P_TEMP_LSB]
+        baro_alt = (1.0 - (press / 1013.25) ** (1.0 / 5.25588)) / 2.25577e-5  # isa_altitude_m
+        baro_out[0], baro_out[1], baro_out[2] = press, temp, baro_alt
+        m += 2
+    ng = kk[2 * _GPS + 1] - kk[2 * _GPS]
+    if ng > 0:
+        a = math.exp(-(ng / P[P_GPS_RATE]) / P[P_GPS_TAU])
+        c = 1.0 * math.sqrt(1.0 - a * a)
+        for i in range(3):
+            W[W_GPS + i] = a * W[W_GPS + i] + c * z[m + i]
+            gps_ned[i] = x[i] + P[P_GPS_SIG + i] * W[W_GPS + i]
+            gps_vel[i] = v_ned[i] + P[P_GPS_VSIG + i] * z[m + 3 + i]
+    for i in range(6):
+        if kk[2 * i + 1] > kk[2 * i]:
+            counts[i] += kk[2 * i + 1] - kk[2 * i]
+            last_s[i] = (kk[2 * i + 1] - 1) / rates[i]
+    _step(S, R_est, K, t1 - t0, mean, n > 0, mag, has_mag, gps_ned, gps_vel, ng > 0, baro_alt,
+          nb > 0, ng / P[P_GPS_RATE], nb / P[P_BARO_RATE], has_contact, contact_d,
+          x[_XROTOR:_XROTOR + 4], est)
