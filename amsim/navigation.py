@@ -16,10 +16,10 @@ import math
 
 import numpy as np
 
+from amsim import nav_period as npd
 from amsim.compiled import EntryPoints
 from amsim.estimator import ComplementaryEstimator
 from amsim.failures import Failures, Unit
-from amsim import nav_period as npd
 from amsim.params import Params
 from amsim.physics import state as ix
 from amsim.physics.frames import R_BE
