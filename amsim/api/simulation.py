@@ -131,6 +131,10 @@ class Simulation:
         self._legs.clock(0.0)
         self._last_ne = (float(self.vehicle.x[0]), float(self.vehicle.x[1]))
         self._last_used_ah = self.vehicle.battery.used_ah
+        # the current leg's end, distance and energy, summed in floats period by period (as
+        # LegLog.add sums them) and written to the log when it is read (_legs_now)
+        self._leg_env: Environment | None = None
+        self._leg_sum: list[float] | None = None  # end_s, distance_m, energy_wh
         self._rally: tuple[MissionItem, ...] = ()
         if self._plan is not None:
             self._use_plan(self._plan)
@@ -328,24 +332,47 @@ class Simulation:
 
     def _period(self) -> None:
         v = self.vehicle
-        if not self._legs.legs:
+        if self._leg_env is None and not self._legs.legs:
             self._legs.start(v.env.name.lower(), v.mode.name)
         self._stepper.step()  # the SITL's own step of each vehicle (amsim.sitl)
         self._account()
-        self._collect()
+        if v.events or v.reached:
+            self._collect()
 
     def _account(self) -> None:
-        """The legs, from the truth: horizontal distance and the battery's energy."""
-        v, log = self.vehicle, self._legs
-        log.clock(v.time_s)
-        env = v.env.name.lower()
-        if log.current is None or log.current.environment != env:
-            log.start(env, v.mode.name)
-        n, e = float(v.x[0]), float(v.x[1])
-        step_m = math.hypot(n - self._last_ne[0], e - self._last_ne[1])
-        used = v.battery.used_ah
-        log.add(distance_m=step_m, energy_wh=(used - self._last_used_ah) * v.battery.voltage_v)
+        """The legs, from the truth: horizontal distance and the battery's energy (the
+        sums :meth:`LegLog.add` makes, in floats, written to the log when read)."""
+        v = self.vehicle
+        plant = v.plant
+        env, t = plant.env, plant.time_s
+        if env is not self._leg_env:
+            log = self._legs_now()
+            log.clock(t)
+            name = env.name.lower()
+            if log.current is None or log.current.environment != name:
+                log.start(name, v.mode.name)
+            leg = log.current
+            self._leg_env, self._leg_sum = env, [leg.end_s, leg.distance_m, leg.energy_wh]
+        x, battery = plant.x, plant.battery
+        n, e = float(x[0]), float(x[1])
+        last_n, last_e = self._last_ne
+        used = battery.used_ah
+        acc = self._leg_sum
+        acc[0] = t
+        acc[1] += math.hypot(n - last_n, e - last_e)
+        acc[2] += (used - self._last_used_ah) * battery.voltage_v
         self._last_ne, self._last_used_ah = (n, e), used
+
+    def _legs_now(self) -> LegLog:
+        """The leg log with the current leg's sums written in."""
+        log, acc = self._legs, self._leg_sum
+        if acc is not None:
+            leg = log.legs[-1]
+            log.clock(acc[0])
+            log.legs[-1] = Leg(leg.number, leg.environment, leg.mode, leg.start_s, acc[0],
+                               acc[1], acc[2])
+            self._leg_env = self._leg_sum = None
+        return log
 
     def _collect(self) -> None:
         v = self.vehicle
@@ -451,7 +478,7 @@ class Simulation:
     def legs(self) -> tuple[Leg, ...]:
         """The legs so far (``amsim.legs``), from the truth: one per stretch in an
         environment, with duration, horizontal distance and battery energy."""
-        return tuple(self._legs.legs)
+        return tuple(self._legs_now().legs)
 
     def __repr__(self) -> str:
         return (f"Simulation(t={self.time_s:.2f} s, seed={self.seed}, {self.vehicle.env.name}, "
