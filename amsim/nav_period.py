@@ -10,6 +10,9 @@ IMU (:func:`amsim.sensors._imu_step`), the compass (:func:`amsim.sensors._mag_sa
 barometer and the GPS (their Gauss–Markov steps, noise and quantisation as
 :meth:`Navigation.update` writes them), then :func:`amsim.estimator._step`.
 
+With ``kin`` it also computes the truth's kinematics first (:func:`amsim.sensors._kinematics`,
+into the truth's arrays), as :meth:`amsim.sensors.Truth.of_plant` does.
+
 The period's draws ``z``: ``6 n`` IMU samples, 3 for the gyro bias' step, 3 for the compass,
 then 2 for the barometer (drift, noise) when it is due, then 6 for the GPS (position error,
 velocity noise) when it is due.
@@ -24,32 +27,44 @@ from numba import njit
 
 from amsim.estimator import _step
 from amsim.physics import state as ix
-from amsim.sensors import _imu_step, _mag_sample
+from amsim.sensors import _imu_step, _kinematics, _mag_sample
 
 # places in the 16-vector (module-level ints: numba freezes them as constants)
 _XD, _XP, _XROTOR = ix.D, ix.P, ix.ROTOR0
-# the parameter vector ``P`` of :func:`period` (Navigation builds it once)
+# the parameters in the block (offsets from O_P)
 (P_MAG_NOISE, P_MAG_LSB, P_MAG_RANGE, P_BARO_RATE, P_DRIFT_SIGMA, P_DRIFT_TAU, P_BARO_OFFSET,
- P_BARO_NOISE, P_BARO_LSB, P_TEMP_OFFSET, P_TEMP_LSB, P_GPS_RATE, P_GPS_TAU) = range(13)
-P_GPS_SIG, P_GPS_VSIG = 13, 16  # 3 each: the GPS's position and velocity sigmas per axis
-N_P = 19
-# the noise state ``W``: the barometer's drift (hPa), the GPS's position error (in sigmas)
+ P_BARO_NOISE, P_BARO_LSB, P_TEMP_OFFSET, P_TEMP_LSB, P_GPS_RATE, P_GPS_TAU, P_GB_TAU,
+ P_GB_SIGMA) = range(15)
+P_GPS_SIG, P_GPS_VSIG = 15, 18  # 3 each: the GPS's position and velocity sigmas per axis
+N_P = 21
+# the noise state (offsets from O_W): the barometer's drift (hPa), the GPS's error (sigmas)
 W_DRIFT, W_GPS = 0, 1
-N_W = 4
-# the ticks ``kk``: k0, k1 per sensor, in amsim.sensors._SENSORS' order (the accelerometer
-# shares the gyro's)
+# Navigation's block ``B``, one float64 array (it keeps views of the parts): the IMU's bias
+# (gyro 0:3, accelerometer 3:6), noise, LSB and range per channel, the parameters, the
+# Earth's field, the compass offset, the noise state, the time of each sensor's last sample,
+# the IMU's mean over the period, the barometer's pressure, temperature and altitude, the
+# tick rates (the accelerometer ticks with the gyro)
+O_BIAS, O_NOISE, O_LSB, O_RANGE, O_P = 0, 6, 12, 18, 24
+O_FIELD = O_P + N_P
+O_MAG_OFFSET = O_FIELD + 3
+O_W = O_MAG_OFFSET + 3
+O_LAST_S = O_W + 4
+O_MEAN = O_LAST_S + 6
+O_BARO = O_MEAN + 6
+O_RATES = O_BARO + 3
+N_B = O_RATES + 6
+# the ticks ``kk``: k0, k1 per sensor, in amsim.sensors._SENSORS' order
 _GYRO, _ACCEL, _MAG, _BARO, _GPS, _WATER = range(6)
 
 
 @njit(cache=True)
-def due(t0, t1, rates, kk):
+def due(t0, t1, B, kk):
     """The samples of each sensor in ``(t0, t1]`` (``t0`` finite) into ``kk`` as k0, k1 pairs
     (:func:`amsim.sensors._ticks`' arithmetic); returns how many normal draws they take."""
     for i in range(6):
-        r = rates[i]
+        r = B[O_RATES + i]
         kk[2 * i] = math.floor(t0 * r + 1e-6) + 1
         kk[2 * i + 1] = math.floor(t1 * r + 1e-6) + 1
-    kk[2 * _ACCEL], kk[2 * _ACCEL + 1] = kk[2 * _GYRO], kk[2 * _GYRO + 1]
     n = 6 * (kk[1] - kk[0]) + 6
     if kk[2 * _BARO + 1] > kk[2 * _BARO]:
         n += 2
@@ -59,24 +74,33 @@ def due(t0, t1, rates, kk):
 
 
 @njit(cache=True)
-def period(x, accel_b, R, v_ned, imu_prev, imu_now, t0, t1, kk, rates, bias, a_gm, b_gm, noise,
-           lsb, rng_, z, P, field, mag_offset, alt0_m, W, S, R_est, K, has_contact, contact_d,
-           counts, last_s, mean, last, mag, gps_ned, gps_vel, est, baro_out):
+def period(x, accel_b, R, v_ned, kin, v_prev, dt_s, g, imu_prev, imu_now, t0, t1, kk, z, B,
+           alt0_m, S, R_est, K, has_contact, contact_d, counts, last, mag, gps_ned, gps_vel, est):
     """The period's samples and the estimator step (the module docstring); writes the IMU's
-    mean and last sample, the compass, the GPS's position and velocity, the estimate
-    (``est``), ``baro_out`` = pressure, temperature, altitude and books the samples."""
+    last sample, the compass, the GPS's position and velocity, the estimate (``est``), in
+    ``B`` the noise state, the IMU's mean, the barometer's reading and the times of the last
+    samples, and books the samples in ``counts``."""
+    if kin:  # the truth's kinematics (Truth.of_plant)
+        R2, v2, f2 = _kinematics(x, v_prev, True, dt_s, g)
+        R[:, :] = R2
+        v_ned[:] = v2
+        accel_b[:] = f2
+    P, W, mean = B[O_P:O_P + N_P], B[O_W:O_W + 4], B[O_MEAN:O_MEAN + 6]
     imu_now[0:3] = x[_XP:_XP + 3]
     imu_now[3:6] = accel_b
     k0, k1 = kk[0], kk[1]
     n = k1 - k0
     m = 6 * n + 6
     if n > 0:
-        _imu_step(imu_prev, imu_now, t0, t1, k0, k1, rates[0], False, True, bias, a_gm, b_gm,
-                  noise, lsb, rng_, z[:m], mean, last)
+        a_gm = math.exp(-n / B[O_RATES] / P[P_GB_TAU])  # Navigation._gm_coefficients
+        b_gm = P[P_GB_SIGMA] * math.sqrt(1.0 - a_gm * a_gm)
+        _imu_step(imu_prev, imu_now, t0, t1, k0, k1, B[O_RATES], False, True,
+                  B[O_BIAS:O_BIAS + 6], a_gm, b_gm, B[O_NOISE:O_NOISE + 6], B[O_LSB:O_LSB + 6],
+                  B[O_RANGE:O_RANGE + 6], z[:m], mean, last)
     has_mag = kk[2 * _MAG + 1] > kk[2 * _MAG]
     if has_mag:
-        _mag_sample(R, field, mag_offset, P[P_MAG_NOISE], P[P_MAG_LSB], P[P_MAG_RANGE],
-                    z[m - 3:m], True, mag)
+        _mag_sample(R, B[O_FIELD:O_FIELD + 3], B[O_MAG_OFFSET:O_MAG_OFFSET + 3], P[P_MAG_NOISE],
+                    P[P_MAG_LSB], P[P_MAG_RANGE], z[m - 3:m], True, mag)
     nb = kk[2 * _BARO + 1] - kk[2 * _BARO]
     baro_alt = 0.0
     if nb > 0:
@@ -89,7 +113,7 @@ def period(x, accel_b, R, v_ned, imu_prev, imu_now, t0, t1, kk, rates, bias, a_g
         press = np.rint(press / P[P_BARO_LSB]) * P[P_BARO_LSB]
         temp = np.rint((temp + P[P_TEMP_OFFSET]) / P[P_TEMP_LSB]) * P[P_TEMP_LSB]
         baro_alt = (1.0 - (press / 1013.25) ** (1.0 / 5.25588)) / 2.25577e-5  # isa_altitude_m
-        baro_out[0], baro_out[1], baro_out[2] = press, temp, baro_alt
+        B[O_BARO], B[O_BARO + 1], B[O_BARO + 2] = press, temp, baro_alt
         m += 2
     ng = kk[2 * _GPS + 1] - kk[2 * _GPS]
     if ng > 0:
@@ -102,7 +126,7 @@ def period(x, accel_b, R, v_ned, imu_prev, imu_now, t0, t1, kk, rates, bias, a_g
     for i in range(6):
         if kk[2 * i + 1] > kk[2 * i]:
             counts[i] += kk[2 * i + 1] - kk[2 * i]
-            last_s[i] = (kk[2 * i + 1] - 1) / rates[i]
+            B[O_LAST_S + i] = (kk[2 * i + 1] - 1) / B[O_RATES + i]
     _step(S, R_est, K, t1 - t0, mean, n > 0, mag, has_mag, gps_ned, gps_vel, ng > 0, baro_alt,
           nb > 0, ng / P[P_GPS_RATE], nb / P[P_BARO_RATE], has_contact, contact_d,
           x[_XROTOR:_XROTOR + 4], est)

@@ -31,6 +31,7 @@ from amsim.sensors import (
     _MAG,
     _SENSORS,
     _WATER,
+    _WATER_SURFACE,
     BOOT_CALIBRATION_S,
     BaroSample,
     GpsFix,
@@ -104,20 +105,39 @@ class Navigation:
                                               * rng.standard_normal(), lo, hi))
             baro_drift = s.baro.drift_sigma_hpa * float(rng.standard_normal())
             self._temp_offset = s.baro.temperature_sigma_degC * float(rng.standard_normal())
-        # the noise processes' state (amsim.nav_period's W): baro drift (hPa), GPS error
-        self._W = np.zeros(npd.N_W)
-        self._W[npd.W_DRIFT] = baro_drift
-        if not self.perfect:
-            self._W[npd.W_GPS:npd.W_GPS + 3] = gps_err
-        self._imu_noise = np.array([s.gyro.noise_rad_s] * 3 + list(s.accel.noise_m_s2))
-        self._imu_lsb = np.array([s.gyro.lsb_rad_s] * 3 + [s.accel.lsb_m_s2] * 3)
-        self._imu_range = np.array([s.gyro.range_rad_s] * 3 + [s.accel.range_m_s2] * 3)
-        self._bias_row = np.concatenate((gyro_bias, self._accel_bias))  # gyro bias: [0:3]
+        # the sampling's arrays: views of one block, the compiled period's (amsim.nav_period)
+        B = self._B = np.zeros(npd.N_B)
+        part = self._part
+        self._bias_row = part(npd.O_BIAS, (*gyro_bias, *self._accel_bias))  # gyro bias: [0:3]
+        self._imu_noise = part(npd.O_NOISE, [s.gyro.noise_rad_s] * 3 + list(s.accel.noise_m_s2))
+        self._imu_lsb = part(npd.O_LSB, [s.gyro.lsb_rad_s] * 3 + [s.accel.lsb_m_s2] * 3)
+        self._imu_range = part(npd.O_RANGE, [s.gyro.range_rad_s] * 3 + [s.accel.range_m_s2] * 3)
+        self._field_ned = part(npd.O_FIELD, s.mag.field_ned_gauss)
+        self._mag_offset = part(npd.O_MAG_OFFSET, self._mag_offset)
+        # the noise processes' state: baro drift (hPa), GPS error (in sigmas)
+        self._W = part(npd.O_W, (baro_drift, *(np.zeros(3) if self.perfect else gps_err)))
+        self._last_s = part(npd.O_LAST_S, [-math.inf] * len(_SENSORS))  # the last sample's time
+        self._rates = part(npd.O_RATES, [s.gyro.rate_hz, s.gyro.rate_hz, s.mag.rate_hz,
+                                         s.baro.rate_hz, s.gps.rate_hz, s.water.rate_hz])
+        b, o = s.baro, npd.O_P
+        for i, v in ((npd.P_MAG_NOISE, s.mag.noise_gauss), (npd.P_MAG_LSB, s.mag.lsb_gauss),
+                     (npd.P_MAG_RANGE, s.mag.range_gauss), (npd.P_BARO_RATE, b.rate_hz),
+                     (npd.P_DRIFT_SIGMA, b.drift_sigma_hpa), (npd.P_DRIFT_TAU, b.drift_tau_s),
+                     (npd.P_BARO_OFFSET, self._baro_offset), (npd.P_BARO_NOISE, b.noise_hpa),
+                     (npd.P_BARO_LSB, b.lsb_hpa), (npd.P_TEMP_OFFSET, self._temp_offset),
+                     (npd.P_TEMP_LSB, b.temperature_lsb_degC), (npd.P_GPS_RATE, s.gps.rate_hz),
+                     (npd.P_GPS_TAU, s.gps.tau_s), (npd.P_GB_TAU, s.gyro.bias_tau_s),
+                     (npd.P_GB_SIGMA, s.gyro.bias_sigma_rad_s)):
+            B[o + i] = v
+        part(o + npd.P_GPS_SIG, self._gps_sigma_m)
+        part(o + npd.P_GPS_VSIG, self._gps_vel_sigma_m_s)
+        self._kk = np.zeros(12, dtype=np.int64)
+        self._scratch3, self._scratch6 = np.empty(3), np.empty(6)
+        self._imu_bufs = (np.empty(6), np.empty(6))
         self._gm_cache: dict[int, tuple[float, float]] = {}
         self._no_noise = np.zeros(6)
         self._gps_acc = ((0.0, 0.0, 0.0) if self.perfect else
                          (math.sqrt(2.0) * sig, sig * vr, sv))
-        self._field_ned = np.array(s.mag.field_ned_gauss)
         self._imu_prev: np.ndarray | None = None  # gyro p q r, accel fx fy fz of the last update
         self._call = EntryPoints()  # the compiled sampling (amsim.compiled)
         self.truth: Truth | None = None
@@ -132,25 +152,12 @@ class Navigation:
         self.failures = Failures(config.seed)  # the vehicle's (amsim.failures)
         self.water_fail = 0  # SIM_WTR_FAIL: 0 ok, 1 off, 2 stuck, 4 wrong
         self._n = np.zeros(len(_SENSORS), dtype=np.int64)  # samples produced, per sensor
-        self._last_s = np.full(len(_SENSORS), -math.inf)  # time of the last sample
-        # the compiled period's constants and buffers (amsim.nav_period)
-        self._tick_rates = np.array([s.gyro.rate_hz, s.gyro.rate_hz, s.mag.rate_hz,
-                                     s.baro.rate_hz, s.gps.rate_hz, s.water.rate_hz])
-        P = self._P = np.zeros(npd.N_P)
-        P[npd.P_MAG_NOISE], P[npd.P_MAG_LSB], P[npd.P_MAG_RANGE] = (
-            s.mag.noise_gauss, s.mag.lsb_gauss, s.mag.range_gauss)
-        b = s.baro
-        P[npd.P_BARO_RATE], P[npd.P_DRIFT_SIGMA], P[npd.P_DRIFT_TAU] = (
-            b.rate_hz, b.drift_sigma_hpa, b.drift_tau_s)
-        P[npd.P_BARO_OFFSET], P[npd.P_BARO_NOISE], P[npd.P_BARO_LSB] = (
-            self._baro_offset, b.noise_hpa, b.lsb_hpa)
-        P[npd.P_TEMP_OFFSET], P[npd.P_TEMP_LSB] = self._temp_offset, b.temperature_lsb_degC
-        P[npd.P_GPS_RATE], P[npd.P_GPS_TAU] = s.gps.rate_hz, s.gps.tau_s
-        P[npd.P_GPS_SIG:npd.P_GPS_SIG + 3] = self._gps_sigma_m
-        P[npd.P_GPS_VSIG:npd.P_GPS_VSIG + 3] = self._gps_vel_sigma_m_s
-        self._kk = np.zeros(12, dtype=np.int64)
-        self._mean, self._scratch3, self._baro_out = np.empty(6), np.empty(3), np.empty(3)
-        self._imu_bufs = (np.empty(6), np.empty(6))
+
+    def _part(self, offset: int, values) -> np.ndarray:
+        """``values`` into the block at ``offset``; the view of them."""
+        view = self._B[offset:offset + len(values)]
+        view[:] = values
+        return view
 
     def set_params(self, params: Params) -> None:
         """Use ``params`` from the next update on: the estimator's gravity is ``AIR_G``."""
@@ -161,10 +168,20 @@ class Navigation:
         """One control period: the plant's truth after ``dt_s`` and, resting on the surface
         (``plant.in_contact``, a plant signal), the map's height under the estimate (the
         ground-contact constraint, docs/sensors.md)."""
-        xe = self.estimate
-        truth = Truth.of_plant(plant, self.truth, dt_s, self._call)
-        self.update(truth, plant.world.surface_at(float(xe[ix.N]), float(xe[ix.E]))[1]
-                    if plant.in_contact else None)
+        xe, prev = self.estimate, self.truth
+        contact_d_m = (plant.world.surface_at(float(xe[ix.N]), float(xe[ix.E]))[1]
+                       if plant.in_contact else None)
+        if (prev is not None and prev.v_ned_m_s is not None and not self.perfect
+                and not self.failures.active):
+            # Truth.of_plant's truth, its kinematics computed in the compiled period
+            x = plant.x.copy()
+            kind, surf_d = plant.surface_under(float(x[ix.N]), float(x[ix.E]))
+            truth = Truth.made(plant.time_s, x, np.empty(3), kind is _WATER_SURFACE,
+                               float(surf_d), plant.origin, np.empty((3, 3)), np.empty(3))
+            self._update_compiled(truth, contact_d_m,
+                                  (prev.v_ned_m_s, float(dt_s), float(plant.params.air.g_m_s2)))
+            return
+        self.update(Truth.of_plant(plant, prev, dt_s, self._call), contact_d_m)
 
     # ------------------------------------------------------------------ update
     def update(self, truth: Truth, contact_d_m: float | None = None) -> None:
@@ -266,30 +283,28 @@ class Navigation:
         self.truth = truth
         self.time_s = t1
 
-    def _update_compiled(self, truth: Truth, contact_d_m: float | None) -> None:
-        """:meth:`update` in one compiled call (:mod:`amsim.nav_period`)."""
+    def _update_compiled(self, truth: Truth, contact_d_m: float | None,
+                         kin: tuple | None = None) -> None:
+        """:meth:`update` in one compiled call (:mod:`amsim.nav_period`); ``kin``: (the last
+        NED velocity, dt, g) when the call computes the truth's kinematics into its arrays."""
         t0, t1, call, kk = self.time_s, truth.time_s, self._call, self._kk
-        rates = self._tick_rates
-        z = self._rng.standard_normal(call(npd.due, float(t0), float(t1), rates, kk))
+        z = self._rng.standard_normal(call(npd.due, float(t0), float(t1), self._B, kk))
         k = kk.tolist()
-        n_imu, has_mag = k[1] - k[0], k[5] > k[4]
-        a_gm, b_gm = self._gm_coefficients(n_imu) if n_imu > 0 else (1.0, 0.0)
+        n_imu, has_mag, has_gps = k[1] - k[0], k[5] > k[4], k[9] > k[8]
         prev = self._imu_prev
         bufs = self._imu_bufs
         now = bufs[0] if prev is not bufs[0] else bufs[1]
-        last = np.empty(6) if n_imu > 0 else self._mean
+        last = np.empty(6) if n_imu > 0 else self._scratch6
         mag = np.empty(3) if has_mag else self._scratch3
-        has_gps = k[9] > k[8]
-        gps_ned, gps_vel = (np.empty(3), np.empty(3)) if has_gps else (self._scratch3,
-                                                                       self._scratch3)
+        gps_ned, gps_vel = ((np.empty(3), np.empty(3)) if has_gps
+                            else (self._scratch3, self._scratch3))
         est, x, E = np.empty(ix.N_STATE), truth.x, self.estimator
-        call(npd.period, x, truth.accel_b_m_s2, truth.R_be, truth.v_ned_m_s,
-             now if prev is None else prev, now, float(t0), float(t1), kk, rates,
-             self._bias_row, float(a_gm), float(b_gm), self._imu_noise, self._imu_lsb,
-             self._imu_range, z, self._P, self._field_ned, self._mag_offset,
-             float(truth.origin.alt_m), self._W, E._S, E.R, E._K, contact_d_m is not None,
-             0.0 if contact_d_m is None else float(contact_d_m), self._n, self._last_s,
-             self._mean, last, mag, gps_ned, gps_vel, est, self._baro_out)
+        v_prev, dt_s, g = (truth.v_ned_m_s, 0.0, 0.0) if kin is None else kin
+        call(npd.period, x, truth.accel_b_m_s2, truth.R_be, truth.v_ned_m_s, kin is not None,
+             v_prev, dt_s, g, now if prev is None else prev, now, float(t0), float(t1), kk, z,
+             self._B, float(truth.origin.alt_m), E._S, E.R, E._K, contact_d_m is not None,
+             0.0 if contact_d_m is None else float(contact_d_m), self._n, last, mag, gps_ned,
+             gps_vel, est)
         self._imu_prev = now
         if n_imu > 0 or has_mag:
             old = self._imu
@@ -300,7 +315,7 @@ class Navigation:
                 t_imu, acc, gyro = (k[1] - 1) / self.specs.gyro.rate_hz, last[3:6], last[0:3]
             self._imu, self._imu_parts = None, (t_imu, acc, gyro, mag if has_mag else mag_b)
         if k[7] > k[6]:
-            press, temp, _ = self._baro_out.tolist()
+            press, temp = float(self._B[npd.O_BARO]), float(self._B[npd.O_BARO + 1])
             self._baro, self._baro_parts = None, ((k[7] - 1) / self.specs.baro.rate_hz, press,
                                                   temp)
         if has_gps:

@@ -240,6 +240,18 @@ class Truth:
     v_ned_m_s: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     @classmethod
+    def made(cls, time_s: float, x: np.ndarray, accel_b_m_s2: np.ndarray,
+             surface_is_water: bool, surface_d_m: float, origin: Home,
+             R_be: np.ndarray | None = None, v_ned_m_s: np.ndarray | None = None) -> Truth:
+        """``Truth(...)``, the same object, without the frozen dataclass' ``__setattr__``
+        per field (one truth is made every control period)."""
+        truth = object.__new__(cls)
+        truth.__dict__.update(time_s=time_s, x=x, accel_b_m_s2=accel_b_m_s2,
+                              surface_is_water=surface_is_water, surface_d_m=surface_d_m,
+                              origin=origin, R_be=R_be, v_ned_m_s=v_ned_m_s)
+        return truth
+
+    @classmethod
     def of_plant(cls, plant, prev: Truth | None, dt_s: float, call=None) -> Truth:
         """The truth of an :class:`amsim.plant.Plant` after an update of ``dt_s`` (the body
         accelerations are differenced against ``prev``, the last truth navigation saw);
@@ -255,8 +267,8 @@ class Truth:
         args = (x, x if v_prev is None else v_prev, v_prev is not None, float(dt_s),
                 float(plant.params.air.g_m_s2))
         R, v_ned, f = _kinematics(*args) if call is None else call(_kinematics, *args)
-        return cls(plant.time_s, x, f, kind is _WATER_SURFACE, float(surf_d), plant.origin,
-                   R, v_ned)
+        return cls.made(plant.time_s, x, f, kind is _WATER_SURFACE, float(surf_d), plant.origin,
+                        R, v_ned)
 
 
 @dataclass(frozen=True)

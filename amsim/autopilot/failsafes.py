@@ -42,16 +42,20 @@ class Failsafes:
         return self._battery_level > 0 or bool(self.fence_breach)
 
     def _fence_failsafe(self) -> None:
+        if not self.armed and not self.fence_breach:
+            return  # disarmed, nothing to clear: no reason either way
         fs = self.params.failsafe
         reason = ""
-        if fs.fence_enable >= 0.5 and self.armed:
+        if self.armed:
             xe = self.xe
-            reason = self.fence.breach(float(xe[ix.N]), float(xe[ix.E]))
-            ceiling_m = self.params.limits.altitude_max_m + fs.fence_alt_margin_m
-            if not reason and self.home_ned[2] - xe[ix.D] > ceiling_m:
-                reason = f"above the {ceiling_m:g} m ceiling"
-        if not reason and self.armed:  # the world's no-fly areas hold whatever FENCE_ENABLE says
-            reason = self._no_fly_breach(float(self.xe[ix.N]), float(self.xe[ix.E]))
+            n_m, e_m = float(xe[ix.N]), float(xe[ix.E])
+            if fs.fence_enable >= 0.5:
+                reason = self.fence.breach(n_m, e_m)
+                ceiling_m = self.params.limits.altitude_max_m + fs.fence_alt_margin_m
+                if not reason and self.home_ned[2] - xe[ix.D] > ceiling_m:
+                    reason = f"above the {ceiling_m:g} m ceiling"
+            if not reason:  # the world's no-fly areas hold whatever FENCE_ENABLE says
+                reason = self._no_fly_breach(n_m, e_m)
         if reason and not self.fence_breach:
             self.fence_breach = reason
             self.say(f"Failsafe: geofence breach: {reason}", Severity.CRITICAL)

@@ -44,6 +44,8 @@ class MissionExecutor:
         self.paused = False  # DO_PAUSE_CONTINUE 0: hold, the current item waits
         self.circled_rad = 0.0  # NAV_LOITER_TURNS: the angle flown around the centre so far
         self.bearing_rad = 0.0  # ... and the vehicle's last bearing from the centre
+        # the last item position converted (item_ned asks every update): x, y, origin, n, e
+        self.ned_memo: tuple | None = None
 
     def land_start_seq(self) -> int | None:
         """The first DO_LAND_START marker's index (None if the mission has none)."""
@@ -89,7 +91,13 @@ def item_ned(ap, item: MissionItem) -> tuple[float, float, float | None]:
         if item.x == 0 and item.y == 0:
             n, e = float(ap.xe[ix.N]), float(ap.xe[ix.E])
         else:
-            n, e, _ = ap.origin.ned_from_lla(item.x / 1e7, item.y / 1e7, ap.origin.alt_m)
+            memo, origin = ap.executor.ned_memo, ap.origin
+            if (memo is not None and memo[0] == item.x and memo[1] == item.y
+                    and memo[2] is origin):
+                n, e = memo[3], memo[4]
+            else:
+                n, e, _ = origin.ned_from_lla(item.x / 1e7, item.y / 1e7, origin.alt_m)
+                ap.executor.ned_memo = (item.x, item.y, origin, n, e)
         if item.frame in (FRAME_GLOBAL, FRAME_GLOBAL_INT):
             d = ap.origin.alt_m - item.z
         else:
