@@ -199,7 +199,11 @@ class Navigation:
         if (self.truth is not None and not self.perfect and not self.failures.active
                 and truth.R_be is not None and truth.v_ned_m_s is not None):
             self._update_compiled(truth, contact_d_m)
-            return
+        else:
+            self._update_python(truth, contact_d_m)
+
+    def _update_python(self, truth: Truth, contact_d_m: float | None) -> None:
+        """:meth:`update` step by step: the first call, perfect sensors, failures."""
         t0, t1 = self.time_s, truth.time_s
         first = self.truth is None
         s, rng, perfect = self.specs, self._rng, self.perfect

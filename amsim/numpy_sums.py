@@ -63,3 +63,29 @@ def rows_then_matvec(b, m, offset):
     for i in range(rows):
         s[i] = 0.0 + _pairwise(b[i], 0, b.shape[1])
     return offset + m @ s
+
+
+@njit(cache=True)
+def affine(a, t, c, out):
+    """``out = a * t + c`` elementwise for C-contiguous arrays: ``np.multiply`` then
+    ``np.add``, two roundings each as NumPy's (no fused multiply-add: numba's default)."""
+    fa, fc, fo = a.ravel(), c.ravel(), out.ravel()
+    for i in range(fo.shape[0]):
+        fo[i] = fa[i] * t + fc[i]
+
+
+@njit(cache=True)
+def scaled_rows_then_matvec(s, b, m, offset):
+    """``b *= s`` (``np.multiply(s, b, out=b)``), then :func:`rows_then_matvec`."""
+    for i in range(b.shape[0]):
+        for j in range(b.shape[1]):
+            b[i, j] = s[i, j] * b[i, j]
+    return rows_then_matvec(b, m, offset)
+
+
+@njit(cache=True)
+def scaled_reduce_add(s, b):
+    """``b *= s`` (``np.multiply(s, b, out=b)``) for 1-D arrays, then :func:`reduce_add`."""
+    for i in range(b.shape[0]):
+        b[i] = s[i] * b[i]
+    return reduce_add(b)

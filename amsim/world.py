@@ -203,9 +203,10 @@ class World:
         self._gust_buf = np.empty((3, k))
         self._gust_call = EntryPoints()  # the gusts' sum, compiled (amsim.numpy_sums)
         # imported here, not with amsim.world (numba): the ground station draws worlds without it
-        from amsim.numpy_sums import rows_then_matvec
+        from amsim.numpy_sums import affine, scaled_reduce_add, scaled_rows_then_matvec
 
-        self._gust_sum = rows_then_matvec
+        self._affine, self._scaled_rows, self._scaled_sum = (affine, scaled_rows_then_matvec,
+                                                             scaled_reduce_add)
         # without gusts the wind is one constant: evaluated once (the same floats the sum of
         # zero-amplitude sinusoids gives at any time), copied out per call
         self._wind_steady: np.ndarray | None = None
@@ -241,12 +242,11 @@ class World:
     def _wind_gusty(self, time_s: float) -> np.ndarray:
         # sum_k amp cos(omega t + phase) per axis, the same operations in the same order as
         # np.sum(amp * np.cos(omega * t + phase), axis=1), in one buffer (no temporaries)
-        b = self._gust_buf
-        np.multiply(self._gust_omega, time_s, out=b)
-        np.add(b, self._gust_phase, out=b)
+        # (the products and sums compiled, amsim.numpy_sums; the cosines NumPy's own)
+        b, call = self._gust_buf, self._gust_call
+        call(self._affine, self._gust_omega, float(time_s), self._gust_phase, b)
         np.cos(b, out=b)
-        np.multiply(self._gust_amp, b, out=b)
-        return self._gust_call(self._gust_sum, b, self._gust_axes, self._wind_mean_ned)
+        return call(self._scaled_rows, self._gust_amp, b, self._gust_axes, self._wind_mean_ned)
 
     def wind_ned_series(self, times_s: np.ndarray) -> np.ndarray:
         """:meth:`wind_ned` at each of ``times_s``, shape (N, 3)."""
@@ -265,6 +265,7 @@ class World:
         self._wave_phase = np.zeros(k)
         self._wave_accel_steady: np.ndarray | None = None  # no waves: a constant (as for wind)
         self._wave_buf = np.empty(k)
+        self._wave_call = EntryPoints()  # (its own: an entry point is for one set of types)
         self._wave_amp_omega2 = self._wave_amp_m * self._wave_omega ** 2
         if wv.significant_height_m <= 0.0:
             self._wave_accel_steady = self._wave_acceleration(0.0)
@@ -295,12 +296,11 @@ class World:
     def _wave_acceleration(self, time_s: float) -> np.ndarray:
         # -sum(amp omega^2 sin(omega t + phase)): the same operations in the same order as
         # the expression written out, amp * omega**2 kept from _setup_waves, in one buffer
-        b = self._wave_buf
-        np.multiply(self._wave_omega, time_s, out=b)
-        np.add(b, self._wave_phase, out=b)
+        # (the products and the sum compiled, amsim.numpy_sums; the sines NumPy's own)
+        b, call = self._wave_buf, self._wave_call
+        call(self._affine, self._wave_omega, float(time_s), self._wave_phase, b)
         np.sin(b, out=b)
-        np.multiply(self._wave_amp_omega2, b, out=b)
-        return -float(np.add.reduce(b)) * self._wave_dir_ne
+        return -call(self._scaled_sum, self._wave_amp_omega2, b) * self._wave_dir_ne
 
     def _wave_floats(self, time_s: float) -> tuple[float, float]:
         """:meth:`wave_acceleration_ne_m_s2` as two floats (the same bits)."""
