@@ -57,6 +57,21 @@ N_B = O_RATES + 6
 _GYRO, _ACCEL, _MAG, _BARO, _GPS, _WATER = range(6)
 
 
+class EntryPointsOfPeriod:
+    """:func:`due`'s and :func:`period`'s compiled entry points (:func:`amsim.compiled.compiled`)
+    for a navigation's argument types, found on its first compiled period; found again
+    after a copy or pickle."""
+
+    def __init__(self) -> None:
+        self.due = self.period = None
+
+    def __getstate__(self) -> dict:
+        return {}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__()
+
+
 @njit(cache=True)
 def due(t0, t1, B, kk):
     """The samples of each sensor in ``(t0, t1]`` (``t0`` finite) into ``kk`` as k0, k1 pairs

@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from amsim import nav_period as npd
-from amsim.compiled import EntryPoints
+from amsim.compiled import EntryPoints, compiled
 from amsim.estimator import ComplementaryEstimator
 from amsim.failures import Failures, Unit
 from amsim.params import Params
@@ -140,6 +140,7 @@ class Navigation:
                          (math.sqrt(2.0) * sig, sig * vr, sv))
         self._imu_prev: np.ndarray | None = None  # gyro p q r, accel fx fy fz of the last update
         self._call = EntryPoints()  # the compiled sampling (amsim.compiled)
+        self._fns = npd.EntryPointsOfPeriod()
         self.truth: Truth | None = None
         self.time_s = -math.inf
         self.estimator = ComplementaryEstimator(config.gains, g, self._field_ned)
@@ -291,8 +292,10 @@ class Navigation:
                          kin: tuple | None = None) -> None:
         """:meth:`update` in one compiled call (:mod:`amsim.nav_period`); ``kin``: (the last
         NED velocity, dt, g) when the call computes the truth's kinematics into its arrays."""
-        t0, t1, call, kk = self.time_s, truth.time_s, self._call, self._kk
-        z = self._rng.standard_normal(call(npd.due, float(t0), float(t1), self._B, kk))
+        t0, t1, kk, fns = float(self.time_s), float(truth.time_s), self._kk, self._fns
+        if fns.due is None:  # the compiled entry points, for these argument types
+            fns.due = compiled(npd.due, (t0, t1, self._B, kk))
+        z = self._rng.standard_normal(fns.due(t0, t1, self._B, kk))
         k = kk.tolist()
         n_imu, has_mag, has_gps = k[1] - k[0], k[5] > k[4], k[9] > k[8]
         prev = self._imu_prev
@@ -304,20 +307,22 @@ class Navigation:
                             else (self._scratch3, self._scratch3))
         est, x, E = np.empty(ix.N_STATE), truth.x, self.estimator
         v_prev, dt_s, g = (truth.v_ned_m_s, 0.0, 0.0) if kin is None else kin
-        call(npd.period, x, truth.accel_b_m_s2, truth.R_be, truth.v_ned_m_s, kin is not None,
-             v_prev, dt_s, g, now if prev is None else prev, now, float(t0), float(t1), kk, z,
-             self._B, float(truth.origin.alt_m), E._S, E.R, E._K, contact_d_m is not None,
-             0.0 if contact_d_m is None else float(contact_d_m), self._n, last, mag, gps_ned,
-             gps_vel, est)
+        args = (x, truth.accel_b_m_s2, truth.R_be, truth.v_ned_m_s, kin is not None, v_prev,
+                dt_s, g, now if prev is None else prev, now, t0, t1, kk, z, self._B,
+                float(truth.origin.alt_m), E._S, E.R, E._K, contact_d_m is not None,
+                0.0 if contact_d_m is None else float(contact_d_m), self._n, last, mag, gps_ned,
+                gps_vel, est)
+        if fns.period is None:
+            fns.period = compiled(npd.period, args)
+        fns.period(*args)
         self._imu_prev = now
         if n_imu > 0 or has_mag:
             old = self._imu
-            t_imu, acc, gyro, mag_b = (self._imu_parts if old is None else
-                                       (old.time_s, old.accel_b_m_s2, old.gyro_b_rad_s,
-                                        old.mag_b_gauss))
-            if n_imu > 0:
-                t_imu, acc, gyro = (k[1] - 1) / self.specs.gyro.rate_hz, last[3:6], last[0:3]
-            self._imu, self._imu_parts = None, (t_imu, acc, gyro, mag if has_mag else mag_b)
+            parts = self._imu_parts if old is None else (  # (a sample of the Python path)
+                old.time_s, np.concatenate((old.gyro_b_rad_s, old.accel_b_m_s2)), old.mag_b_gauss)
+            self._imu, self._imu_parts = None, (
+                (k[1] - 1) / self.specs.gyro.rate_hz if n_imu > 0 else parts[0],
+                last if n_imu > 0 else parts[1], mag if has_mag else parts[2])
         if k[7] > k[6]:
             press, temp = float(self._B[npd.O_BARO]), float(self._B[npd.O_BARO + 1])
             self._baro, self._baro_parts = None, ((k[7] - 1) / self.specs.baro.rate_hz, press,
@@ -329,7 +334,7 @@ class Navigation:
             self._detect_water(truth)
         self.estimate = est
         self.truth = truth
-        self.time_s = t1
+        self.time_s = truth.time_s
 
     def _faulty_imu(self, mean: np.ndarray, acc: np.ndarray, gyro: np.ndarray):
         """The IMU's readings with the gyro's and accelerometer's failures (off reads 0)."""
@@ -439,7 +444,8 @@ class Navigation:
         """The latest accelerometer, gyro and compass readings."""
         sample = self._imu
         if sample is None:
-            sample = self._imu = ImuSample(*self._imu_parts)
+            t_s, last, mag = self._imu_parts  # last: gyro p q r, accel x y z
+            sample = self._imu = ImuSample(t_s, last[3:6], last[0:3], mag)
         return sample
 
     @imu.setter
