@@ -142,11 +142,25 @@ class World:
                      + fx * ((1 - fy) * h[i + 1, j] + fy * h[i + 1, j + 1]))
 
     def water_at(self, n_m: float, e_m: float) -> WaterBody | None:
-        """The water body at (n, e), or None on dry land (an island is dry land)."""
-        for body in self.water_bodies:
+        """The water body at (n, e), or None on dry land (an island is dry land). The last
+        two points asked are remembered: a sailing period asks for the hull's position at
+        its start, the one the period before asked for at its end."""
+        bodies = self.water_bodies
+        if not bodies:
+            return None
+        memo = self.__dict__.get("_water_memo")
+        if memo is not None and memo[0] is bodies:
+            for n, e, found in memo[1]:
+                if n == n_m and e == e_m:
+                    return found
+        found = None
+        for body in bodies:
             if body.contains(n_m, e_m):
-                return body
-        return None
+                found = body
+                break
+        last = () if memo is None or memo[0] is not bodies else memo[1][:1]
+        self._water_memo = (bodies, ((n_m, e_m, found), *last))
+        return found
 
     def surface_at(self, n_m: float, e_m: float) -> tuple[SurfaceKind, float]:
         """The surface kind at (n, e) and its height as NED down (m, 0 at home's altitude)."""
