@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from amsim.api import Simulation
 from amsim import nav_period as npd
 from amsim.actuators import Environment
+from amsim.api import Simulation
 from amsim.navigation import Navigation
 from amsim.plant import CONTROL_TICKS, PHYSICS_RATE_HZ
 from amsim.sensors import Truth
