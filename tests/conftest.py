@@ -7,10 +7,12 @@ import os
 import shutil
 import tempfile
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 
 from tests.helpers.amgcs_cli import SPEEDUP
+from tests.helpers.planner_cache import locked_measure, shared_cache_root
 from tests.helpers.sitl import SitlProcess, start_sitl, stop_sitl
 
 
@@ -81,3 +83,22 @@ def fresh() -> Iterator[SitlProcess]:
     s = start_sitl(speedup=SPEEDUP)
     yield s
     stop_sitl(s)
+
+
+@pytest.fixture(scope="session")
+def planner_cache_root(tmp_path_factory) -> Path:
+    """The run's one planner cost cache (tests/helpers/planner_cache.py)."""
+    return shared_cache_root(tmp_path_factory)
+
+
+@pytest.fixture(scope="module")
+def cache(planner_cache_root) -> Iterator[None]:
+    """The planner's cost runs from the run's shared cache: each parameter set and weather is
+    measured once per pytest run, by the first test of any worker that needs it."""
+    from amgcs.planner import costs
+
+    mp = pytest.MonkeyPatch()
+    mp.setenv("XDG_CACHE_HOME", str(planner_cache_root))
+    mp.setattr(costs, "measure", locked_measure(costs.measure))
+    yield
+    mp.undo()

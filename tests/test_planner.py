@@ -26,15 +26,6 @@ ROOT = Path(__file__).resolve().parents[1]
 LAKE_EAST = "47.3977420,8.5469187"  # the default world's lake, east end
 
 
-@pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    """One measured cost cache for the module (the runs take ~20 s once)."""
-    mp = pytest.MonkeyPatch()
-    mp.setenv("XDG_CACHE_HOME", str(tmp_path_factory.mktemp("cache")))
-    yield
-    mp.undo()
-
-
 def _edge_graph(g: nx.DiGraph, weight: str = "energy") -> gr.EdgeGraph:
     src, dst = (np.array([e[k] for e in g.edges], dtype=int) for k in (0, 1))
     w = np.array([g.edges[e][weight] for e in g.edges], dtype=float)

@@ -26,14 +26,6 @@ GOAL = "{:.7f},{:.7f}".format(*Home().lla_from_ned(0.0, 160.0, 0.0)[:2])  # over
 LAKE_EAST = "47.3977420,8.5469187"  # the default world's lake, east end
 
 
-@pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    mp = pytest.MonkeyPatch()
-    mp.setenv("XDG_CACHE_HOME", str(tmp_path_factory.mktemp("cache")))
-    yield
-    mp.undo()
-
-
 def _rgb(packed: int) -> tuple[int, int, int]:
     """Rerun's colour (0xRRGGBBAA) as RGB."""
     r, g, b, _ = struct.pack(">I", packed)
