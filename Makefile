@@ -37,11 +37,13 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
 # 4 processes on CI's 2 cores, a test file per process (module fixtures stay shared; most
-# tests wait on a simulation running at a speed-up, not on the CPU); TEST_JOBS=0 runs serially;
+# tests wait on a simulation running at a speed-up, not on the CPU); the files in collection
+# order, the slowest first (tests/conftest.py, SLOW_FILES_FIRST), not xdist's reordering by
+# test count, which left the few-test slow files to the end; TEST_JOBS=0 runs serially;
 # the 25 slowest tests are listed at the end (where the suite's time goes)
 TEST_JOBS ?= 4
 test: $(STAMP) lint
-	$(VENV)/bin/pytest -q -n $(TEST_JOBS) --dist loadfile --durations=25
+	$(VENV)/bin/pytest -q -n $(TEST_JOBS) --dist loadfile --no-loadscope-reorder --durations=25
 
 # the long runs: an hour of sim time at 50x with a looping mission (AMSIM_SOAK_SIM_S), 100
 # lossy-link trials at 30 % loss, 10^6 fuzzed frames, 200 kill -9 during state store writes

@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from tests.helpers.amgcs_cli import SPEEDUP
+from tests.helpers.file_order import file_rank
 from tests.helpers.planner_cache import locked_measure, shared_cache_root
 from tests.helpers.sitl import SitlProcess, start_sitl, stop_sitl
 
@@ -32,6 +33,13 @@ def pytest_unconfigure(config: pytest.Config) -> None:
 
 
 _XDG_KEY = pytest.StashKey[str]()
+
+
+def pytest_collection_modifyitems(session: pytest.Session, config: pytest.Config,
+                                  items: list[pytest.Item]) -> None:
+    """The slowest files first (tests/helpers/file_order.py): ``make test`` hands out whole
+    files in collection order; the tests of a file keep their order (a stable sort)."""
+    items.sort(key=lambda item: file_rank(item.path.name))
 
 
 def pytest_sessionstart(session: pytest.Session) -> None:

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from tests.helpers.file_order import SLOW_FILES_FIRST, file_rank
 from tests.helpers.sitl import ROOT
 
 radon_complexity = pytest.importorskip("radon.complexity")
@@ -86,3 +87,14 @@ def test_tests_share_helpers_not_each_other():
              for m in _CROSS_IMPORT.finditer(path.read_text(encoding="utf-8"))]
     assert not found, "import tests.helpers instead:\n" + "\n".join(found)
     assert _CROSS_IMPORT.search("    from tests.test_external_tools import MavProxy\n")
+
+
+def test_the_slow_files_run_first_and_exist():
+    """tests/helpers/file_order.py names test files that exist (a renamed file would silently
+    lose its early start), each once, and sorts them first, in that order."""
+    names = sorted(p.name for p in (ROOT / "tests").glob("test_*.py"))
+    assert set(SLOW_FILES_FIRST) <= set(names), set(SLOW_FILES_FIRST) - set(names)
+    assert len(set(SLOW_FILES_FIRST)) == len(SLOW_FILES_FIRST)
+    ordered = sorted(names, key=file_rank)
+    assert ordered[:len(SLOW_FILES_FIRST)] == list(SLOW_FILES_FIRST)
+    assert ordered[len(SLOW_FILES_FIRST):] == [n for n in names if n not in SLOW_FILES_FIRST]
