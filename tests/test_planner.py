@@ -1,5 +1,6 @@
 """amgcs plan (issue 15, DESIGN §12): the search against exhaustive enumeration, the world's
-no-fly key, the CLI's JSON and refusals, and a plan flown headless against its prediction."""
+no-fly key, the CLI's JSON and refusals. Plans flown headless against their prediction:
+test_planner_flights.py (a file of its own, so that ``make test`` runs the two side by side)."""
 
 from __future__ import annotations
 
@@ -16,11 +17,11 @@ from click.testing import CliRunner
 from amgcs.cli import main
 from amgcs.planner import graph as gr
 from amgcs.planner.costs import cost_model, run_shore
-from amgcs.planner.route import Infeasible, alternatives, mission_of, plan_route
-from amsim.api import Params, Simulation
+from amgcs.planner.route import Infeasible, plan_route
+from amsim.api import Params
 from amsim.geo import Home
-from amsim.params import with_values
-from amsim.world import NoFlyArea, World, WorldError, default_world, load_world
+from amsim.world import NoFlyArea, World, WorldError, load_world
+from tests.helpers.planner_worlds import WORLDS, shipped_world
 
 ROOT = Path(__file__).resolve().parents[1]
 LAKE_EAST = "47.3977420,8.5469187"  # the default world's lake, east end
@@ -57,7 +58,7 @@ def test_dijkstra_equals_exhaustive_search_on_small_graphs():
 def test_layered_graph_search_equals_networkx_on_a_world(cache, objective):
     """The vectorised graph searched by scipy costs what networkx's Dijkstra finds on the same
     edges (hills_ponds: ground, water, air, slopes and the island)."""
-    world = _world("hills_ponds.toml")
+    world = shipped_world("hills_ponds.toml")
     model = cost_model(Params(), world)
     grid = gr.make_grid(world, (0.0, 0.0), (50.0, 50.0))
     g = gr.build_graph(grid, model, frozenset({"air", "ground", "water"}), objective)
@@ -143,58 +144,9 @@ def test_a_no_fly_band_too_long_to_fly_round_is_refused(cache):
     assert plan_route(world, model, (0.0, 0.0), (0.0, 100.0), "energy").legs[0].leg.environment == "ground"
 
 
-def _fly(world, route, params=None):
-    sim = Simulation(params, world=world)
-    sim.load_plan(mission_of(route, world))
-    sim.arm()
-    sim.start_mission()
-    outcome = sim.run_mission(timeout_s=900)
-    assert outcome.ok, (outcome.result, outcome.reason)
-    return outcome.elapsed_s, sum(leg.energy_wh for leg in outcome.legs)
-
-
-#: every shipped world with a short route across it (north, east m from home)
-WORLDS = {
-    "default": (None, (0.0, 110.0)),  # across the lake
-    "breezy_lake.toml": ("breezy_lake.toml", (0.0, 110.0)),  # the same in wind and current
-    "hills_ponds.toml": ("hills_ponds.toml", (50.0, 50.0)),  # onto the pond's island
-    "no_fly_river.toml": ("no_fly_river.toml", (0.0, 120.0)),  # over a river that is barred
-    "wide_river.toml": ("wide_river.toml", (0.0, 160.0)),  # where mixing wins
-}
-
-
-def _world(name):
-    file, _ = WORLDS[name]
-    return default_world(Home()) if file is None else load_world(ROOT / "missions/worlds" / file, Home())
-
-
 def test_every_shipped_world_has_a_route_here():
     shipped = {p.name for p in (ROOT / "missions/worlds").glob("*.toml")}
     assert shipped <= set(WORLDS)
-
-
-@pytest.mark.parametrize("objective", ["energy", "time"])
-@pytest.mark.parametrize("name", sorted(WORLDS))
-def test_plan_flown_matches_prediction(cache, name, objective):
-    world = _world(name)
-    route = plan_route(world, cost_model(Params(), world), (0.0, 0.0), WORLDS[name][1], objective)
-    time_s, energy_wh = _fly(world, route)
-    assert time_s == pytest.approx(route.totals["time_s"], rel=0.15)
-    assert energy_wh == pytest.approx(route.totals["energy_wh"], rel=0.15)
-
-
-def test_energy_plan_beats_air_only_and_surface_only_in_flight(cache):
-    """wide_river.toml: flying most of the river, sailing the rest under the no-fly bank and
-    driving on is strictly cheaper, flown, than flying round or sailing across."""
-    world = _world("wide_river.toml")
-    model = cost_model(Params(), world)
-    goal = WORLDS["wide_river.toml"][1]
-    route = plan_route(world, model, (0.0, 0.0), goal, "energy")
-    assert {lp.leg.environment for lp in route.legs} == {"ground", "air", "water"}
-    alts = alternatives(world, model, (0.0, 0.0), goal, "energy", frozenset({"air", "ground", "water"}))
-    _, mixed = _fly(world, route)
-    flown = {k: _fly(world, r)[1] for k, r in alts.items()}
-    assert mixed < 0.95 * min(flown.values()), (mixed, flown)
 
 
 def test_shore_crossings_cost_no_more_than_their_metres(cache):
@@ -204,28 +156,6 @@ def test_shore_crossings_cost_no_more_than_their_metres(cache):
     model = cost_model(Params(), World(Home()))
     time_s, energy_wh = run_shore(Params(), model.weather, model)
     assert time_s < 1.0 and energy_wh < 0.1
-
-
-def test_the_energy_optimal_flying_speed_is_measured_and_asked_up_to_nav_fly_spd_max(cache):
-    """Hover power dominates: energy per metre falls with speed up to the fastest measured
-    (5 m/s); the default vehicle (NAV_FLY_SPD 2, NAV_FLY_SPD_MAX 5) is asked 5 m/s
-    (DO_CHANGE_SPEED before its air leg), flies it and matches the prediction; one with
-    NAV_FLY_SPD_MAX 2 is asked 2 m/s."""
-    world = default_world(Home())
-    model = cost_model(Params(), world)
-    per_m = [e for _, _, e in model.air_speed_table()]
-    assert per_m == sorted(per_m, reverse=True) and model.energy_optimal_fly_speed() == 5.0
-    assert max(model.speeds("air")) == 5.0
-    slow = with_values(Params(), {"NAV_FLY_SPD_MAX": 2.0})
-    assert max(cost_model(slow, world).speeds("air")) == 2.0
-    # across the lake flying and driving are a near tie (docs/planner.md): the flight is asked
-    route = plan_route(world, model, (0.0, 0.0), (0.0, 110.0), "energy", modes=frozenset({"air"}))
-    assert [(lp.leg.environment, lp.leg.speed_m_s) for lp in route.legs] == [("air", 5.0)]
-    speeds = [it.param2 for it in mission_of(route, world).items if it.command == 178]
-    assert speeds == [5.0]
-    time_s, energy_wh = _fly(world, route, Params())
-    assert time_s == pytest.approx(route.totals["time_s"], rel=0.15)
-    assert energy_wh == pytest.approx(route.totals["energy_wh"], rel=0.15)
 
 
 def test_cruise_altitude_is_an_option(cache, tmp_path):

@@ -9,8 +9,9 @@ follows as collected."""
 from __future__ import annotations
 
 SLOW_FILES_FIRST = (
-    "test_planner.py", "test_campaign.py", "test_planner_view.py", "test_amgcs_lossy.py",
-    "test_campaign_kinds.py", "test_passive_gcs.py", "test_amgcs_cli.py", "test_soak.py",
+    "test_planner_flights.py", "test_campaign.py", "test_planner_view.py", "test_amgcs_lossy.py",
+    "test_campaign_kinds.py", "test_passive_gcs.py", "test_amgcs_cli.py", "test_planner.py",
+    "test_soak.py",
     "test_state_store_kill.py", "test_amgcs_fly.py", "test_lossy_links.py", "test_state_store.py",
     "test_web_viewer.py", "test_environments.py", "test_hostile_input.py",
 )
