@@ -19,14 +19,18 @@ from typing import Any
 from amgcs.link.connection import Link
 from amgcs.link.errors import LinkLost, NoHeartbeat
 from amgcs.telemetry import VehicleState
-from amsim.swarm import PORT_STEP
 
 __all__ = ["LinkGroup", "expand_urls"]
 
 
+#: ``amsim run --count``'s vehicles are this many ports apart (``amsim.swarm.PORT_STEP``, the
+#: vehicle's rule; amgcs imports only the shared vocabulary of amsim: tests/test_vocabulary.py)
+PORT_STEP = 10
+
+
 def expand_urls(urls: Sequence[str], count: int, step: int = PORT_STEP) -> list[str]:
     """Each URL and its ``count - 1`` successors ``step`` ports up (the ports of ``amsim run
-    --count``'s vehicles, :data:`amsim.swarm.PORT_STEP` apart); serial devices as given."""
+    --count``'s vehicles); serial devices as given."""
     out: list[str] = []
     for url in urls:
         head, sep, port = url.rpartition(":")
