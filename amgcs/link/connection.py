@@ -63,6 +63,11 @@ def check_url(url: str) -> str:
     )
 
 
+#: messages read between two looks at the clock while input keeps coming (a vehicle at a
+#: high --speedup on a loaded machine sends faster than a pump reads: it must still end)
+PUMP_BURST = 64
+
+
 class Link:
     """A MAVLink link to one vehicle (and whatever else it hears).
 
@@ -312,6 +317,7 @@ class Link:
         deadline = self.now() + max(0.0, timeout_s)
         while True:
             self._heartbeat_if_due()
+            read = 0
             while True:
                 try:
                     msg = self.conn.recv_msg()
@@ -320,11 +326,15 @@ class Link:
                 if msg is None:
                     break
                 kind = msg.get_type()
-                if kind == "BAD_DATA" or kind.startswith("UNKNOWN"):
-                    continue
-                for handed in self._process(msg):
-                    if until is not None and until(handed):
-                        return handed
+                if kind != "BAD_DATA" and not kind.startswith("UNKNOWN"):
+                    for handed in self._process(msg):
+                        if until is not None and until(handed):
+                            return handed
+                read += 1
+                if read % PUMP_BURST == 0:  # input faster than we read: keep the deadline and
+                    self._heartbeat_if_due()  # the GCS heartbeat (it never came to an end)
+                    if self.now() >= deadline:
+                        return None
             remaining = deadline - self.now()
             if remaining <= 0:
                 return None
