@@ -174,9 +174,12 @@ def test_another_spec_in_the_same_folder_is_refused(local2: tuple[Path, Path], t
 def test_interrupt_keeps_rows_and_a_rerun_finishes(tmp_path: Path) -> None:
     """SIGINT (Ctrl-C) once a row is saved: exit 130 with the rows kept; the same command
     then runs only the others."""
+    # 6 runs of 150 s of sim each: long enough (≈ 25 CPU s in all) that a test process starved
+    # on a loaded machine still sees a row while runs are left (at 60 s the campaign was over
+    # before the test looked: CI)
     spec = _spec(tmp_path, TINY.replace("ground_hop.plan", "fly_sail_drive.plan")
                  .replace("seeds = [3, 5]", "seeds = [0, 3]").replace("time_limit_s = 30.0",
-                                                                      "time_limit_s = 60.0"))
+                                                                      "time_limit_s = 150.0"))
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "amsim.cli", "campaign", str(spec), "--out", str(out),
                              "--workers", "1", "--no-report"], cwd=ROOT, stderr=subprocess.PIPE, text=True)
@@ -193,7 +196,7 @@ def test_interrupt_keeps_rows_and_a_rerun_finishes(tmp_path: Path) -> None:
     rows = _rows(out)
     assert [r["run"] for r in rows] == list(range(6))
     assert all((out / "rows" / name).read_text() == text for name, text in kept.items())
-    assert all(r["outcome"] == "timed_out" and r["sim_time_s"] == pytest.approx(60.0, abs=0.05)
+    assert all(r["outcome"] == "timed_out" and r["sim_time_s"] == pytest.approx(150.0, abs=0.05)
                for r in rows)
 
 
