@@ -174,11 +174,10 @@ def test_another_spec_in_the_same_folder_is_refused(local2: tuple[Path, Path], t
 def test_interrupt_keeps_rows_and_a_rerun_finishes(tmp_path: Path) -> None:
     """SIGINT (Ctrl-C) once a row is saved: exit 130 with the rows kept; the same command
     then runs only the others."""
-    # 6 runs of 150 s of sim each: long enough (≈ 25 CPU s in all) that a test process starved
-    # on a loaded machine still sees a row while runs are left (at 60 s the campaign was over
-    # before the test looked: CI)
+    # 12 runs of 150 s of sim each: long enough that a test process starved on a loaded machine
+    # still sees a row while runs are left (6 runs of 60 s were over before the test looked: CI)
     spec = _spec(tmp_path, TINY.replace("ground_hop.plan", "fly_sail_drive.plan")
-                 .replace("seeds = [3, 5]", "seeds = [0, 3]").replace("time_limit_s = 30.0",
+                 .replace("seeds = [3, 5]", "seeds = [0, 6]").replace("time_limit_s = 30.0",
                                                                       "time_limit_s = 150.0"))
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "amsim.cli", "campaign", str(spec), "--out", str(out),
@@ -190,11 +189,11 @@ def test_interrupt_keeps_rows_and_a_rerun_finishes(tmp_path: Path) -> None:
     err = proc.communicate(timeout=120)[1]
     kept = {p.name: p.read_text() for p in (out / "rows").glob("*.json")}
     assert proc.returncode == 130, err
-    assert 1 <= len(kept) < 6 and "rows kept; the same command resumes" in err
+    assert 1 <= len(kept) < 12 and "rows kept; the same command resumes" in err
     assert len(_rows(out)) == len(kept)  # the results hold what was finished
     _campaign(str(spec), "--out", str(out), "--workers", "1", "--no-report")
     rows = _rows(out)
-    assert [r["run"] for r in rows] == list(range(6))
+    assert [r["run"] for r in rows] == list(range(12))
     assert all((out / "rows" / name).read_text() == text for name, text in kept.items())
     assert all(r["outcome"] == "timed_out" and r["sim_time_s"] == pytest.approx(150.0, abs=0.05)
                for r in rows)
