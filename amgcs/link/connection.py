@@ -313,6 +313,10 @@ class Link:
         -------
         message or None
             The message ``until`` accepted, or None.
+
+        Without ``until`` the pump ends at its deadline even while input keeps coming (it
+        looks at the clock every :data:`PUMP_BURST` messages); waiting for an answer, it reads
+        what is queued before giving up, since the answer may be there.
         """
         deadline = self.now() + max(0.0, timeout_s)
         while True:
@@ -331,10 +335,10 @@ class Link:
                         if until is not None and until(handed):
                             return handed
                 read += 1
-                if read % PUMP_BURST == 0:  # input faster than we read: keep the deadline and
-                    self._heartbeat_if_due()  # the GCS heartbeat (it never came to an end)
-                    if self.now() >= deadline:
-                        return None
+                if read % PUMP_BURST == 0:  # input faster than we read: the GCS heartbeat on
+                    self._heartbeat_if_due()  # time, and a plain pump ends at its deadline (a
+                    if until is None and self.now() >= deadline:  # wait for an answer reads on:
+                        return None  # the answer may be in what is queued)
             remaining = deadline - self.now()
             if remaining <= 0:
                 return None
