@@ -174,14 +174,15 @@ def test_another_spec_in_the_same_folder_is_refused(local2: tuple[Path, Path], t
 def test_interrupt_keeps_rows_and_a_rerun_finishes(tmp_path: Path) -> None:
     """SIGINT (Ctrl-C) once a row is saved: exit 130 with the rows kept; the same command
     then runs only the others."""
-    # 12 runs of 150 s of sim each: long enough that a test process starved on a loaded machine
-    # still sees a row while runs are left (6 runs of 60 s were over before the test looked: CI)
     spec = _spec(tmp_path, TINY.replace("ground_hop.plan", "fly_sail_drive.plan")
-                 .replace("seeds = [3, 5]", "seeds = [0, 6]").replace("time_limit_s = 30.0",
-                                                                      "time_limit_s = 150.0"))
+                 .replace("seeds = [3, 5]", "seeds = [0, 3]").replace("time_limit_s = 30.0",
+                                                                      "time_limit_s = 60.0"))
     out = tmp_path / "out"
+    # as from a terminal: Ctrl-C's default action, even when this run was started as a background
+    # job of a script (which ignores SIGINT, and the children inherit it: the campaign then ran on)
     proc = subprocess.Popen([sys.executable, "-m", "amsim.cli", "campaign", str(spec), "--out", str(out),
-                             "--workers", "1", "--no-report"], cwd=ROOT, stderr=subprocess.PIPE, text=True)
+                             "--workers", "1", "--no-report"], cwd=ROOT, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 300.0
     while not list((out / "rows").glob("*.json")) and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
@@ -189,13 +190,13 @@ def test_interrupt_keeps_rows_and_a_rerun_finishes(tmp_path: Path) -> None:
     err = proc.communicate(timeout=120)[1]
     kept = {p.name: p.read_text() for p in (out / "rows").glob("*.json")}
     assert proc.returncode == 130, err
-    assert 1 <= len(kept) < 12 and "rows kept; the same command resumes" in err
+    assert 1 <= len(kept) < 6 and "rows kept; the same command resumes" in err
     assert len(_rows(out)) == len(kept)  # the results hold what was finished
     _campaign(str(spec), "--out", str(out), "--workers", "1", "--no-report")
     rows = _rows(out)
-    assert [r["run"] for r in rows] == list(range(12))
+    assert [r["run"] for r in rows] == list(range(6))
     assert all((out / "rows" / name).read_text() == text for name, text in kept.items())
-    assert all(r["outcome"] == "timed_out" and r["sim_time_s"] == pytest.approx(150.0, abs=0.05)
+    assert all(r["outcome"] == "timed_out" and r["sim_time_s"] == pytest.approx(60.0, abs=0.05)
                for r in rows)
 
 
