@@ -178,11 +178,11 @@ def test_interrupt_keeps_rows_and_a_rerun_finishes(tmp_path: Path) -> None:
                  .replace("seeds = [3, 5]", "seeds = [0, 3]").replace("time_limit_s = 30.0",
                                                                       "time_limit_s = 60.0"))
     out = tmp_path / "out"
-    # as from a terminal: Ctrl-C's default action, even when this run was started as a background
-    # job of a script (which ignores SIGINT, and the children inherit it: the campaign then ran on)
+    # started with SIGINT ignored, as a script's background job's children are (CI ran so): the
+    # campaign ran on to the end; it now takes SIGINT itself, as `amsim run` does
     proc = subprocess.Popen([sys.executable, "-m", "amsim.cli", "campaign", str(spec), "--out", str(out),
                              "--workers", "1", "--no-report"], cwd=ROOT, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     deadline = time.monotonic() + 300.0
     while not list((out / "rows").glob("*.json")) and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)

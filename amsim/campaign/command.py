@@ -35,7 +35,7 @@ class _Meter:
         click.echo(f"campaign: {p.done}/{p.total} runs, {rate:.2f} runs/s{eta}", err=True)
 
 
-def _interrupt_as_keyboard(signum, frame) -> None:  # SIGTERM stops like Ctrl-C
+def _interrupt_as_keyboard(signum, frame) -> None:  # SIGTERM (and SIGINT) stop like Ctrl-C
     raise KeyboardInterrupt
 
 
@@ -74,14 +74,17 @@ def campaign(spec_path: Path, out: Path, workers: int | None, scheduler: str | N
     except SpecError as exc:
         raise click.ClickException(str(exc)) from None
     stopped = False
-    previous = signal.signal(signal.SIGTERM, _interrupt_as_keyboard)
+    # SIGTERM stops like Ctrl-C; SIGINT too even where it came in ignored (a script's background
+    # job: `kill -INT` still stops the campaign cleanly, as it stops `amsim run`)
+    previous = {sig: signal.signal(sig, _interrupt_as_keyboard) for sig in (signal.SIGTERM, signal.SIGINT)}
     try:
         if client is not None:
             camp.execute(client, _Meter())
     except KeyboardInterrupt:
         stopped = True
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         if client is not None:
             client.close()
         if cluster is not None:
