@@ -151,12 +151,10 @@ def test_param_set_of_the_mass_raises_the_current_over_mavlink():
             M.MAV_RESULT_ACCEPTED
         wait_for(conn, "HEARTBEAT", lambda m: m.custom_mode == Mode.FLY.custom_mode)
         wait_for(conn, "GLOBAL_POSITION_INT", lambda m: abs(m.relative_alt - 2000) < 150)
-        for _ in range(4):  # the climb's end: the hover settles (it read 7 % low in CI: still climbing)
-            wait_for(conn, "BATTERY_STATUS")
         light = current_a(conn)
         conn.mav.param_set_send(1, 1, b"AIR_MASS", 4.5, M.MAV_PARAM_TYPE_REAL32)
         wait_for(conn, "PARAM_VALUE", lambda m: m.param_id == "AIR_MASS")
-        for _ in range(5):  # let the altitude loop settle on the new weight (5 s sim)
+        for _ in range(3):  # let the altitude loop settle on the new weight (3 s sim)
             wait_for(conn, "BATTERY_STATUS")
         heavy = current_a(conn)
         assert (heavy - 0.3) / (light - 0.3) == pytest.approx((4.5 / 3.9) ** 1.5, rel=0.04)
