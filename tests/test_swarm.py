@@ -151,19 +151,28 @@ def test_two_processes_of_two_vehicles_four_heartbeats_and_sigterm_stops_all(tmp
             pass
 
 
-def test_a_child_that_dies_stops_the_others_and_the_supervisor_fails():
+def _two_children() -> tuple[int, subprocess.Popen, list[int]]:
+    """``--count 2 --processes 2`` once both answer: the first TCP port, the supervisor and
+    the children's pids (as the supervisor prints them)."""
     tcp = free_port_block(2)
     proc = _start("--count", "2", "--processes", "2", "--tcp", f"127.0.0.1:{tcp}", "--out",
                   f"udpout:127.0.0.1:{free_port_block(2, socket.SOCK_DGRAM)}", "--speedup", "5",
                   "--state", "off", ready_tcp=tcp + 10)
+    deadline = time.monotonic() + 30
+    pids: list[int] = []
+    text = ""
+    while len(pids) < 2 and time.monotonic() < deadline:
+        text += proc.stdout.readline()
+        pids = [int(p) for p in re.findall(r"process \d \(pid (\d+)\)", text)]
+    if len(pids) != 2:
+        _stop(proc)
+    assert len(pids) == 2, text
+    return tcp, proc, pids
+
+
+def test_a_child_that_dies_stops_the_others_and_the_supervisor_fails():
+    tcp, proc, pids = _two_children()
     try:
-        deadline = time.monotonic() + 30
-        pids: list[int] = []
-        text = ""
-        while len(pids) < 2 and time.monotonic() < deadline:
-            text += proc.stdout.readline()
-            pids = [int(p) for p in re.findall(r"process \d \(pid (\d+)\)", text)]
-        assert len(pids) == 2
         import os
         os.kill(pids[1], signal.SIGKILL)
         assert proc.wait(timeout=30) == 1
@@ -187,18 +196,8 @@ def _gone(pid: int) -> bool:
 def test_a_supervisor_killed_outright_takes_its_children_with_it():
     """SIGKILL leaves nothing to forward: the children stop on their parent-death signal
     (they were left running, holding their ports)."""
-    tcp = free_port_block(2)
-    proc = _start("--count", "2", "--processes", "2", "--tcp", f"127.0.0.1:{tcp}", "--out",
-                  f"udpout:127.0.0.1:{free_port_block(2, socket.SOCK_DGRAM)}", "--speedup", "5",
-                  "--state", "off", ready_tcp=tcp + 10)
+    tcp, proc, pids = _two_children()
     try:
-        deadline = time.monotonic() + 30
-        pids: list[int] = []
-        text = ""
-        while len(pids) < 2 and time.monotonic() < deadline:
-            text += proc.stdout.readline()
-            pids = [int(p) for p in re.findall(r"process \d \(pid (\d+)\)", text)]
-        assert len(pids) == 2
         proc.kill()
         proc.wait(timeout=30)
         deadline = time.monotonic() + 30  # a guard, not a speed claim
