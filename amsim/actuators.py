@@ -54,6 +54,21 @@ def normalised(env: Environment, commands: np.ndarray, params: Params) -> np.nda
     return out
 
 
+def normalised_floats(env: Environment, commands: tuple[float, ...] | list[float],
+                      params: Params) -> np.ndarray:
+    """:func:`normalised` of ``env``'s commands given as floats (the same divisions)."""
+    out = np.zeros(8)
+    if env is Environment.AIR:
+        scale, first = params.air.rotor_speed_max_rad_s, 0
+    elif env is Environment.GROUND:
+        scale, first = params.ground.wheel_speed_max_rad_s, 4
+    else:
+        scale, first = params.water.pump_thrust_max_N, 6
+    for i, c in enumerate(commands):
+        out[first + i] = c / scale
+    return out
+
+
 def pwm_us(norm: np.ndarray) -> list[int]:
     """Servo pulse widths (us) of a normalised A–H vector, for SERVO_OUTPUT_RAW."""
     out = []

@@ -118,16 +118,18 @@ class EvenOddRegion:
                       float(allpts[:, 1].min()), float(allpts[:, 1].max()))
         # compiled (numba) and imported here, not with amsim.geo: the ground station's commands
         # use Home without paying numba's import; a dispatcher pickles by reference
+        from amsim.compiled import EntryPoints
         from amsim.even_odd import even_odd
 
         self._even_odd = even_odd
+        self._call = EntryPoints()  # even_odd's compiled entry point (the region's own edges)
 
     def contains(self, n_m: float, e_m: float) -> bool:
         """Whether (n, e) is inside (bounding box first, then a ray to +east)."""
         n_lo, n_hi, e_lo, e_hi = self._bbox
         if not (n_lo <= n_m <= n_hi and e_lo <= e_m <= e_hi):
             return False
-        return self._even_odd(self._edges, float(n_m), float(e_m))
+        return self._call(self._even_odd, self._edges, float(n_m), float(e_m))
 
     def contains_many(self, n_m: np.ndarray, e_m: np.ndarray) -> np.ndarray:
         """:meth:`contains` for arrays of points."""

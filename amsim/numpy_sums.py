@@ -89,3 +89,11 @@ def scaled_reduce_add(s, b):
     for i in range(b.shape[0]):
         b[i] = s[i] * b[i]
     return reduce_add(b)
+
+
+@njit(cache=True)
+def gust_and_wave_sums(gust_amp, b_gust, axes, mean, wave_amp, b_wave):
+    """:func:`scaled_rows_then_matvec` (the wind: its north and east) and
+    :func:`scaled_reduce_add` (the waves' sum) in one call: ``(w_n, w_e, wave_sum)``."""
+    w = scaled_rows_then_matvec(gust_amp, b_gust, axes, mean)
+    return w[0], w[1], scaled_reduce_add(wave_amp, b_wave)

@@ -68,6 +68,26 @@ class SurfaceKind(Enum):
 
 
 # ---------------------------------------------------------------------------------- the world
+class _Scratch:
+    """The gusts' and waves' phases in one buffer and its two views (gusts ``(3, k)``,
+    waves), made on first use and again after a copy or pickle (which keeps no views)."""
+
+    def __init__(self) -> None:
+        self.views: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    def __getstate__(self) -> dict:
+        return {}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__()
+
+    def make(self, gust_shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        ng = gust_shape[0] * gust_shape[1]
+        buf = np.empty(ng + N_WAVE_SINUSOIDS)
+        self.views = (buf, buf[:ng].reshape(gust_shape), buf[ng:])
+        return self.views
+
+
 class World:
     """Ground height (NED down, m, relative to home), water bodies, wind, current and waves.
 
@@ -116,6 +136,7 @@ class World:
             self._grid_sw_ne = (sw_n, sw_e)
         self._setup_gusts()
         self._setup_waves()
+        self._setup_hull()
 
     @classmethod
     def flat(cls, origin: Home) -> World:
@@ -296,6 +317,41 @@ class World:
         self._wave_phase = rng.uniform(0.0, 2.0 * math.pi, k)
         self._wave_amp_omega2 = self._wave_amp_m * self._wave_omega ** 2
 
+    def _setup_hull(self) -> None:
+        # the gusts' and waves' phases side by side (one compiled call for both) when both
+        # vary; elementwise, so the same bits as apart
+        self._hull_fast = self._wind_steady is None and self._wave_accel_steady is None
+        if not self._hull_fast:
+            return
+        self._hull_omega = np.concatenate((self._gust_omega.ravel(), self._wave_omega))
+        self._hull_phase = np.concatenate((self._gust_phase.ravel(), self._wave_phase))
+        self._hull_scratch = _Scratch()
+        self._hull_call = EntryPoints()  # (its own: affine on 1-D arrays here)
+        self._wave_dir_floats = (float(self._wave_dir_ne[0]), float(self._wave_dir_ne[1]))
+        from amsim.numpy_sums import gust_and_wave_sums
+
+        self._hull_sums = gust_and_wave_sums
+
+    def _wind_wave_floats(self, time_s: float) -> tuple[float, float, float, float]:
+        """The wind's north and east (:meth:`wind_ned`) and the waves' acceleration
+        (:meth:`wave_acceleration_ne_m_s2`) at ``time_s`` as floats, the same bits; gusts
+        and waves together in two compiled calls when both vary."""
+        if not self._hull_fast or self.extra.gusts:
+            w = self.wind_ned(time_s)
+            return (float(w[0]), float(w[1]), *self._wave_floats(time_s))
+        views = self._hull_scratch.views
+        if views is None:
+            views = self._hull_scratch.make(self._gust_omega.shape)
+        buf, gb, wb = views
+        call = self._hull_call
+        call(self._affine, self._hull_omega, float(time_s), self._hull_phase, buf)
+        np.cos(gb, out=gb)
+        np.sin(wb, out=wb)
+        w0, w1, s = call(self._hull_sums, self._gust_amp, gb, self._gust_axes,
+                         self._wind_mean_ned, self._wave_amp_omega2, wb)
+        d0, d1 = self._wave_dir_floats
+        return w0, w1, -s * d0, -s * d1
+
     def wave_elevation_m(self, time_s: float) -> float:
         """Wave elevation (m, up) at home at sim time ``time_s``."""
         return float(np.sum(self._wave_amp_m * np.cos(self._wave_omega * time_s + self._wave_phase)))
@@ -358,24 +414,27 @@ class World:
         ``WTR_X_UDOT``, ``WTR_Y_VDOT``, ``AIR_RHO``, ``WTR_WIND_CDA``); the world itself
         stays a function of time and seed.
         """
-        # in Python floats: the same IEEE operations in the same order as on the arrays
+        return np.array(self.hull_floats(time_s, psi_rad, n_m, e_m, params))
+
+    def hull_floats(self, time_s: float, psi_rad: float, n_m: float | None, e_m: float | None,
+                    params: Params) -> tuple[float, float, float, float, float]:
+        """:meth:`water_disturbance` as five floats (the same IEEE operations in the same
+        order as on the arrays)."""
         cur = self._current_floats(n_m, e_m)
-        w = self.wind_ned(time_s)
-        w0, w1 = float(w[0]), float(w[1])
-        k_wind = 0.5 * params.air.rho_air_kg_m3 * params.water.wind_drag_area_m2 \
-            * math.hypot(w0, w1)
+        w0, w1, a0, a1 = self._wind_wave_floats(time_s)
+        air = params.air
+        k_wind = 0.5 * air.rho_air_kg_m3 * params.water.wind_drag_area_m2 * math.hypot(w0, w1)
         f0, f1 = k_wind * w0, k_wind * w1
-        a0, a1 = self._wave_floats(time_s)
         c, s = math.cos(psi_rad), math.sin(psi_rad)
         fx = c * f0 + s * f1
         fy = -s * f0 + c * f1
-        m = params.air.mass_kg
+        m = air.mass_kg
         fx += (m - params.water.X_udot_kg) * (c * a0 + s * a1)
         fy += (m - params.water.Y_vdot_kg) * (-s * a0 + c * a1)
         if self.extra.pushes:  # an extra force on the hull (N, NED) into the body frame
             push = self.extra.force_ne_N(time_s)
             fx, fy = fx + c * push[0] + s * push[1], fy - s * push[0] + c * push[1]
-        return np.array([cur[0], cur[1], fx, fy, 0.0])
+        return cur[0], cur[1], fx, fy, 0.0
 
     # ------------------------------------------------------------------ banner
     def describe(self) -> str:
