@@ -57,6 +57,37 @@ N_B = O_RATES + 6
 _GYRO, _ACCEL, _MAG, _BARO, _GPS, _WATER = range(6)
 
 
+class Normals:
+    """The navigation's standard normal draws from its ``Generator``, drawn ``BLOCK`` at a
+    time: NumPy's Generator fills an array draw after draw (one scalar draw is one of them),
+    so any sequence of :meth:`take` and :meth:`standard_normal` gives the numbers the
+    Generator's own calls in that order give, without its per-call cost every period."""
+
+    BLOCK = 1024
+
+    def __init__(self, rng: np.random.Generator) -> None:
+        self._rng = rng
+        self._buf = np.empty(0)
+        self._pos = 0
+
+    def take(self, n: int) -> np.ndarray:
+        """The next ``n`` draws, a view (read only: the caller does not keep it past the
+        next draw)."""
+        pos, buf = self._pos, self._buf
+        if pos + n > buf.shape[0]:
+            buf = self._buf = np.concatenate((buf[pos:], self._rng.standard_normal(
+                max(self.BLOCK, n))))
+            pos = 0
+        self._pos = pos + n
+        return buf[pos:pos + n]
+
+    def standard_normal(self, size: int | None = None):
+        """``Generator.standard_normal(size)``: a float, or a new array of ``size`` draws."""
+        if size is None:
+            return float(self.take(1)[0])
+        return self.take(size).copy()
+
+
 class EntryPointsOfPeriod:
     """:func:`due`'s and :func:`period`'s compiled entry points (:func:`amsim.compiled.compiled`)
     for a navigation's argument types, found on its first compiled period; found again

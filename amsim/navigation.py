@@ -105,6 +105,7 @@ class Navigation:
                                               * rng.standard_normal(), lo, hi))
             baro_drift = s.baro.drift_sigma_hpa * float(rng.standard_normal())
             self._temp_offset = s.baro.temperature_sigma_degC * float(rng.standard_normal())
+        self._rng = npd.Normals(rng)  # the draws from here on, a block at a time (same stream)
         # the sampling's arrays: views of one block, the compiled period's (amsim.nav_period)
         B = self._B = np.zeros(npd.N_B)
         part = self._part
@@ -295,7 +296,7 @@ class Navigation:
         t0, t1, kk, fns = float(self.time_s), float(truth.time_s), self._kk, self._fns
         if fns.due is None:  # the compiled entry points, for these argument types
             fns.due = compiled(npd.due, (t0, t1, self._B, kk))
-        z = self._rng.standard_normal(fns.due(t0, t1, self._B, kk))
+        z = self._rng.take(fns.due(t0, t1, self._B, kk))
         k = kk.tolist()
         n_imu, has_mag, has_gps = k[1] - k[0], k[5] > k[4], k[9] > k[8]
         prev = self._imu_prev
