@@ -11,6 +11,8 @@ from amsim.battery import ground_effort
 from amsim.plant import contact
 from amsim.plant.core import PlantStep, Setpoint
 
+_NOTHING = PlantStep()  # a period without a shoreline (immutable: one for all)
+
 
 def advance(plant, sp: Setpoint, estimate: np.ndarray, armed: bool, ticks: int,
             dt: float) -> PlantStep:
@@ -34,4 +36,4 @@ def advance(plant, sp: Setpoint, estimate: np.ndarray, armed: bool, ticks: int,
     plant.actuators = (normalised_floats(Environment.GROUND, wheels, params)
                        if plant.env is Environment.GROUND else np.zeros(8))
     plant.battery.drain(Environment.GROUND, ground_effort(u, params), ticks * dt)
-    return PlantStep(shoreline=shore)
+    return _NOTHING if shore is None else PlantStep(shoreline=shore)

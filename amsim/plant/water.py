@@ -13,6 +13,7 @@ from amsim.plant import contact
 from amsim.plant.core import PlantStep, Setpoint
 
 _WATER = Environment.WATER
+_NOTHING = PlantStep()  # a period without a shoreline (immutable: one for all)
 
 
 def advance(plant, sp: Setpoint, estimate: np.ndarray, armed: bool, ticks: int,
@@ -37,4 +38,4 @@ def advance(plant, sp: Setpoint, estimate: np.ndarray, armed: bool, ticks: int,
     plant.actuators = (normalised_floats(_WATER, (fp, fs), params)
                        if plant.env is _WATER else np.zeros(8))
     plant.battery.drain(_WATER, water_effort(fp + fs), ticks * dt)
-    return PlantStep(shoreline=shore)
+    return _NOTHING if shore is None else PlantStep(shoreline=shore)
