@@ -88,6 +88,7 @@ class Navigation:
         sig, vr, sv = s.gps.sigma_h_m, s.gps.vertical_ratio, s.gps.velocity_sigma_m_s
         self._gps_sigma_m = np.array([sig, sig, sig * vr])
         self._gps_vel_sigma_m_s = np.array([sv, sv, sv * vr])
+        self._period_rates = (s.gyro.rate_hz, s.baro.rate_hz, s.gps.rate_hz)
         self._rates_hz = {Sensor.GYRO: s.gyro.rate_hz, Sensor.ACCEL: s.accel.rate_hz,
                           Sensor.MAG: s.mag.rate_hz, Sensor.BARO: s.baro.rate_hz,
                           Sensor.GPS: s.gps.rate_hz, Sensor.WATER: s.water.rate_hz}
@@ -293,23 +294,24 @@ class Navigation:
                          kin: tuple | None = None) -> None:
         """:meth:`update` in one compiled call (:mod:`amsim.nav_period`); ``kin``: (the last
         NED velocity, dt, g) when the call computes the truth's kinematics into its arrays."""
-        t0, t1, kk, fns = float(self.time_s), float(truth.time_s), self._kk, self._fns
+        t0, t1, kk, fns, B = float(self.time_s), float(truth.time_s), self._kk, self._fns, self._B
         if fns.due is None:  # the compiled entry points, for these argument types
-            fns.due = compiled(npd.due, (t0, t1, self._B, kk))
-        z = self._rng.take(fns.due(t0, t1, self._B, kk))
-        k = kk.tolist()
-        n_imu, has_mag, has_gps = k[1] - k[0], k[5] > k[4], k[9] > k[8]
-        prev = self._imu_prev
-        bufs = self._imu_bufs
-        now = bufs[0] if prev is not bufs[0] else bufs[1]
+            fns.due = compiled(npd.due, (t0, t1, B, kk))
+        z = self._rng.take(fns.due(t0, t1, B, kk))
+        k0, k1, _, _, m0, m1, b0, b1, g0, g1, w0, w1 = kk.tolist()
+        n_imu, has_mag, has_gps = k1 - k0, m1 > m0, g1 > g0
+        prev, (buf0, buf1) = self._imu_prev, self._imu_bufs
+        now = buf0 if prev is not buf0 else buf1
         last = np.empty(6) if n_imu > 0 else self._scratch6
         mag = np.empty(3) if has_mag else self._scratch3
-        gps_ned, gps_vel = ((np.empty(3), np.empty(3)) if has_gps
-                            else (self._scratch3, self._scratch3))
+        if has_gps:
+            gps_ned, gps_vel = np.empty(3), np.empty(3)
+        else:
+            gps_ned = gps_vel = self._scratch3
         est, x, E = np.empty(ix.N_STATE), truth.x, self.estimator
         v_prev, dt_s, g = (truth.v_ned_m_s, 0.0, 0.0) if kin is None else kin
         args = (x, truth.accel_b_m_s2, truth.R_be, truth.v_ned_m_s, kin is not None, v_prev,
-                dt_s, g, now if prev is None else prev, now, t0, t1, kk, z, self._B,
+                dt_s, g, now if prev is None else prev, now, t0, t1, kk, z, B,
                 float(truth.origin.alt_m), E._S, E.R, E._K, contact_d_m is not None,
                 0.0 if contact_d_m is None else float(contact_d_m), self._n, last, mag, gps_ned,
                 gps_vel, est)
@@ -317,21 +319,21 @@ class Navigation:
             fns.period = compiled(npd.period, args)
         fns.period(*args)
         self._imu_prev = now
+        gyro_hz, baro_hz, gps_hz = self._period_rates
         if n_imu > 0 or has_mag:
             old = self._imu
             parts = self._imu_parts if old is None else (  # (a sample of the Python path)
                 old.time_s, np.concatenate((old.gyro_b_rad_s, old.accel_b_m_s2)), old.mag_b_gauss)
             self._imu, self._imu_parts = None, (
-                (k[1] - 1) / self.specs.gyro.rate_hz if n_imu > 0 else parts[0],
+                (k1 - 1) / gyro_hz if n_imu > 0 else parts[0],
                 last if n_imu > 0 else parts[1], mag if has_mag else parts[2])
-        if k[7] > k[6]:
-            press, temp = float(self._B[npd.O_BARO]), float(self._B[npd.O_BARO + 1])
-            self._baro, self._baro_parts = None, ((k[7] - 1) / self.specs.baro.rate_hz, press,
-                                                  temp)
+        if b1 > b0:
+            self._baro, self._baro_parts = None, ((b1 - 1) / baro_hz,
+                                                  *B[npd.O_BARO:npd.O_BARO + 2].tolist())
         if has_gps:
-            self._gps, self._gps_parts = None, ((k[9] - 1) / self.specs.gps.rate_hz,
-                                                truth.origin, gps_ned, gps_vel)
-        if k[11] > k[10]:
+            self._gps, self._gps_parts = None, ((g1 - 1) / gps_hz, truth.origin, gps_ned,
+                                                gps_vel)
+        if w1 > w0:
             self._detect_water(truth)
         self.estimate = est
         self.truth = truth
