@@ -323,6 +323,24 @@ def test_disturbances_are_pure_functions_of_time_and_seed() -> None:
     assert a.seed == 1 and "seed 1" in a.describe()
 
 
+def test_the_hull_s_wind_and_waves_together_are_the_same_bits_as_apart() -> None:
+    """A sailing period takes the gusts and the waves in one pair of compiled calls
+    (World._wind_wave_floats): the floats of wind_ned and wave_acceleration_ne_m_s2, also in
+    a world that went through pickle (its scratch buffer's views are made again)."""
+    import pickle
+
+    a = load_world(BREEZY, HOME, seed=4)
+    b = pickle.loads(pickle.dumps(a))
+    assert a._hull_fast and b._hull_fast  # gusts and waves both vary in this world
+    for world in (a, b):
+        for t in (0.0, 0.02, 10.02, 3.3, 1e4, 523.14):
+            w, acc = world.wind_ned(t), world.wave_acceleration_ne_m_s2(t)
+            assert world._wind_wave_floats(t) == (float(w[0]), float(w[1]), float(acc[0]),
+                                                  float(acc[1]))
+            assert np.array_equal(world.water_disturbance(t, 0.4, 3.0, 4.0, params=P),
+                                  np.array(world.hull_floats(t, 0.4, 3.0, 4.0, P)))
+
+
 def _windy(tmp_path: Path, wind: dict, waves: dict | None = None, seed: int = 0) -> World:
     data = base_world()
     data["wind"] = wind
