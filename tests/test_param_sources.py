@@ -136,14 +136,20 @@ def test_an_absurd_load_saturates_the_reported_current():
 
 
 def test_param_set_of_the_mass_raises_the_current_over_mavlink():
+    """Perfect sensors: with the data-sheet ones the hover current is the rotors' response to
+    the sensors' noise, swinging between 6 A and the pack's limit from period to period, and a
+    few 1 Hz samples of it say little (their median drifted 7 % off in CI). Without noise the
+    hover current is steady within a second of the change, and the ratio is the law's."""
     from tests.helpers.mav import M, command, connect, wait_for
     from tests.helpers.sitl import start_sitl, stop_sitl
 
-    def current_a(conn, n: int = 5) -> float:
+    def settled_current_a(conn) -> float:
+        for _ in range(3):  # 3 s of sim: the altitude loop settles on the weight
+            wait_for(conn, "BATTERY_STATUS")
         return statistics.median(wait_for(conn, "BATTERY_STATUS").current_battery / 100.0
-                                 for _ in range(n))
+                                 for _ in range(3))
 
-    sitl = start_sitl(speedup=20.0)
+    sitl = start_sitl("--perfect-sensors", speedup=20.0)
     try:
         conn = connect(sitl.tcp_url)
         assert command(conn, M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
@@ -151,13 +157,12 @@ def test_param_set_of_the_mass_raises_the_current_over_mavlink():
             M.MAV_RESULT_ACCEPTED
         wait_for(conn, "HEARTBEAT", lambda m: m.custom_mode == Mode.FLY.custom_mode)
         wait_for(conn, "GLOBAL_POSITION_INT", lambda m: abs(m.relative_alt - 2000) < 150)
-        light = current_a(conn)
+        light = settled_current_a(conn)
         conn.mav.param_set_send(1, 1, b"AIR_MASS", 4.5, M.MAV_PARAM_TYPE_REAL32)
+        # on TCP what follows the PARAM_VALUE was sent after the change
         wait_for(conn, "PARAM_VALUE", lambda m: m.param_id == "AIR_MASS")
-        for _ in range(3):  # let the altitude loop settle on the new weight (3 s sim)
-            wait_for(conn, "BATTERY_STATUS")
-        heavy = current_a(conn)
-        assert (heavy - 0.3) / (light - 0.3) == pytest.approx((4.5 / 3.9) ** 1.5, rel=0.04)
+        heavy = settled_current_a(conn)
+        assert (heavy - 0.3) / (light - 0.3) == pytest.approx((4.5 / 3.9) ** 1.5, rel=0.01)
     finally:
         stop_sitl(sitl)
 
