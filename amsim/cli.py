@@ -188,9 +188,13 @@ def _run_fleet(config, count: int, offset: int = 0) -> None:
     from amsim.mavlink.links import LinkError
     from amsim.sitl import Fleet, install_signal_handlers
     from amsim.state_store import StoreError
+    from amsim.swarm import Layout
     from amsim.world import WorldError
 
     try:
+        # the ports of the last vehicle first: a swarm past port 65535 is refused before
+        # hundreds of vehicles are built
+        Layout(config.system_id, config.network_size).describe(offset, count, config.urls)
         fleet = Fleet(config, count, log=_log, offset=offset)
     except (LinkError, WorldError, StoreError, ValueError) as exc:
         raise click.ClickException(str(exc)) from None

@@ -223,10 +223,12 @@ def test_instance_offset_alone_is_vehicle_i_of_the_swarm():
     assert "1 vehicles (3..3 of the swarm)" in proc.stdout.read()
 
 
-def test_a_swarm_past_the_last_port_is_one_line_and_exit_1():
-    """A user's ports that cannot be (vehicle 765 of 1000 on 60000 + 10 i) with --processes:
-    one line and exit 1, before any child starts (it was a traceback)."""
-    r = subprocess.run([sys.executable, "-m", "amsim.cli", "run", "--processes", "2", "--count",
+@pytest.mark.parametrize("processes", ["1", "2"])
+def test_a_swarm_past_the_last_port_is_one_line_and_exit_1(processes):
+    """A user's ports that cannot be (vehicle 765 of 1000 on 60000 + 10 i): one line and exit
+    1, before any child starts (it was a traceback) and, in one process, before any vehicle is
+    built (it built 554 and stopped at the 555th's port)."""
+    r = subprocess.run([sys.executable, "-m", "amsim.cli", "run", "--processes", processes, "--count",
                         "1000", "--tcp", "127.0.0.1:60000", "--state", "off", "--speedup", "0"],
                        capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert r.returncode == 1, r
