@@ -24,8 +24,10 @@ import hashlib
 import json
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -252,35 +254,45 @@ def run_shore(params: Params, weather: Weather, model: CostModel) -> tuple[float
     return outcome.elapsed_s - tg * dry - tw * wet, energy - eg * dry - ew * wet
 
 
-def _fit(params: Params, weather: Weather, env: str, speed: float, heading: float,
+def _fit(run: Callable[..., tuple[float, float]], env: str, speed: float, heading: float,
          cruise_alt_m: float) -> Linear:
     l1, l2 = LENGTHS_M[env]
     wet = env == "water"
-    t1, e1 = run_once(params, weather, env, speed, l1, heading, wet, cruise_alt_m)
-    t2, e2 = run_once(params, weather, env, speed, l2, heading, wet, cruise_alt_m)
+    t1, e1 = run(env, speed, l1, heading, wet, cruise_alt_m)
+    t2, e2 = run(env, speed, l2, heading, wet, cruise_alt_m)
     dt, de = (t2 - t1) / (l2 - l1), (e2 - e1) / (l2 - l1)
     return Linear(t1 - dt * l1, e1 - de * l1, dt, de)
 
 
 def measure(params: Params, weather: Weather, cruise_alt_m: float = CRUISE_ALT_M) -> CostModel:
-    """Run every measurement (a few seconds of wall time per environment and heading)."""
+    """Run every measurement (a few seconds of wall time per environment and heading).
+    A run asked twice (the long air hop at heading 0 is also the waypoint cost's base) is
+    simulated once: runs are deterministic."""
+    done: dict[tuple, tuple[float, float]] = {}
+
+    def run(*args: Any, via: bool = False) -> tuple[float, float]:
+        key = (*args, via)
+        if key not in done:
+            done[key] = run_once(params, weather, *args, via=via)
+        return done[key]
+
     runs: dict[str, dict[float, tuple[Linear, ...]]] = {}
     for env in ENVIRONMENTS:
         runs[env] = {}
         for v in SPEEDS_M_S[env]:
             headings = (0.0, 90.0, 180.0, 270.0) if weather.depends_on_heading(env) else (0.0,)
-            runs[env][v] = tuple(_fit(params, weather, env, v, h, cruise_alt_m) for h in headings)
+            runs[env][v] = tuple(_fit(run, env, v, h, cruise_alt_m) for h in headings)
     length = LENGTHS_M["air"][1]
     waypoint = {}
     for v in SPEEDS_M_S["air"]:
-        t0, e0 = run_once(params, weather, "air", v, length, 0.0, False, cruise_alt_m)
-        t1, e1 = run_once(params, weather, "air", v, length, 0.0, False, cruise_alt_m, via=True)
+        t0, e0 = run("air", v, length, 0.0, False, cruise_alt_m)
+        t1, e1 = run("air", v, length, 0.0, False, cruise_alt_m, via=True)
         waypoint[v] = (max(0.0, t1 - t0), max(0.0, e1 - e0))
     base = CostModel(weather, runs, (0.0, 0.0), params.nav.fly_speed_limit_m_s, cruise_alt_m, waypoint)
     top = max(base.speeds("air"))
     per_t, per_e = base.per_metre("air", top, 90.0)
     length = LENGTHS_M["air"][1]  # long enough to reach the top speed: a landing from it
-    t, e = run_once(params, weather, "air", top, length, 90.0, True, cruise_alt_m)
+    t, e = run("air", top, length, 90.0, True, cruise_alt_m)
     return dataclasses.replace(base, water_hop_fixed=(t - per_t * length, e - per_e * length))
 
 
