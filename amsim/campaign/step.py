@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from amsim.api import Environment, Simulation, SimulationError
+from amsim.api import CONTROL_PERIOD_S, Environment, Simulation, SimulationError
 from amsim.campaign.failures import FailureSchedule
 from amsim.metrics import step_metrics
 from amsim.paper import PAPER_TABLE5
@@ -80,7 +80,7 @@ def _record(sim: Simulation, test: str, seconds: float, failures: FailureSchedul
     failures.origin_s = start
     t, ned = [], []
     origin = np.array([tru.north_m, tru.east_m, tru.down_m])
-    periods = max(1, round(seconds / 0.02))
+    periods = max(1, round(seconds / CONTROL_PERIOD_S))
     for k in range(periods + 1):
         p = sim.truth.position
         t.append(sim.time_s - start)
