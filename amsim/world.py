@@ -236,7 +236,7 @@ class World:
                  (sig_w, len_w, dryden_transverse))):
             lo = 0.05 * v / length
             hi = min(50.0 * v / length, GUST_MAX_FREQ_RAD_S)
-            edges = np.geomspace(lo, hi, k + 1)
+            edges = geomspace(lo, hi, k + 1)
             omega = rng.uniform(edges[:-1], edges[1:])
             amp = np.sqrt(2.0 * spectrum(omega, sigma, length, v) * np.diff(edges))
             amp *= sigma / math.sqrt(0.5 * float(np.sum(amp ** 2)))  # variance exactly sigma^2
@@ -410,6 +410,24 @@ class World:
 
 
 # ---------------------------------------------------------------------------------- spectra
+# The spectra's powers and exponentials are the C library's, one element at a time, not
+# NumPy's array loops: those are chosen by the CPU (with AVX-512, NumPy's own exp and pow
+# differ from the C library's in the last bit for about 5 % of inputs), and a world must be
+# the same world on every machine (tests/test_golden_trace.py). Squares, square roots and
+# the four operations are exact either way.
+_exp = np.vectorize(math.exp, otypes=[float])
+_pow = np.vectorize(math.pow, otypes=[float])
+
+
+def geomspace(lo: float, hi: float, num: int) -> np.ndarray:
+    """``np.geomspace(lo, hi, num)`` for ``0 < lo < hi`` as NumPy computes it (a linspace of
+    the logarithms, then 10 to each power, the ends set to ``lo`` and ``hi``), with the C
+    library's log10 and pow."""
+    out = _pow(10.0, np.linspace(math.log10(lo), math.log10(hi), num))
+    out[0], out[-1] = lo, hi
+    return out
+
+
 def dryden_low_altitude(sigma_u_m_s: float, alt_m: float) -> tuple[float, float, float, float]:
     """MIL-F-8785C low-altitude scales: ``(sigma_u = sigma_v, sigma_w, L_u = L_v, L_w)``
     (m/s, m) at height ``alt_m`` above ground, from the horizontal intensity."""
@@ -437,9 +455,9 @@ def jonswap(omega: np.ndarray, hs_m: float, tp_s: float, gamma: float) -> np.nda
     """JONSWAP wave spectrum S(ω) (m² per rad/s), DNV-RP-C205 form; gamma = 1 is
     Pierson–Moskowitz."""
     wp = 2.0 * math.pi / tp_s
-    pm = (5.0 / 16.0) * hs_m ** 2 * wp ** 4 * omega ** -5.0 * np.exp(-1.25 * (omega / wp) ** -4.0)
+    pm = (5.0 / 16.0) * hs_m ** 2 * wp ** 4 * _pow(omega, -5.0) * _exp(-1.25 * _pow(omega / wp, -4.0))
     sig = np.where(omega <= wp, 0.07, 0.09)
-    peak = gamma ** np.exp(-0.5 * ((omega - wp) / (sig * wp)) ** 2)
+    peak = _pow(gamma, _exp(-0.5 * ((omega - wp) / (sig * wp)) ** 2))
     return (1.0 - 0.287 * math.log(gamma)) * pm * peak
 
 

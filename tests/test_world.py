@@ -437,3 +437,26 @@ def test_run_with_the_breezy_lake_starts_and_stops() -> None:
     assert proc.returncode == 0, proc.stderr
     assert "amsim: world breezy_lake.toml: 1 water body (lake), flat ground, wind 4 m/s" in proc.stdout
     assert "seed 2" in proc.stdout and "amsim: stopped" in proc.stdout
+
+
+def test_the_spectra_are_the_c_librarys_on_every_cpu():
+    """The gusts' frequency bins and the waves' spectrum, element by element as scalar C
+    library calls compute them: NumPy's array exp and pow are chosen by the CPU (with AVX-512
+    they differed from the C library's in the last bit for ~5 % of inputs, and the breezy
+    golden trace parted at 0 s on such a machine)."""
+    from amsim.world import geomspace, jonswap
+
+    edges = geomspace(0.013, 41.0, 81)
+    step = (math.log10(41.0) - math.log10(0.013)) / 80
+    want = [0.013] + [math.pow(10.0, math.log10(0.013) + i * step) for i in range(1, 80)] + [41.0]
+    assert np.allclose(edges, want, rtol=1e-15, atol=0.0)  # linspace's own rounding aside
+    y = np.linspace(math.log10(0.013), math.log10(41.0), 81)
+    assert edges[1:-1].tolist() == [math.pow(10.0, v) for v in y[1:-1]]
+    omega = np.linspace(0.3, 3.0, 97)
+    hs, tp, gamma = 0.4, 4.0, 3.3
+    wp = 2.0 * math.pi / tp
+    for w, s in zip(omega.tolist(), jonswap(omega, hs, tp, gamma).tolist(), strict=True):
+        pm = (5.0 / 16.0) * hs ** 2 * wp ** 4 * math.pow(w, -5.0) * math.exp(-1.25 * math.pow(w / wp, -4.0))
+        sig = 0.07 if w <= wp else 0.09
+        peak = math.pow(gamma, math.exp(-0.5 * ((w - wp) / (sig * wp)) ** 2))
+        assert s == (1.0 - 0.287 * math.log(gamma)) * pm * peak
