@@ -39,7 +39,8 @@ States without a time yet are held until the first one; messages without ``time_
 take the vehicle's latest time.
 
 Throughput: samples are buffered per entity and sent with ``send_columns`` once
-:data:`FLUSH_S` of vehicle time (or :data:`FLUSH_WALL_S` of wall time) has passed, and on
+:data:`FLUSH_S` of vehicle time (but at most every :data:`FLUSH_MIN_WALL_S` of wall time)
+or :data:`FLUSH_WALL_S` of wall time has passed, and on
 :meth:`LiveViewer.flush` / :meth:`LiveViewer.close`. The trail keeps one point per
 :data:`TRAIL_DT_S` and is cut into blocks of :data:`amsim.viz_blueprint.TRAIL_BLOCK_S`, so
 its cost stays linear in the length of the mission.
@@ -60,7 +61,7 @@ from amgcs.telemetry import VehicleState
 from amgcs.view import plan as plan_view
 from amgcs.view.events import EventKind, parse_event
 from amgcs.view.geometry import mission_geometry, triangulate_polygon
-from amgcs.view.track import FLUSH_S, FLUSH_WALL_S, Track, times
+from amgcs.view.track import FLUSH_MIN_WALL_S, FLUSH_S, FLUSH_WALL_S, Track, times
 from amsim import viz_blueprint as vb
 from amsim.geo import Home
 from amsim.mavlink.dialect import mavlink
@@ -220,7 +221,8 @@ class LiveViewer:
         v.messages += 1
         if not self._handle(handler, v, state, t):
             return
-        if abs(t - v.flushed_t) >= FLUSH_S or self._wall() - v.flushed_wall >= FLUSH_WALL_S:
+        since_s = self._wall() - v.flushed_wall
+        if since_s >= FLUSH_WALL_S or (abs(t - v.flushed_t) >= FLUSH_S and since_s >= FLUSH_MIN_WALL_S):
             v.flush(self._rec, self._wall())
 
     def _handle(self, handler: Handler, v: Track, state: VehicleState, t: float) -> bool:

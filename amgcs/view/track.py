@@ -16,12 +16,16 @@ from amgcs.view.geometry import MissionGeometry
 from amsim import viz_blueprint as vb
 from amsim.mission_files import MissionPlan
 
-__all__ = ["FLUSH_S", "FLUSH_WALL_S", "SOURCE_TIMEOUT_S", "TRAIL_DT_S", "Track", "times"]
+__all__ = ["FLUSH_MIN_WALL_S", "FLUSH_S", "FLUSH_WALL_S", "SOURCE_TIMEOUT_S", "TRAIL_DT_S", "Track", "times"]
 
 #: Buffered samples go out after this much vehicle time ...
 FLUSH_S = 0.5
-#: ... or this much wall time, whichever comes first.
+#: ... or this much wall time, whichever comes first;
 FLUSH_WALL_S = 0.5
+#: but not again within this much wall time: a vehicle far faster than real time
+#: (``--speedup 0``) would have the view send its trail hundreds of times a wall second, and
+#: the ground station fall behind its link (``amgcs fly --save`` stopped at "uploading").
+FLUSH_MIN_WALL_S = 0.05
 #: The trail keeps one point per this much vehicle time (and one at every environment change).
 TRAIL_DT_S = 0.1
 _TRAIL_DT_MS = round(TRAIL_DT_S * 1000)
