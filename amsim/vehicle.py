@@ -112,6 +112,7 @@ class Vehicle:
         self.failures.motor_slow = params.sim.motor_slow
         self.nav.set_params(params)
         self._scheduled_done = False
+        self._none_scheduled: Params | None = None  # parameters known to schedule no failure
         self.nav.update(Truth.of_plant(self.plant, None, 0.0))
         self.autopilot = Autopilot(params, home, home, self.plant, self.nav)
         self.executor = self.autopilot.executor
@@ -144,11 +145,12 @@ class Vehicle:
     def advance(self, ticks: int = CONTROL_TICKS) -> None:
         """Run ``ticks`` physics steps with the current commands, then update the modes."""
         ap, plant = self.autopilot, self.plant
-        dt = 1.0 / PHYSICS_RATE_HZ
+        period_s = ticks * (1.0 / PHYSICS_RATE_HZ)
         ap.on_plant_step(plant.advance(ap.setpoint(), self.nav.estimate, ap.armed, ticks))
-        plant.time_s += ticks * dt
-        self.nav.step(plant, ticks * dt)
-        self._scheduled_failure()
+        plant.time_s += period_s
+        self.nav.step(plant, period_s)
+        if not self._scheduled_done and self.params is not self._none_scheduled:
+            self._scheduled_failure()
         ap.after_navigation()
 
     # ------------------------------------------------------------------ failures
@@ -191,7 +193,10 @@ class Vehicle:
         SIM_FAIL_ITEM (or a later one) in AUTO, whichever comes first (once; not guarded by
         SIM_FAIL_EN)."""
         sim = self.params.sim
-        if self._scheduled_done or sim.fail_unit < 0 or (sim.fail_time_s < 0 and sim.fail_item < 0):
+        if self._scheduled_done:
+            return
+        if sim.fail_unit < 0 or (sim.fail_time_s < 0 and sim.fail_item < 0):
+            self._none_scheduled = self.params  # (frozen) no schedule in these parameters
             return
         if ((0 <= sim.fail_time_s <= self.time_s)
                 or (0 <= sim.fail_item <= self.executor.seq and self.autopilot.mode is Mode.AUTO)):

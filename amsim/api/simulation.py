@@ -310,12 +310,23 @@ class Simulation:
         if v.mode is not Mode.AUTO and not v.mission_done:
             raise SimulationError(f"no mission running (mode {v.mode.name}): start_mission() first")
         first, start = len(self._events), self.time_s
-        self.run_until(lambda sim: sim._mission_verdict(first) is not None, timeout_s)
+        self.run_until(self._mission_over(), timeout_s)
         verdict = self._mission_verdict(first)
         if verdict is None:
             verdict = (MissionResult.TIMEOUT, f"mission not complete after {timeout_s:g} s")
         return MissionOutcome(verdict[0], verdict[1], self.time_s, self.time_s - start,
                               self.legs, tuple(self._events[first:]))
+
+    def _mission_over(self) -> Callable[[Simulation], bool]:
+        """Whether :meth:`_mission_verdict` has a verdict (the same tests, on the vehicle's
+        autopilot and executor directly: it is asked after every period)."""
+        ap = self.vehicle.autopilot
+        ex = ap.executor
+
+        def over(sim: Simulation) -> bool:
+            return ex.done or not ap.armed or ap.failsafe_active or ap.mode is not Mode.AUTO
+
+        return over
 
     def _mission_verdict(self, first_event: int) -> tuple[MissionResult, str] | None:
         v = self.vehicle
@@ -336,32 +347,37 @@ class Simulation:
             self._legs.start(v.env.name.lower(), v.mode.name)
         self._stepper.step()  # the SITL's own step of each vehicle (amsim.sitl)
         self._account()
-        if v.events or v.reached:
+        ap = v.autopilot
+        if ap.events or ap.reached:
             self._collect()
 
     def _account(self) -> None:
         """The legs, from the truth: horizontal distance and the battery's energy (the
         sums :meth:`LegLog.add` makes, in floats, written to the log when read)."""
-        v = self.vehicle
-        plant = v.plant
-        env, t = plant.env, plant.time_s
+        plant = self.vehicle.plant
+        env = plant.env
         if env is not self._leg_env:
-            log = self._legs_now()
-            log.clock(t)
-            name = env.name.lower()
-            if log.current is None or log.current.environment != name:
-                log.start(name, v.mode.name)
-            leg = log.current
-            self._leg_env, self._leg_sum = env, [leg.end_s, leg.distance_m, leg.energy_wh]
+            self._new_leg_sum(env, plant.time_s)
         x, battery = plant.x, plant.battery
         n, e = float(x[0]), float(x[1])
         last_n, last_e = self._last_ne
         used = battery.used_ah
         acc = self._leg_sum
-        acc[0] = t
+        acc[0] = plant.time_s
         acc[1] += math.hypot(n - last_n, e - last_e)
         acc[2] += (used - self._last_used_ah) * battery.voltage_v
         self._last_ne, self._last_used_ah = (n, e), used
+
+    def _new_leg_sum(self, env: Environment, t: float) -> None:
+        """Another environment: the sums of the leg in it (a new leg if the log's last is
+        of another environment)."""
+        log = self._legs_now()
+        log.clock(t)
+        name = env.name.lower()
+        if log.current is None or log.current.environment != name:
+            log.start(name, self.vehicle.mode.name)
+        leg = log.current
+        self._leg_env, self._leg_sum = env, [leg.end_s, leg.distance_m, leg.energy_wh]
 
     def _legs_now(self) -> LegLog:
         """The leg log with the current leg's sums written in."""

@@ -155,18 +155,26 @@ class Autopilot(Guidance, Failsafes, FailureReactions):
                 self.say("Shoreline: beached, driving")
             if self.mode in (Mode.DRIVE, Mode.SAIL):
                 self._set_mode(self._surface_mode())
-        self._surface_update()
+        if self._return_home:
+            self._surface_update()
 
     def after_navigation(self) -> None:
         """After the estimate was updated: the water sensor, the failsafes, the mission."""
+        # each step's own early-outs tested here (no new failure, disarmed without a breach,
+        # no manual input yet, no landing waiting): a period costs no calls for them
         if self.nav.water_detected is not self._wet:  # the paper's water sensor (SparkFun H2O)
             self._wet = self.nav.water_detected
             self.say("Water sensor: wet" if self._wet else "Water sensor: dry")
-        self._failure_reactions()
-        self._battery_failsafe()
-        self._fence_failsafe()
-        self.manual.check(self)
-        self._auto_disarm()
+        if self.plant.failures.new:
+            self._failure_reactions()
+        if self._battery_level < 2:  # critical is the last level: nothing more to announce
+            self._battery_failsafe()
+        if self.armed or self.fence_breach:
+            self._fence_failsafe()
+        if self.manual.heard_s is not None:
+            self.manual.check(self)
+        if self._landed_at is not None:
+            self._auto_disarm()
         if self.mode is Mode.AUTO:
             self.executor.step(self)
 
@@ -254,7 +262,12 @@ class Autopilot(Guidance, Failsafes, FailureReactions):
 
     def setpoint(self) -> Setpoint:
         """The sticks' setpoint in FLY, DRIVE, SAIL when they ask for one, else guidance's."""
-        return self.manual.setpoint(self) or Guidance.setpoint(self)
+        manual = self.manual
+        if manual.heard_s is not None:  # no input ever heard: guidance's (manual.setpoint's None)
+            sp = manual.setpoint(self)
+            if sp is not None:
+                return sp
+        return Guidance.setpoint(self)
 
     def takeoff(self, alt_m: float | None = None) -> Outcome:
         """Climb to ``alt_m`` above the surface (default NAV_TKO_ALT), then FLY."""

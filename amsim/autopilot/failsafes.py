@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+from amsim.actuators import Environment
 from amsim.autopilot.types import Severity
 from amsim.geofence import Geofence
 from amsim.mavlink.mission_items import MissionItem
@@ -47,15 +48,17 @@ class Failsafes:
         fs = self.params.failsafe
         reason = ""
         if self.armed:
-            xe = self.xe
-            n_m, e_m = float(xe[ix.N]), float(xe[ix.E])
-            if fs.fence_enable >= 0.5:
-                reason = self.fence.breach(n_m, e_m)
+            xe = self.nav.estimate
+            fenced = fs.fence_enable >= 0.5
+            if fenced and self.fence.shapes:  # no shapes: no horizontal fence ('' always)
+                reason = self.fence.breach(float(xe[ix.N]), float(xe[ix.E]))
+            if fenced and not reason:
                 ceiling_m = self.params.limits.altitude_max_m + fs.fence_alt_margin_m
-                if not reason and self.home_ned[2] - xe[ix.D] > ceiling_m:
+                if self.home_ned[2] - xe[ix.D] > ceiling_m:
                     reason = f"above the {ceiling_m:g} m ceiling"
-            if not reason:  # the world's no-fly areas hold whatever FENCE_ENABLE says
-                reason = self._no_fly_breach(n_m, e_m)
+            # the world's no-fly areas hold whatever FENCE_ENABLE says (in the air only)
+            if not reason and self.world.no_fly and self.plant.env is Environment.AIR:
+                reason = self._no_fly_breach(float(xe[ix.N]), float(xe[ix.E]))
         if reason and not self.fence_breach:
             self.fence_breach = reason
             self.say(f"Failsafe: geofence breach: {reason}", Severity.CRITICAL)
@@ -73,7 +76,7 @@ class Failsafes:
         return "" if area is None else f"in the no-fly area {area.name}"
 
     def _battery_failsafe(self) -> None:
-        fs, pct = self.params.failsafe, self.battery.remaining_pct
+        fs, pct = self.params.failsafe, self.plant.battery.remaining_pct
         level = 2 if pct <= fs.batt_crit_pct else 1 if pct <= fs.batt_low_pct else 0
         if level > self._battery_level:
             self._battery_level = level

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from amsim.actuators import Environment
 from amsim.autopilot.types import LandedState
 from amsim.physics import state as ix
 from amsim.plant import Setpoint
@@ -18,6 +19,9 @@ from amsim.plant import Setpoint
 
 class Guidance:
     """Targets and setpoints (mixed into :class:`amsim.autopilot.Autopilot`)."""
+
+    #: home, origin and home in the local frame as last converted (:attr:`home_ned`)
+    _home_ned_memo: tuple = (None, None, None)
 
     def _hold_here(self) -> None:
         xe = self.xe
@@ -69,8 +73,8 @@ class Guidance:
     @property
     def home_ned(self) -> tuple[float, float, float]:
         """Home in the local frame (m) (kept while home and origin stay the same objects)."""
-        memo = self.__dict__.get("_home_ned_memo")
-        if memo is not None and memo[0] is self.home and memo[1] is self.origin:
+        memo = self._home_ned_memo
+        if memo[0] is self.home and memo[1] is self.origin:
             return memo[2]
         ned = self.origin.ned_from_lla(self.home.lat_deg, self.home.lon_deg, self.home.alt_m)
         self._home_ned_memo = (self.home, self.origin, ned)
@@ -81,26 +85,29 @@ class Guidance:
         estimate) it parks: it aims at wherever it believes it is, so it does not chase the
         GPS error, until the estimate wanders NAV_LOIT_R away or the goal changes (like
         ArduPilot Rover's LOIT_RADIUS)."""
-        nav, xe = self.params.nav, self.xe
-        goal = (float(self._target[0]), float(self._target[1]))
-        dist = math.hypot(xe[ix.N] - goal[0], xe[ix.E] - goal[1])
-        if self._parked_goal != goal or dist > nav.loiter_radius_m:
-            self._parked_goal = None
-        if self._parked_goal is None and dist < nav.wp_radius_m:
-            self._parked_goal = goal
-        return (float(xe[ix.N]), float(xe[ix.E])) if self._parked_goal is not None else goal
+        nav, xe, target = self.params.nav, self.nav.estimate, self._target
+        goal = (float(target[0]), float(target[1]))
+        n_m, e_m = float(xe[ix.N]), float(xe[ix.E])
+        dist = math.hypot(n_m - goal[0], e_m - goal[1])
+        parked = self._parked_goal
+        if parked is not None and (parked != goal or dist > nav.loiter_radius_m):
+            parked = self._parked_goal = None
+        if parked is None and dist < nav.wp_radius_m:
+            parked = self._parked_goal = goal
+        return (n_m, e_m) if parked is not None else goal
 
     def setpoint(self) -> Setpoint:
         """What the plant steers to over the next ticks: the target at the set speeds; a
         landing aims 1 m below the surface (contact stops it) at NAV_LAND_SPEED; on the
         surface the parked goal (:meth:`_surface_goal`), standing still when disarmed."""
-        nav, t = self.params.nav, self._target
-        if self.airborne:
+        params, t = self.params, self._target
+        if self.plant.env is Environment.AIR:
             d = t[2]
-            climb = self.speeds.vertical_m_s(self.params, climbing=d < self.xe[ix.D])
             if self.landed_state is LandedState.LANDING:
-                d, climb = self._surface_d_est() + 1.0, nav.land_speed_m_s
-            return Setpoint(t[0], t[1], d, t[3], self.speeds.fly_m_s(self.params), climb)
+                d, climb = self._surface_d_est() + 1.0, params.nav.land_speed_m_s
+            else:
+                climb = self.speeds.vertical_m_s(params, climbing=d < self.nav.estimate[ix.D])
+            return Setpoint(t[0], t[1], d, t[3], self.speeds.fly_m_s(params), climb)
         vmax = self.speeds.surface_m_s() if self.armed else 0.0
         tn, te = self._surface_goal()
-        return Setpoint(tn, te, speed_m_s=vmax, cross_shore=nav.shore_action >= 0.5)
+        return Setpoint(tn, te, 0.0, 0.0, vmax, math.inf, params.nav.shore_action >= 0.5)

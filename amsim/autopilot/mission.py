@@ -12,6 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from amsim.actuators import Environment
 from amsim.autopilot.land_detector import lift_shortfall
 from amsim.autopilot.types import ItemPhase, MissionEvent, Severity
 from amsim.geo import Home
@@ -44,7 +45,7 @@ class MissionExecutor:
         self.paused = False  # DO_PAUSE_CONTINUE 0: hold, the current item waits
         self.circled_rad = 0.0  # NAV_LOITER_TURNS: the angle flown around the centre so far
         self.bearing_rad = 0.0  # ... and the vehicle's last bearing from the centre
-        # the last item position converted (item_ned asks every update): x, y, origin, n, e
+        # the last item converted (item_ned asks every update): item, origin, home, (n, e, d)
         self.ned_memo: tuple | None = None
 
     def land_start_seq(self) -> int | None:
@@ -87,21 +88,23 @@ class MissionExecutor:
 
 def item_ned(ap, item: MissionItem) -> tuple[float, float, float | None]:
     """North, east (m) and down (m, or None when the item has no altitude)."""
+    memo = ap.executor.ned_memo  # the last item converted, while origin and home stay
+    if (memo is not None and memo[0] is item and memo[1] is ap.origin
+            and memo[2] is ap.home):
+        return memo[3]
     if item.frame in _GLOBAL_FRAMES:
-        if item.x == 0 and item.y == 0:
+        here = item.x == 0 and item.y == 0
+        if here:
             n, e = float(ap.xe[ix.N]), float(ap.xe[ix.E])
         else:
-            memo, origin = ap.executor.ned_memo, ap.origin
-            if (memo is not None and memo[0] == item.x and memo[1] == item.y
-                    and memo[2] is origin):
-                n, e = memo[3], memo[4]
-            else:
-                n, e, _ = origin.ned_from_lla(item.x / 1e7, item.y / 1e7, origin.alt_m)
-                ap.executor.ned_memo = (item.x, item.y, origin, n, e)
+            origin = ap.origin
+            n, e, _ = origin.ned_from_lla(item.x / 1e7, item.y / 1e7, origin.alt_m)
         if item.frame in (FRAME_GLOBAL, FRAME_GLOBAL_INT):
             d = ap.origin.alt_m - item.z
         else:
             d = ap.home_ned[2] - item.z
+        if not here:  # a position of its own: the same until the item, origin or home change
+            ap.executor.ned_memo = (item, ap.origin, ap.home, (n, e, d))
         return n, e, d
     return float(ap.xe[ix.N]), float(ap.xe[ix.E]), None
 
@@ -118,7 +121,7 @@ def _takeoff(ap, item: MissionItem, start: bool) -> bool:
 def _waypoint(ap, item: MissionItem, start: bool) -> bool:
     nav, ex = ap.params.nav, ap.executor
     n, e, d = item_ned(ap, item)
-    xe = ap.xe
+    xe = ap.nav.estimate
     if start:
         if d is not None and not ap.airborne and not _take_off_for(ap, item, d):
             return False
@@ -127,9 +130,9 @@ def _waypoint(ap, item: MissionItem, start: bool) -> bool:
     if ex.phase is ItemPhase.HOLDING:
         return ap.time_s >= ex.phase_until_s
     radius = item.param2 if item.param2 > 0 else nav.wp_radius_m
-    dist = math.hypot(xe[ix.N] - n, xe[ix.E] - e)
-    alt_ok = (not ap.airborne) or abs(xe[ix.D] - ap._target[2]) < nav.arrive_alt_m
-    if dist <= radius and alt_ok:
+    if not math.hypot(xe[ix.N] - n, xe[ix.E] - e) <= radius:  # on the way (or NaN)
+        return False
+    if ap.plant.env is not Environment.AIR or abs(xe[ix.D] - ap._target[2]) < nav.arrive_alt_m:
         if item.param1 > 0:
             ex.phase = ItemPhase.HOLDING
             ex.phase_until_s = ap.time_s + item.param1
