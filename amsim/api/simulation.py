@@ -320,11 +320,11 @@ class Simulation:
     def _mission_over(self) -> Callable[[Simulation], bool]:
         """Whether :meth:`_mission_verdict` has a verdict (the same tests, on the vehicle's
         autopilot and executor directly: it is asked after every period)."""
-        ap = self.vehicle.autopilot
+        ap, auto = self.vehicle.autopilot, Mode.AUTO
         ex = ap.executor
 
         def over(sim: Simulation) -> bool:
-            return ex.done or not ap.armed or ap.failsafe_active or ap.mode is not Mode.AUTO
+            return ex.done or not ap.armed or ap.failsafe_active or ap.mode is not auto
 
         return over
 

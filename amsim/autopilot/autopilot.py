@@ -46,6 +46,11 @@ from amsim.physics import state as ix
 from amsim.plant import Contact, Plant, PlantStep, Setpoint
 from amsim.world import SurfaceKind, World
 
+# enum members read every control period, looked up once (a member read from its class
+# costs ~0.1 us in Python 3.11, a module global ~0.01 us)
+_AIR, _AUTO, _TAKEOFF_MODE = Environment.AIR, Mode.AUTO, Mode.TAKEOFF
+_TAKEOFF, _IN_AIR, _LANDING = LandedState.TAKEOFF, LandedState.IN_AIR, LandedState.LANDING
+
 
 class Autopilot(Guidance, Failsafes, FailureReactions):
     """Modes, commands, mission and failsafes of one robot.
@@ -107,7 +112,7 @@ class Autopilot(Guidance, Failsafes, FailureReactions):
 
     @property
     def airborne(self) -> bool:
-        return self.plant.env is Environment.AIR
+        return self.plant.env is _AIR
 
     @property
     def battery(self):
@@ -175,7 +180,7 @@ class Autopilot(Guidance, Failsafes, FailureReactions):
             self.manual.check(self)
         if self._landed_at is not None:
             self._auto_disarm()
-        if self.mode is Mode.AUTO:
+        if self.mode is _AUTO:
             self.executor.step(self)
 
     # ----------------------------------------------------------------- commands
@@ -398,16 +403,20 @@ class Autopilot(Guidance, Failsafes, FailureReactions):
         robot is down (the plant's contact signal and the land detector)."""
         nav = self.params.nav
         on_surface = contact.on_surface
-        if self.landed_state is LandedState.TAKEOFF and contact.agl_m > 0.5 * nav.takeoff_alt_m:
-            self.landed_state = LandedState.IN_AIR
-        if self.mode is Mode.TAKEOFF and abs(self.xe[ix.D] - self._target[2]) < nav.arrive_alt_m:
-            self.landed_state = LandedState.IN_AIR
+        landed = self.landed_state
+        if landed is _TAKEOFF and contact.agl_m > 0.5 * nav.takeoff_alt_m:
+            self.landed_state = landed = _IN_AIR
+        if self.mode is _TAKEOFF_MODE and abs(self.xe[ix.D] - self._target[2]) < nav.arrive_alt_m:
+            self.landed_state = landed = _IN_AIR
             self.say("Takeoff complete")
             self._set_mode(Mode.FLY)
-        if (self._return_home and self.landed_state is not LandedState.LANDING
+        if (self._return_home and landed is not _LANDING
                 and self._home_dist_m() < nav.wp_radius_m):
             hn, he, _ = self.home_ned
             self._begin_land(hn, he)
+        if not on_surface:  # in the air: not resting (the land detector's update says so)
+            self._land_detector.reset()
+            return
         cause = (Touchdown.FALL if not self.armed else Touchdown.LANDING
                  if self.landed_state is LandedState.LANDING else Touchdown.DETECTED)
         rested = self._land_detector.update(self.time_s, on_surface, contact.climb_m_s,

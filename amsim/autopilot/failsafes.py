@@ -17,6 +17,10 @@ from amsim.mavlink.mission_items import MissionItem
 from amsim.mavlink.modes import Mode
 from amsim.physics import state as ix
 
+# enum members read every control period, looked up once (a member read from its class
+# costs ~0.1 us in Python 3.11, a module global ~0.01 us)
+_AIR = Environment.AIR
+
 
 class Failsafes:
     """Battery and fence failsafes (mixed into :class:`amsim.autopilot.Autopilot`)."""
@@ -57,7 +61,7 @@ class Failsafes:
                 if self.home_ned[2] - xe[ix.D] > ceiling_m:
                     reason = f"above the {ceiling_m:g} m ceiling"
             # the world's no-fly areas hold whatever FENCE_ENABLE says (in the air only)
-            if not reason and self.world.no_fly and self.plant.env is Environment.AIR:
+            if not reason and self.world.no_fly and self.plant.env is _AIR:
                 reason = self._no_fly_breach(float(xe[ix.N]), float(xe[ix.E]))
         if reason and not self.fence_breach:
             self.fence_breach = reason

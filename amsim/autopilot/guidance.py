@@ -16,6 +16,10 @@ from amsim.autopilot.types import LandedState
 from amsim.physics import state as ix
 from amsim.plant import Setpoint
 
+# enum members read every control period, looked up once (a member read from its class
+# costs ~0.1 us in Python 3.11, a module global ~0.01 us)
+_AIR, _LANDING = Environment.AIR, LandedState.LANDING
+
 
 class Guidance:
     """Targets and setpoints (mixed into :class:`amsim.autopilot.Autopilot`)."""
@@ -101,9 +105,9 @@ class Guidance:
         landing aims 1 m below the surface (contact stops it) at NAV_LAND_SPEED; on the
         surface the parked goal (:meth:`_surface_goal`), standing still when disarmed."""
         params, t = self.params, self._target
-        if self.plant.env is Environment.AIR:
+        if self.plant.env is _AIR:
             d = t[2]
-            if self.landed_state is LandedState.LANDING:
+            if self.landed_state is _LANDING:
                 d, climb = self._surface_d_est() + 1.0, params.nav.land_speed_m_s
             else:
                 climb = self.speeds.vertical_m_s(params, climbing=d < self.nav.estimate[ix.D])

@@ -31,6 +31,11 @@ NAV_ITEMS = (NAV_WAYPOINT, NAV_TAKEOFF, NAV_LAND, NAV_LOITER_TIME, NAV_DELAY, NA
              NAV_LOITER_TURNS)
 _LEAD_RAD = math.radians(30.0)  # a circling vehicle aims this far ahead on its circle
 
+# enum members read every control period, looked up once (a member read from its class
+# costs ~0.1 us in Python 3.11, a module global ~0.01 us)
+_START, _RUNNING, _HOLDING = ItemPhase.START, ItemPhase.RUNNING, ItemPhase.HOLDING
+_AIR = Environment.AIR
+
 
 class MissionExecutor:
     """Where the mission is: its items, the current one and its phase."""
@@ -74,9 +79,9 @@ class MissionExecutor:
                     ap._hold_here()
                 return
             item = self.items[self.seq]
-            start = self.phase is ItemPhase.START
+            start = self.phase is _START
             if start:
-                self.phase = ItemPhase.RUNNING
+                self.phase = _RUNNING
             if not HANDLERS.get(item.command, _unknown)(ap, item, start):
                 return
             ap.reached.append(MissionEvent(ap.time_s, item.seq))
@@ -127,12 +132,12 @@ def _waypoint(ap, item: MissionItem, start: bool) -> bool:
             return False
         keep_d = xe[ix.D] if (d is None or not ap.airborne) else d
         ap._target = np.array([n, e, keep_d, xe[ix.YAW]])
-    if ex.phase is ItemPhase.HOLDING:
+    if ex.phase is _HOLDING:
         return ap.time_s >= ex.phase_until_s
     radius = item.param2 if item.param2 > 0 else nav.wp_radius_m
     if not math.hypot(xe[ix.N] - n, xe[ix.E] - e) <= radius:  # on the way (or NaN)
         return False
-    if ap.plant.env is not Environment.AIR or abs(xe[ix.D] - ap._target[2]) < nav.arrive_alt_m:
+    if ap.plant.env is not _AIR or abs(xe[ix.D] - ap._target[2]) < nav.arrive_alt_m:
         if item.param1 > 0:
             ex.phase = ItemPhase.HOLDING
             ex.phase_until_s = ap.time_s + item.param1
