@@ -1,4 +1,4 @@
-"""The headline mission's CPU cost robust to a shared machine's neighbours (RESULTS §14).
+"""The headline mission's CPU cost robust to a shared machine's neighbours (RESULTS §15).
 
 Runs ``missions/fly_sail_drive.plan`` in ``missions/worlds/breezy_lake.toml`` (seed 1) 1 + K
 times in this process (the first loads the compiled code), each control period timed with
