@@ -58,8 +58,10 @@ def pwm_us(norm: np.ndarray) -> list[int]:
     """Servo pulse widths (us) of a normalised A–H vector, for SERVO_OUTPUT_RAW."""
     out = []
     for i, v in enumerate(norm):
-        if i in (4, 5):  # reversible wheel motors
-            out.append(round(1500 + 500 * max(-1.0, min(1.0, float(v)))))
+        c = float(v)
+        c = c if c < 1.0 else 1.0  # min(1.0, c), NaN included, without the call (telemetry, log)
+        if i == 4 or i == 5:  # reversible wheel motors
+            out.append(round(1500 + 500 * (c if c > -1.0 else -1.0)))  # max(-1.0, c)
         else:
-            out.append(round(1000 + 1000 * max(0.0, min(1.0, float(v)))))
+            out.append(round(1000 + 1000 * (c if c > 0.0 else 0.0)))  # max(0.0, c)
     return out

@@ -148,16 +148,18 @@ def enum_name(enum: str, value: int) -> str | None:
     return entry.name[len(_enum_prefix(enum)):]
 
 _HEADER_V2 = struct.Struct("<BBBBBBBHB")
+_HEADER_AFTER_STX = struct.Struct("<BBBBBBHB")  # the header without its start byte: what the CRC covers
 _LINK_TIMESTAMP = struct.Struct("<BQ")
 
 
 def _frame_of(kind: Any, args: tuple, mav: mavlink.MAVLink, flags: int) -> bytes:
     """Header, payload and CRC of ``(kind, args)`` with ``mav``'s ids and sequence number."""
-    payload = kind.payload(args)
-    body = _HEADER_V2.pack(_STX_V2, len(payload), flags, 0, mav.seq, mav.srcSystem,
-                           mav.srcComponent, kind.msg_id & 0xFFFF, kind.msg_id >> 16) + payload
-    crc = _mcrf4xx(body[1:] + kind.crc_byte, 0xFFFF)
-    return body + bytes((crc & 0xFF, crc >> 8))
+    payload = kind.pack_payload(args)
+    msg_id = kind.msg_id
+    body = _HEADER_AFTER_STX.pack(len(payload), flags, 0, mav.seq, mav.srcSystem,
+                                  mav.srcComponent, msg_id & 0xFFFF, msg_id >> 16) + payload
+    crc = _mcrf4xx(body + kind.crc_byte, 0xFFFF)
+    return _STX_V2_BYTE + body + crc.to_bytes(2, "little")
 _mcrf4xx = getattr(mavlink, "mcrf4xx", None)  # pymavlink's C CRC (fastcrc), when installed
 _fast_fields: dict[type, Callable[[MAVLinkMessage], tuple] | None] = {}  # a cache per class
 
@@ -423,16 +425,30 @@ class Codec:
         if self.signing is not None or not FAST_PACKER:
             return b"".join(self.encode(m) for m in msgs)
         mav = self._mav  # the loop's path (unsigned): encode's work without its checks
-        frames = []
-        for m in msgs:
-            if type(m) is not tuple:
-                frames.append(self.encode(m))
-                continue
-            frames.append(data := _frame_of(m[0], m[1], mav, 0))
-            mav.seq = (mav.seq + 1) % 256
-            mav.total_packets_sent += 1
-            mav.total_bytes_sent += len(data)
-        return b"".join(frames)
+        out = bytearray()
+        seq, src, comp = mav.seq, mav.srcSystem, mav.srcComponent
+        header, crc16 = _HEADER_AFTER_STX.pack, _mcrf4xx
+        try:
+            for m in msgs:
+                if type(m) is not tuple:
+                    mav.seq = seq
+                    out += self.encode(m)
+                    seq = mav.seq
+                    continue
+                kind = m[0]
+                payload = kind.pack_payload(m[1])
+                msg_id = kind.msg_id
+                body = header(len(payload), 0, 0, seq, src, comp, msg_id & 0xFFFF,
+                              msg_id >> 16) + payload
+                out += _STX_V2_BYTE
+                out += body
+                out += crc16(body + kind.crc_byte, 0xFFFF).to_bytes(2, "little")
+                seq = (seq + 1) % 256
+                mav.total_packets_sent += 1
+                mav.total_bytes_sent += len(body) + 3
+        finally:  # (a value no field holds raises: the frames before it used their numbers)
+            mav.seq = seq
+        return bytes(out)
 
     def parse(self, data: bytes, datagram: bool = False) -> list[MAVLinkMessage]:
         """Feed received bytes; return the messages completed by them.
@@ -514,6 +530,7 @@ class Codec:
 
 _REFUSED = mavlink.MAVLink_bad_data(b"", "refused by signing")  # a frame with a good CRC
 _STX_V1, _STX_V2 = mavlink.PROTOCOL_MARKER_V1, mavlink.PROTOCOL_MARKER_V2
+_STX_V2_BYTE = bytes((_STX_V2,))
 _SIGNED = mavlink.MAVLINK_IFLAG_SIGNED
 _SIGNATURE_LEN = mavlink.MAVLINK_SIGNATURE_BLOCK_LEN
 _CRC_LEN = 2

@@ -39,7 +39,7 @@ class Kind:
         For a class whose constructor's arguments are not its fields, or with ``char`` fields.
     """
 
-    __slots__ = ("_defaults", "_values", "cls", "crc_byte", "msg_id", "n_args", "name", "struct")
+    __slots__ = ("cls", "crc_byte", "msg_id", "n_args", "name", "pack_payload", "struct")
 
     def __init__(self, cls: type) -> None:
         params = list(inspect.signature(cls.__init__).parameters.values())[1:]
@@ -52,7 +52,6 @@ class Kind:
         self.crc_byte = bytes((cls.crc_extra,))
         self.struct = cls.unpacker
         self.n_args = len(names)
-        self._defaults = tuple(p.default for p in params)
         index = {name: i for i, name in enumerate(names)}
         exprs: list[str] = []
         # the order of the class's own pack: wire order, arrays element by element (a short
@@ -60,14 +59,19 @@ class Kind:
         for name, n in zip(cls.ordered_fieldnames, cls.array_lengths, strict=True):
             i = index[name]
             exprs += [f"a[{i}][{k}]" for k in range(n)] if n else [f"a[{i}]"]
-        # generated from the dialect's field table, as pymavlink generates its pack
-        self._values: Callable[[tuple], tuple] = eval(f"lambda a: ({', '.join(exprs)},)")
+        # generated from the dialect's field table, as pymavlink generates its pack: the
+        # payload in one call (the extension fields' defaults added when absent)
+        source = (f"def pack_payload(a):\n"
+                  f"    if len(a) < {self.n_args}:\n"
+                  f"        a = a + defaults[len(a):]\n"
+                  f"    return pack({', '.join(exprs)}).rstrip(b'\\x00') or b'\\x00'\n")
+        namespace = {"pack": cls.unpacker.pack, "defaults": tuple(p.default for p in params)}
+        exec(source, namespace)  # (our own text, from the dialect's tables)
+        self.pack_payload: Callable[[tuple], bytes] = namespace["pack_payload"]
 
     def payload(self, args: tuple) -> bytes:
         """The MAVLink 2 payload of ``cls(*args)`` (trailing zeros trimmed, at least one byte)."""
-        if len(args) < self.n_args:  # the extension fields' defaults
-            args = args + self._defaults[len(args):]
-        return self.struct.pack(*self._values(args)).rstrip(b"\x00") or b"\x00"
+        return self.pack_payload(args)
 
     def message(self, args: tuple) -> MAVLinkMessage:
         """The message itself."""

@@ -145,17 +145,45 @@ class StreamScheduler:
         self.supported = frozenset(supported)
         self.min_interval_s = min_interval_s
         self._interval_s: dict[int, float] = {}
-        self._next_s: dict[int, float] = {}
-        self._last_s: dict[int, float] = {}
+        # the streams' state in groups: streams with the same interval, next deadline and last
+        # send are due together (a default rate's streams always are), so a period checks
+        # each group once; a group is [next_s, last_s, interval_s, bit] (-inf: due at once)
+        self._groups: list[list] = []
+        self._group_of: dict[int, list] = {}
+        self._ids_of_mask: dict[int, tuple[int, ...]] = {}  # due groups' bits -> ids, table order
         self._earliest_s = -math.inf  # no stream is due before this (any change resets it)
         self.reset()
 
     def reset(self) -> None:
         """Back to the default rates (everything due at the next call)."""
         self._interval_s = {m: i for m, i in self._defaults_s.items() if m in self.supported}
-        self._next_s.clear()
-        self._last_s.clear()
+        self._regroup({})
+
+    def _state(self, msg_id: int) -> tuple[float, float | None]:
+        """A stream's next deadline (-inf: due at the next call) and last send (None: not
+        since it was enabled)."""
+        g = self._group_of.get(msg_id)
+        return (-math.inf, None) if g is None else (g[0], g[1])
+
+    def _regroup(self, states: dict[int, tuple[float, float | None]]) -> None:
+        """Group the enabled streams by their state (``states``: next deadline and last
+        send of each; absent: due at once)."""
+        keys: dict[tuple, list] = {}
+        self._group_of = {}
+        for msg_id, interval_s in self._interval_s.items():
+            next_s, last_s = states.get(msg_id, (-math.inf, None))
+            key = (interval_s, next_s, None if next_s == -math.inf else last_s)
+            group = keys.get(key)
+            if group is None:
+                group = keys[key] = [next_s, key[2], interval_s, 1 << len(keys)]
+            self._group_of[msg_id] = group
+        self._groups = list(keys.values())
+        self._ids_of_mask = {}
         self._earliest_s = -math.inf
+
+    def _changed(self) -> dict[int, tuple[float, float | None]]:
+        """Every stream's state, to regroup after a change."""
+        return {m: (g[0], g[1]) for m, g in self._group_of.items()}
 
     def due(self, now_s: float) -> list[int]:
         """Message ids to send at ``now_s``, in table order.
@@ -164,25 +192,34 @@ class StreamScheduler:
         previous deadline); a stream that fell more than an interval behind
         restarts from ``now_s`` instead of bursting.
         """
-        out: list[int] = []
+        return list(self.due_ids(now_s))
+
+    def due_ids(self, now_s: float) -> tuple[int, ...]:
+        """:meth:`due` as a tuple shared by every period with the same streams due (the
+        loop's path: not to be changed)."""
         if now_s < self._earliest_s:
-            return out  # nothing due yet (most control periods between the 25 Hz streams)
+            return ()  # nothing due yet (most control periods between the 25 Hz streams)
         earliest = math.inf
-        for msg_id, interval_s in self._interval_s.items():
-            next_s = self._next_s.get(msg_id, -math.inf)
+        mask = 0
+        for g in self._groups:
+            next_s = g[0]
             if now_s < next_s:
                 if next_s < earliest:
                     earliest = next_s
                 continue
-            out.append(msg_id)
-            self._last_s[msg_id] = now_s
-            next_s += interval_s
-            next_s = next_s if next_s > now_s else now_s + interval_s
-            self._next_s[msg_id] = next_s
+            mask |= g[3]
+            g[1] = now_s
+            next_s += g[2]
+            next_s = next_s if next_s > now_s else now_s + g[2]
+            g[0] = next_s
             if next_s < earliest:
                 earliest = next_s
         self._earliest_s = earliest
-        return out
+        ids = self._ids_of_mask.get(mask)
+        if ids is None:
+            ids = self._ids_of_mask[mask] = tuple(
+                m for m, g in self._group_of.items() if g[3] & mask)
+        return ids
 
     def set_interval(self, msg_id: int, interval_us: float) -> bool:
         """Apply MAV_CMD_SET_MESSAGE_INTERVAL.
@@ -264,14 +301,15 @@ class StreamScheduler:
 
     def _set(self, msg_id: int, interval_s: float) -> None:
         interval_s = max(interval_s, self.min_interval_s)
+        states = self._changed()
+        next_s, last_s = self._state(msg_id)
         self._interval_s[msg_id] = interval_s
-        self._earliest_s = -math.inf
-        last_s = self._last_s.get(msg_id)
-        next_s = self._next_s.get(msg_id)
-        if last_s is not None and next_s is not None:
-            self._next_s[msg_id] = min(next_s, last_s + interval_s)
+        if last_s is not None and next_s != -math.inf:
+            states[msg_id] = (min(next_s, last_s + interval_s), last_s)
+        self._regroup(states)
 
     def _disable(self, msg_id: int) -> None:
         self._interval_s.pop(msg_id, None)
-        self._next_s.pop(msg_id, None)
-        self._earliest_s = -math.inf
+        states = self._changed()
+        states.pop(msg_id, None)
+        self._regroup(states)

@@ -340,7 +340,7 @@ class MavlinkVehicle:
         if self.log_services is not None:
             out += self.log_services.tick(wall)  # LOG_DATA, FTP bursts
         fields = self._fields
-        for mid in self.streams.due(v.time_s):
+        for mid in self.streams.due_ids(v.time_s):
             packed = fields.get(mid)
             if packed is not None:
                 out.append((packed[0], packed[1](v)))

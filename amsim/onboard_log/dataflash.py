@@ -151,6 +151,43 @@ def _field(char: str, value: object) -> object:
     return int(min(max(round(v), lo), hi))
 
 
+class RecordGroup:
+    """Records of several types written one after the other (the logger's 25 Hz and 10 Hz
+    records): packed in one call, the bytes one :meth:`RecordType.pack` each would give (a
+    value that call refuses sends the records through their own ``pack``, clamped).
+
+    Parameters
+    ----------
+    types : RecordType
+        The record types, in the order written; no text fields.
+    """
+
+    def __init__(self, *types: RecordType) -> None:
+        fmt, args = "<", []
+        for k, t in enumerate(types):
+            if t._texts:
+                raise DataFlashError(f"{t.name}: a group packs no text fields")
+            fmt += f"{len(t._head)}s" + t._struct.format.lstrip("<")
+            scaled = dict(t._scaled)
+            args.append(f"h{k}")
+            args += [f"round(r{k}[{i}] * {scaled[i]!r})" if i in scaled else f"r{k}[{i}]"
+                     for i in range(len(t.fmt))]
+        records = ", ".join(f"r{k}" for k in range(len(types)))
+        namespace: dict = {"pack": struct.Struct(fmt).pack}
+        namespace.update({f"h{k}": t._head for k, t in enumerate(types)})
+        # generated from the types' field characters: every field in one struct call
+        exec(f"def pack_all({records}):\n    return pack({', '.join(args)})\n", namespace)
+        self.types = types
+        self._pack_all = namespace["pack_all"]
+
+    def pack(self, records: tuple[tuple, ...]) -> bytes:
+        """The records (one tuple of values per type, in order) as bytes."""
+        try:
+            return self._pack_all(*records)
+        except (struct.error, TypeError, ValueError, OverflowError, IndexError):
+            return b"".join(t.pack(r) for t, r in zip(self.types, records, strict=True))
+
+
 FMT = RecordType(FMT_TYPE, "FMT", "BBnNZ", "Type,Length,Name,Format,Columns", "-b---", "-----")
 UNIT = RecordType(177, "UNIT", "QbZ", "TimeUS,Id,Label", "s--", "F--")
 FMTU = RecordType(178, "FMTU", "QBNN", "TimeUS,FmtType,UnitIds,MultIds", "s---", "F---")
@@ -195,6 +232,12 @@ class DataFlashWriter:
     def put(self, record_type: RecordType, *values: object) -> None:
         """Append one record of a declared type (the hot path: no lookup by name)."""
         data = record_type.pack(values)
+        self._stream.write(data)
+        self.bytes_written += len(data)
+
+    def put_group(self, group: RecordGroup, *records: tuple) -> None:
+        """Append one record of each of ``group``'s types (declared), one tuple of values each."""
+        data = group.pack(records)
         self._stream.write(data)
         self.bytes_written += len(data)
 

@@ -32,7 +32,7 @@ from typing import Any, BinaryIO
 
 from amsim import __version__
 from amsim.actuators import pwm_us
-from amsim.onboard_log.dataflash import DataFlashWriter, RecordType
+from amsim.onboard_log.dataflash import DataFlashWriter, RecordGroup, RecordType
 from amsim.onboard_log.folder import LogFolder
 from amsim.params import Params, flatten
 
@@ -56,8 +56,8 @@ RECORD_TYPES = (
       "s----?DUmnn", "F----0GG000"),
 )
 _TYPES = {r.name: r for r in RECORD_TYPES}
-_SIM, _ATT, _POS, _EST, _CTUN, _ACT, _RCOU, _BAT = (
-    _TYPES[n] for n in ("SIM", "ATT", "POS", "EST", "CTUN", "ACT", "RCOU", "BAT"))
+_FAST = RecordGroup(*(_TYPES[n] for n in ("SIM", "ATT", "EST", "ACT")))  # written together
+_SLOW = RecordGroup(*(_TYPES[n] for n in ("POS", "CTUN", "RCOU", "BAT")))
 EV_ARMED, EV_DISARMED, EV_LAND_COMPLETE, EV_NOT_LANDED = 10, 11, 18, 28
 FAST_PERIOD_S = 0.04  # SIM, ATT, EST, ACT: 25 Hz (at 50 Hz the log cost ~20 % of a pass)
 SLOW_PERIOD_S = 0.1  # POS, CTUN, RCOU, BAT, ENV
@@ -72,10 +72,6 @@ def gps_week_ms(unix_s: float) -> tuple[int, int]:
     gps_s = unix_s - _GPS_EPOCH_UNIX_S + _GPS_LEAP_S
     week = int(gps_s // 604800)
     return week, round((gps_s - week * 604800) * 1000)
-
-
-def _deg(rad: float) -> float:
-    return math.degrees(rad)
 
 
 def _wrap_deg(rad: float) -> float:
@@ -119,8 +115,9 @@ class OnboardLog:
         self.logs_written = 0
         self._last_event: object | None = None
         self._open_failed = False  # this armed period's log could not be created
-        self._last: dict[str, object] = {}
-        self._next: dict[str, float] = {}
+        self._last_mode: object | None = None  # the last MODE and ENV written (None: none yet)
+        self._last_env: tuple | None = None
+        self._next_fast_s = self._next_slow_s = self._next_gps_s = self._next_flush_s = 0.0
         self._t0_sim_s = 0.0
         self._t0_utc_s = 0.0
 
@@ -143,8 +140,8 @@ class OnboardLog:
         if not vehicle.armed:
             self._ev(vehicle, EV_DISARMED)
             self.close()
-        elif vehicle.time_s >= self._next.get("flush", 0.0):
-            self._next["flush"] = vehicle.time_s + FLUSH_PERIOD_S
+        elif vehicle.time_s >= self._next_flush_s:
+            self._next_flush_s = vehicle.time_s + FLUSH_PERIOD_S
             self._writer.flush()
 
     def close(self) -> None:
@@ -171,7 +168,8 @@ class OnboardLog:
         self._writer = DataFlashWriter(self._file, RECORD_TYPES)
         self.number, self.path = number, path
         self.logs_written += 1
-        self._last, self._next = {}, {}
+        self._last_mode = self._last_env = None
+        self._next_fast_s = self._next_slow_s = self._next_gps_s = self._next_flush_s = 0.0
         self._t0_sim_s, self._t0_utc_s = vehicle.time_s, self._utc()
         t = self._us(vehicle)
         w = self._writer
@@ -220,17 +218,17 @@ class OnboardLog:
         w, t = self._writer, self._us(vehicle)
         assert w is not None
         mode = vehicle.mode
-        if self._last.get("mode") is not mode:
-            self._last["mode"] = mode
+        if self._last_mode is not mode:
+            self._last_mode = mode
             w.write("MODE", t, mode.name, mode.main, 0)
-        if vehicle.armed and vehicle.time_s < self._next.get("slow", 0.0) and "env" in self._last:
+        if vehicle.armed and vehicle.time_s < self._next_slow_s and self._last_env is not None:
             return  # checked at 10 Hz (what is below costs a world lookup), and at the end
         kind = vehicle.surface[0]
         wet = bool(vehicle.nav.water_detected)
         env = (int(vehicle.env), int(vehicle.landed_state), int(kind.name == "WATER"), wet)
-        previous = self._last.get("env")
+        previous = self._last_env
         if previous != env:
-            self._last["env"] = env
+            self._last_env = env
             w.write("ENV", t, *env)
             was_down = previous is not None and previous[1] == 1  # LandedState.ON_GROUND
             if previous is not None and was_down != (env[1] == 1):
@@ -240,17 +238,18 @@ class OnboardLog:
         """The 25 Hz, 10 Hz and 5 Hz records that are due (at disarming, the last period of a
         log, all of them). Arrays are read as Python lists once (numpy scalars are slow to
         index and to pack one by one)."""
-        t, ts, end = self._us(vehicle), vehicle.time_s, not vehicle.armed
+        ts = vehicle.time_s
+        t, end = round(ts * 1e6), not vehicle.armed  # (_us)
         xe = act = None
-        if end or ts >= self._next.get("fast", 0.0):
-            self._next["fast"] = ts + FAST_PERIOD_S - 1e-9
+        if end or ts >= self._next_fast_s:
+            self._next_fast_s = ts + FAST_PERIOD_S - 1e-9
             xe, act = self._write_fast(vehicle, t)
-        if end or ts >= self._next.get("slow", 0.0):
-            self._next["slow"] = ts + SLOW_PERIOD_S - 1e-9
+        if end or ts >= self._next_slow_s:
+            self._next_slow_s = ts + SLOW_PERIOD_S - 1e-9
             self._write_slow(vehicle, t, xe or vehicle.nav.estimate.tolist(),
                              act or vehicle.actuators.tolist())
-        if end or ts >= self._next.get("gps", 0.0):
-            self._next["gps"] = ts + GPS_PERIOD_S - 1e-9
+        if end or ts >= self._next_gps_s:
+            self._next_gps_s = ts + GPS_PERIOD_S - 1e-9
             self._write_gps(vehicle, t)
 
     def _write_fast(self, vehicle: Any, t: int) -> tuple[list, list]:
@@ -259,15 +258,17 @@ class OnboardLog:
         assert w is not None
         x, v = vehicle.x.tolist(), vehicle.velocity_ned_m_s.tolist()
         lat, lon, alt = vehicle.origin.lla_from_ned(x[0], x[1], x[2])
-        w.put(_SIM, t, _deg(x[3]), _deg(x[4]), _wrap_deg(x[5]), lat, lon, alt,
-              x[0], x[1], x[2], v[0], v[1], v[2])
         nav = vehicle.nav
         xe, ve = nav.estimate.tolist(), nav.velocity_ned_m_s.tolist()
         tyaw = controller_target(vehicle)[3]
-        w.put(_ATT, t, _deg(xe[3]), _deg(xe[4]), _wrap_deg(xe[5]), _wrap_deg(tyaw))
-        w.put(_EST, t, xe[0], xe[1], xe[2], ve[0], ve[1], ve[2])
         act = vehicle.actuators.tolist()
-        w.put(_ACT, t, *act)
+        deg = math.degrees
+        w.put_group(_FAST,
+                    (t, deg(x[3]), deg(x[4]), deg(x[5]) % 360.0, lat, lon, alt,  # SIM
+                     x[0], x[1], x[2], v[0], v[1], v[2]),
+                    (t, deg(xe[3]), deg(xe[4]), deg(xe[5]) % 360.0, deg(tyaw) % 360.0),  # ATT
+                    (t, xe[0], xe[1], xe[2], ve[0], ve[1], ve[2]),  # EST
+                    (t, *act))  # ACT
         return xe, act
 
     def _write_slow(self, vehicle: Any, t: int, xe: list, act: list) -> None:
@@ -275,12 +276,13 @@ class OnboardLog:
         w = self._writer
         assert w is not None
         lat_e, lon_e, alt_e = vehicle.origin.lla_from_ned(xe[0], xe[1], xe[2])
-        w.put(_POS, t, lat_e, lon_e, alt_e, vehicle.home_ned[2] - xe[2])
         tn, te, td, tyaw = controller_target(vehicle)
-        w.put(_CTUN, t, tn, te, td, _wrap_deg(tyaw), vehicle.speeds.logged_m_s())
-        w.put(_RCOU, t, *pwm_us(act))
         b = vehicle.battery
-        w.put(_BAT, t, 0, b.voltage_v, b.current_a, b.used_ah, round(b.remaining_pct))
+        w.put_group(_SLOW,
+                    (t, lat_e, lon_e, alt_e, vehicle.home_ned[2] - xe[2]),  # POS
+                    (t, tn, te, td, _wrap_deg(tyaw), vehicle.speeds.logged_m_s()),  # CTUN
+                    (t, *pwm_us(act)),  # RCOU
+                    (t, 0, b.voltage_v, b.current_a, b.used_ah, round(b.remaining_pct)))  # BAT
 
     def _write_gps(self, vehicle: Any, t: int) -> None:
         g = vehicle.nav.gps
