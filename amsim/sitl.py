@@ -397,6 +397,9 @@ class Fleet:
         self._watcher = SocketWatcher()
         for i, unit in enumerate(self.units):
             self._watcher.sync(i, unit.links.sockets())
+        # the vehicles whose links hold messages read and not yet served (a backlog arises
+        # only where links are read: after the pass's reads, kept up to date by the waits)
+        self._backlog: set[int] = set()
 
     @property
     def time_s(self) -> float:
@@ -434,10 +437,13 @@ class Fleet:
         for unit in units:
             unit.advance()
         ready = self._watcher.wait(0.0) if self._watcher.watching else set()
+        backlog = self._backlog = set()
         for i, unit in enumerate(units):
             if i in ready or not unit.links.quiet():
                 unit.serve_pending()
                 self._watcher.sync(i, unit.links.sockets())
+                if unit.links.pending():
+                    backlog.add(i)
             elif unit.tcp:  # a client dropped in a send is not watched any more
                 self._watcher.sync(i, unit.links.sockets())
         now = time.monotonic()
@@ -448,11 +454,14 @@ class Fleet:
         """Block until a socket of any vehicle has input (or ``timeout_s``); serve those
         vehicles' links within what is left of their read budgets."""
         backlog = False
-        for i, unit in enumerate(self.units):
+        for i in sorted(self._backlog):  # (only these vehicles' links can hold messages)
+            unit = self.units[i]
             if unit.reads_left > 0 and unit.links.pending():
                 backlog = True  # messages read earlier wait: serve them, without blocking
                 unit.serve_pending()
                 self._watcher.sync(i, unit.links.sockets())
+            if not unit.links.pending():
+                self._backlog.discard(i)
         if backlog:
             return
         ready = self._watcher.wait(timeout_s)
@@ -462,6 +471,8 @@ class Fleet:
             if unit.serve_pending():
                 served = True
             self._watcher.sync(i, unit.links.sockets())
+            if unit.links.pending():
+                self._backlog.add(i)
         if ready and not served:
             time.sleep(max(timeout_s, 0.0))  # their budgets are spent: input waits a pass
 

@@ -327,6 +327,12 @@ class FtpServer:
         return Packet(req.seq + 1, req.session, Op.ACK, req.opcode, 0, struct.pack("<I", crc))
 
     # ----------------------------------------------------------------- outbound
+    @property
+    def idle(self) -> bool:
+        """Whether :meth:`tick` has nothing to do until a message comes (no session, a full
+        budget: ticks skipped meanwhile change nothing)."""
+        return not self._sessions and self._tokens == self.max_per_tick
+
     def tick(self, now_s: float) -> list[MAVLinkMessage]:
         """The burst packets the budget allows now."""
         if not self._sessions and self._tokens == self.max_per_tick:

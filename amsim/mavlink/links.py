@@ -299,6 +299,7 @@ class LinkSet:
         self._links: list[Link] = list(links or [])
         self._watcher = SocketWatcher()
         self._turn = 0
+        self._quiet = [getattr(link, "quiet", None) for link in self._links]  # (per pass)
 
     @classmethod
     def from_urls(cls, urls: list[str], max_tcp_clients: int = MAX_TCP_CLIENTS) -> LinkSet:
@@ -316,6 +317,7 @@ class LinkSet:
     def add(self, link: Link) -> None:
         """Add a link."""
         self._links.append(link)
+        self._quiet.append(getattr(link, "quiet", None))
 
     def use_signing(self, state: SigningState) -> None:
         """Check received signatures with ``state`` on every link (before any peer arrives)."""
@@ -343,8 +345,7 @@ class LinkSet:
         """Whether a poll would do nothing unless a socket has input: every link says so
         (``quiet()``: no backlog, no TCP output to flush, no client gone); a link without
         ``quiet`` is never quiet (it is polled every control period)."""
-        for link in self._links:
-            quiet = getattr(link, "quiet", None)
+        for quiet in self._quiet:  # noqa: SIM110 (each pass: a plain loop, no generator)
             if quiet is None or not quiet():
                 return False
         return True

@@ -138,6 +138,12 @@ class LogServer:
         return []
 
     # ----------------------------------------------------------------- outbound
+    @property
+    def idle(self) -> bool:
+        """Whether :meth:`tick` has nothing to do until a message comes (no transfer, a full
+        budget: ticks skipped meanwhile change nothing)."""
+        return self._transfer is None and self._tokens == self.max_per_tick
+
     def tick(self, now_s: float) -> list[MAVLinkMessage]:
         """The LOG_DATA the budget allows now."""
         if self._transfer is None and self._tokens == self.max_per_tick:

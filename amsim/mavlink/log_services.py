@@ -75,6 +75,11 @@ class LogServices:
         """LOG_DATA and FTP burst packets due now (within their budgets)."""
         return self.log_server.tick(now_s) + self.ftp.tick(now_s)
 
+    @property
+    def idle(self) -> bool:
+        """Whether :meth:`tick` has nothing to do until a message comes."""
+        return self.log_server.idle and self.ftp.idle
+
     def close(self) -> None:
         """Close the log being written; a temporary folder is removed."""
         self.log.close()

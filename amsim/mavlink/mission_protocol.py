@@ -277,6 +277,12 @@ class MissionServer:
             return self._on_request(msg, mission_type, reply_to)
         return []
 
+    @property
+    def idle(self) -> bool:
+        """Whether :meth:`tick` has nothing to do until a message comes (no upload, no ACK
+        to repeat)."""
+        return not self._uploads and not self._last_acks
+
     def tick(self, now_s: float) -> list[MAVLinkMessage]:
         """Re-request overdue items, cancel uploads without progress for ``timeout_s``,
         repeat final ACKs after lossy uploads.

@@ -145,6 +145,11 @@ class ParamServer:
             return self._on_read(msg)
         return self._on_set(msg)
 
+    @property
+    def idle(self) -> bool:
+        """Whether :meth:`tick` has nothing to do until a message comes (no list streaming)."""
+        return not self._pending
+
     def tick(self, now_s: float) -> list[MAVLinkMessage]:
         """Next batch of the list stream, if one is due.
 

@@ -227,6 +227,8 @@ class MavlinkVehicle:
         self.signing: SigningState | None = None  # set by the Sitl; while on, see _unsigned_refused
         self.log_services = None  # set by the Sitl: LOG_* and FTP (amsim.mavlink.log_services)
         self.reboot_requested = False  # MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: the Sitl reboots
+        # the protocol servers have nothing to tick until a message comes (handle clears it)
+        self._servers_idle = False
 
     @property
     def gcs_lost(self) -> bool:
@@ -250,6 +252,7 @@ class MavlinkVehicle:
     def handle(self, msg: MAVLinkMessage, peer: str) -> list[MAVLinkMessage]:
         """Answer one message from a ground station, from link peer ``peer`` (a PeerId)."""
         kind = msg.get_type()
+        self._servers_idle = False  # (what it starts, the servers' ticks go on with)
         if self.link_off:
             return []  # an injected MAVLink signal failure: nothing heard (docs/failures.md)
         if self.signing is not None and self.signing.key is not None and not msg.get_signed() \
@@ -332,13 +335,18 @@ class MavlinkVehicle:
         v = self.vehicle
         out: list = []
         wall = self._wall()
-        self._gcs_failsafe()
-        if self.link_off:
+        if self.gcs_last_heartbeat_s is not None:  # (no GCS heard yet: no GCS failsafe)
+            self._gcs_failsafe()
+        if v.time_s < v.failures.link_off_until_s:  # (link_off)
             return out  # nothing sent; the texts wait in the vehicle's queue
-        out += self.missions.tick(wall)
-        out += self.param_server.tick(wall)
-        if self.log_services is not None:
-            out += self.log_services.tick(wall)  # LOG_DATA, FTP bursts
+        if not self._servers_idle:  # (a vehicle nobody talks to: skipped, they would give nothing)
+            out += self.missions.tick(wall)
+            out += self.param_server.tick(wall)
+            services = self.log_services
+            if services is not None:
+                out += services.tick(wall)  # LOG_DATA, FTP bursts
+            self._servers_idle = (self.missions.idle and self.param_server.idle
+                                  and (services is None or services.idle))
         fields = self._fields
         for mid in self.streams.due_ids(v.time_s):
             packed = fields.get(mid)
