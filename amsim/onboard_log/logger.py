@@ -87,6 +87,9 @@ def controller_target(vehicle: Any) -> tuple[float, float, float, float]:
     t = getattr(vehicle, "target_ned_yaw", None)
     if t is None:
         t = getattr(vehicle, "_target", (math.nan,) * 4)
+    tolist = getattr(t, "tolist", None)  # an array: its values as Python floats at once
+    if tolist is not None:
+        t = tolist()
     return float(t[0]), float(t[1]), float(t[2]), float(t[3])
 
 
@@ -128,20 +131,24 @@ class OnboardLog:
     # ------------------------------------------------------------------ life cycle
     def update(self, vehicle: Any) -> None:
         """One control period: open at arming, write while armed, close at disarming."""
-        if vehicle.armed and self._writer is None and not self._open_failed:
-            self._open(vehicle)
+        armed = vehicle.armed
         if self._writer is None:
-            self._open_failed = self._open_failed and vehicle.armed  # said once per armed period
-            self._skip_events(vehicle)
-            return
+            if armed and not self._open_failed:
+                self._open(vehicle)
+            if self._writer is None:
+                self._open_failed = self._open_failed and armed  # said once per armed period
+                self._skip_events(vehicle)
+                return
+        ts = vehicle.time_s  # (read once: writing changes neither)
+        t = round(ts * 1e6)  # (_us)
         self._write_events(vehicle)
-        self._write_changes(vehicle)
-        self._write_period(vehicle)
-        if not vehicle.armed:
+        self._write_changes(vehicle, t, ts, armed)
+        self._write_period(vehicle, t, ts, armed)
+        if not armed:
             self._ev(vehicle, EV_DISARMED)
             self.close()
-        elif vehicle.time_s >= self._next_flush_s:
-            self._next_flush_s = vehicle.time_s + FLUSH_PERIOD_S
+        elif ts >= self._next_flush_s:
+            self._next_flush_s = ts + FLUSH_PERIOD_S
             self._writer.flush()
 
     def close(self) -> None:
@@ -213,15 +220,16 @@ class OnboardLog:
         for ev in self._new_events(vehicle):
             self._writer.write("MSG", round(ev.time_s * 1e6), ev.text)
 
-    def _write_changes(self, vehicle: Any) -> None:
-        """MODE, ENV and landed EV records when they change (and at the start)."""
-        w, t = self._writer, self._us(vehicle)
+    def _write_changes(self, vehicle: Any, t: int, ts: float, armed: bool) -> None:
+        """MODE, ENV and landed EV records when they change (and at the start); ``t`` the
+        records' time (µs), ``ts`` the sim time, ``armed`` the vehicle's."""
+        w = self._writer
         assert w is not None
         mode = vehicle.mode
         if self._last_mode is not mode:
             self._last_mode = mode
             w.write("MODE", t, mode.name, mode.main, 0)
-        if vehicle.armed and vehicle.time_s < self._next_slow_s and self._last_env is not None:
+        if armed and ts < self._next_slow_s and self._last_env is not None:
             return  # checked at 10 Hz (what is below costs a world lookup), and at the end
         kind = vehicle.surface[0]
         wet = bool(vehicle.nav.water_detected)
@@ -234,12 +242,11 @@ class OnboardLog:
             if previous is not None and was_down != (env[1] == 1):
                 self._ev(vehicle, EV_NOT_LANDED if was_down else EV_LAND_COMPLETE)
 
-    def _write_period(self, vehicle: Any) -> None:
+    def _write_period(self, vehicle: Any, t: int, ts: float, armed: bool) -> None:
         """The 25 Hz, 10 Hz and 5 Hz records that are due (at disarming, the last period of a
         log, all of them). Arrays are read as Python lists once (numpy scalars are slow to
         index and to pack one by one)."""
-        ts = vehicle.time_s
-        t, end = round(ts * 1e6), not vehicle.armed  # (_us)
+        end = not armed
         xe = act = None
         if end or ts >= self._next_fast_s:
             self._next_fast_s = ts + FAST_PERIOD_S - 1e-9
