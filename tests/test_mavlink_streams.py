@@ -1,9 +1,12 @@
 """Telemetry scheduler: default rates over sim time, SET_MESSAGE_INTERVAL, data streams."""
 
+import math
+import random
+
 import pytest
 
 from amsim.mavlink.dialect import mavlink
-from amsim.mavlink.streams import DEFAULT_INTERVALS_S, StreamScheduler
+from amsim.mavlink.streams import DATA_STREAM_GROUPS, DEFAULT_INTERVALS_S, StreamScheduler
 
 M = mavlink
 
@@ -111,3 +114,64 @@ def test_request_data_stream_groups():
     assert sched.request_data_stream(99, 1, True) is False
     sched.reset()
     assert sched.interval_of(M.MAVLINK_MSG_ID_ATTITUDE) == 40_000
+
+
+class _PerStream:
+    """The scheduler's rule written out stream by stream (as it was before the streams were
+    checked in groups): the reference the grouped scheduler must follow period by period."""
+
+    def __init__(self, sched: StreamScheduler) -> None:
+        self.sched = sched  # (its table of intervals: the same calls change both)
+        self.next_s: dict[int, float] = {}
+        self.last_s: dict[int, float] = {}
+
+    def due(self, now_s: float) -> list[int]:
+        out = []
+        for msg_id, interval_s in self.sched.intervals_s().items():
+            next_s = self.next_s.get(msg_id, -math.inf)
+            if now_s < next_s:
+                continue
+            out.append(msg_id)
+            self.last_s[msg_id] = now_s
+            next_s += interval_s
+            self.next_s[msg_id] = next_s if next_s > now_s else now_s + interval_s
+        return out
+
+    def changed(self, before: dict[int, float]) -> None:
+        """After a change of the table: a disabled stream forgets its deadline, a new
+        interval keeps the phase but comes no later than one new interval after the last send."""
+        after = self.sched.intervals_s()
+        for msg_id in list(self.next_s):
+            if msg_id not in after:
+                del self.next_s[msg_id]
+            elif after[msg_id] != before.get(msg_id) or msg_id not in before:
+                self.next_s[msg_id] = min(self.next_s[msg_id], self.last_s[msg_id] + after[msg_id])
+
+
+def test_streams_in_groups_are_due_as_each_stream_alone_would_be():
+    """Streams of one rate and phase are checked once a period, as a group; under random
+    SET_MESSAGE_INTERVAL, REQUEST_DATA_STREAM, stalls and resets, the ids due at every 20 ms
+    period (sim time summed as the plant sums it) are those of the rule applied stream by stream."""
+    rng = random.Random(16)
+    ids = sorted(StreamScheduler().supported)
+    sched = StreamScheduler()
+    ref = _PerStream(sched)
+    t = 0.0
+    for _ in range(20000):
+        r = rng.random()
+        before = sched.intervals_s()
+        if r < 0.01:
+            sched.set_interval(rng.choice(ids), rng.choice([-1, 0, 20_000, 40_000, 100_000, 333_333,
+                                                            rng.uniform(1000, 2e6)]))
+        elif r < 0.015:
+            sched.request_data_stream(rng.choice([*DATA_STREAM_GROUPS, 0]),
+                                      rng.choice([0, 2, 7, 25, rng.uniform(0.1, 60)]), rng.random() < 0.8)
+        elif r < 0.016:
+            sched.reset()
+            ref = _PerStream(sched)
+        if sched.intervals_s() != before or r < 0.015:
+            ref.changed(before)
+        if rng.random() < 0.005:
+            t += rng.uniform(0.0, 2.0)  # a stall
+        t += 8 * 0.0025
+        assert sched.due(t) == ref.due(t)

@@ -281,3 +281,25 @@ def test_a_temporary_folder_exists_only_from_the_first_log_until_close(tmp_path,
     log.close()
     folder.close()
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_record_group_writes_the_bytes_of_one_record_each(tmp_path):
+    """The logger's 25 Hz and 10 Hz records go as groups packed in one call: the same bytes as
+    one ``write`` each, values out of range and NaN in an integer field (clamped) included."""
+    from amsim.onboard_log.dataflash import RecordGroup
+
+    types = [RecordType(50, "ONE", "QfL", "TimeUS,F,Lat", "s-D", "F-G"),
+             RecordType(51, "TWO", "QBhf", "TimeUS,B,h,F")]
+    group = RecordGroup(*types)
+    cases = [((1, 2.5, 47.3977421), (1, 7, -300, 0.25)),
+             ((2, 1e300, math.nan), (2, 300, 40000, -1.0)),  # beyond float32, NaN lat, clamped
+             ((3, -0.0, -122.1), (3, 0, 0, math.inf))]
+    with pytest.raises(DataFlashError):
+        RecordGroup(RecordType(52, "TXT", "Qn", "TimeUS,N"))
+    for records in cases:
+        with open(tmp_path / "a.bin", "wb") as f, open(tmp_path / "b.bin", "wb") as g:
+            a, b = DataFlashWriter(f, types), DataFlashWriter(g, types)
+            a.put_group(group, *records)
+            for t, values in zip(types, records, strict=True):
+                b.write(t.name, *values)
+        assert (tmp_path / "a.bin").read_bytes() == (tmp_path / "b.bin").read_bytes()
