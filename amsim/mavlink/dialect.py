@@ -426,28 +426,14 @@ class Codec:
             return b"".join(self.encode(m) for m in msgs)
         mav = self._mav  # the loop's path (unsigned): encode's work without its checks
         out = bytearray()
-        seq, src, comp = mav.seq, mav.srcSystem, mav.srcComponent
-        header, crc16 = _HEADER_AFTER_STX.pack, _mcrf4xx
-        try:
-            for m in msgs:
-                if type(m) is not tuple:
-                    mav.seq = seq
-                    out += self.encode(m)
-                    seq = mav.seq
-                    continue
-                kind = m[0]
-                payload = kind.pack_payload(m[1])
-                msg_id = kind.msg_id
-                body = header(len(payload), 0, 0, seq, src, comp, msg_id & 0xFFFF,
-                              msg_id >> 16) + payload
-                out += _STX_V2_BYTE
-                out += body
-                out += crc16(body + kind.crc_byte, 0xFFFF).to_bytes(2, "little")
-                seq = (seq + 1) % 256
-                mav.total_packets_sent += 1
-                mav.total_bytes_sent += len(body) + 3
-        finally:  # (a value no field holds raises: the frames before it used their numbers)
-            mav.seq = seq
+        for m in msgs:
+            if type(m) is not tuple:
+                out += self.encode(m)
+                continue
+            out += (data := _frame_of(m[0], m[1], mav, 0))
+            mav.seq = (mav.seq + 1) % 256
+            mav.total_packets_sent += 1
+            mav.total_bytes_sent += len(data)
         return bytes(out)
 
     def parse(self, data: bytes, datagram: bool = False) -> list[MAVLinkMessage]:
