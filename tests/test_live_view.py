@@ -25,7 +25,7 @@ from amsim import mission_files as mf
 from amsim import viz_blueprint as vb
 from amsim.mavlink.dialect import mavlink
 from amsim.world import default_world
-from tests.helpers.live_feed import ALT0, HOME, LAT0, LON0, STREAMED, feed, lla, log_all
+from tests.helpers.live_feed import ALT0, HOME, LAT0, LON0, STREAMED, FeedClock, feed, lla, log_all
 from tests.helpers.rrd_read import chunks_by_entity, static_rows, temporal_rows
 
 _chunks, _temporal, _static = chunks_by_entity, temporal_rows, static_rows
@@ -34,13 +34,14 @@ _chunks, _temporal, _static = chunks_by_entity, temporal_rows, static_rows
 def _record(tmp_path: Path, messages: list[dict], mission: dict[int, mf.MissionPlan] | None = None,
             world=None) -> dict[str, list[Chunk]]:
     path = tmp_path / "live.rrd"
-    viewer = open_viewer(ViewerOptions(save_path=path))
+    clock = FeedClock()  # the feed played at real time, whatever this machine's speed
+    viewer = open_viewer(ViewerOptions(save_path=path), wall_clock=clock)
     assert viewer.url is None
     for sysid, plan in (mission or {}).items():
         viewer.log_mission(sysid, plan)
     if world is not None:
         viewer.log_world(world)
-    log_all(viewer, messages)
+    log_all(viewer, messages, clock=clock)
     viewer.close()
     viewer.close()  # twice is harmless
     return _chunks(path)

@@ -134,10 +134,13 @@ class LiveViewer:
         Body dimensions for the drawn vehicles.
     on_close
         Called after the recording is flushed and disconnected (stops a web server).
+    wall_clock
+        The wall clock (s) the flushes are timed on (tests play a feed on their own).
     """
 
     def __init__(self, rec: rr.RecordingStream, url: str | None = None, params: Params | None = None,
-                 on_close: Callable[[], None] | None = None) -> None:
+                 on_close: Callable[[], None] | None = None,
+                 wall_clock: Callable[[], float] = time.monotonic) -> None:
         self._rec = rec
         self.url = url
         self._params = params or Params()
@@ -150,7 +153,7 @@ class LiveViewer:
         self._closed = False
         #: States skipped because a value could not be drawn (a NaN position, ...).
         self.dropped = 0
-        self._wall = time.monotonic
+        self._wall = wall_clock
         self._handlers: dict[str, Handler] = {
             "ATTITUDE": self._attitude,
             "ATTITUDE_QUATERNION": self._attitude_quaternion,

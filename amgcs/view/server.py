@@ -17,6 +17,7 @@ import sys
 import tempfile
 import time
 import urllib.parse
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -240,7 +241,8 @@ def _checked(opts: ViewerOptions) -> tuple[bool, bool, int, int, str | None]:
     return spawn, web, web_port, grpc_port, connect
 
 
-def open_viewer(opts: ViewerOptions, *, params: Params | None = None) -> LiveViewer:
+def open_viewer(opts: ViewerOptions, *, params: Params | None = None,
+                wall_clock: Callable[[], float] = time.monotonic) -> LiveViewer:
     """Open the sinks ``opts`` asks for and return the viewer to feed.
 
     With none of ``spawn``, ``web``, ``save_path``, ``connect_url`` set: the native
@@ -268,4 +270,4 @@ def open_viewer(opts: ViewerOptions, *, params: Params | None = None) -> LiveVie
             server.stop()
         raise
     return LiveViewer(rec, url=server.url if server else None, params=params,
-                      on_close=server.stop if server else None)
+                      on_close=server.stop if server else None, wall_clock=wall_clock)

@@ -103,10 +103,29 @@ def wire(m: dict):
     return roundtrip(cls(**fields), m["_sysid"], 1)
 
 
-def log_all(viewer, messages, fleet: Fleet | None = None) -> Fleet:
-    """Each message into its sender's state, and the state into the view (as amgcs does)."""
+class FeedClock:
+    """A wall clock for the view that moves as the feed is played at real time: each message
+    takes its share of a period of :func:`feed` (every streamed type at 50 Hz), so the view's
+    wall-timed flushes do not depend on how fast this machine runs the test."""
+
+    def __init__(self, rate_hz: float = 50.0) -> None:
+        self.now_s = 0.0
+        self.step_s = 1.0 / (rate_hz * len(STREAMED))
+
+    def __call__(self) -> float:
+        return self.now_s
+
+    def saw(self, m) -> None:
+        self.now_s += self.step_s
+
+
+def log_all(viewer, messages, fleet: Fleet | None = None, clock: FeedClock | None = None) -> Fleet:
+    """Each message into its sender's state, and the state into the view (as amgcs does);
+    ``clock``, the view's wall clock, follows the feed."""
     fleet = Fleet() if fleet is None else fleet
     for m in messages:
+        if clock is not None:
+            clock.saw(m)
         msg = wire(m) if isinstance(m, dict) else m
         state = fleet.feed(msg)
         if state is not None:
