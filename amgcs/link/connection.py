@@ -66,6 +66,11 @@ def check_url(url: str) -> str:
 #: messages read between two looks at the clock while input keeps coming (a vehicle at a
 #: high --speedup on a loaded machine sends faster than a pump reads: it must still end)
 PUMP_BURST = 64
+#: how long past its deadline a wait for an answer reads on while input keeps coming (the
+#: answer may be behind the telemetry), at least; then it gives up like a plain pump, so a
+#: flood cannot hold a command's retries, a transfer's re-requests or a heartbeat wait for
+#: ever (``status --sysid 7 --timeout 2`` ran 120 s between two vehicles in CI)
+ANSWER_GRACE_S = 2.0
 
 
 class Link:
@@ -316,9 +321,11 @@ class Link:
 
         Without ``until`` the pump ends at its deadline even while input keeps coming (it
         looks at the clock every :data:`PUMP_BURST` messages); waiting for an answer, it reads
-        what is queued before giving up, since the answer may be there.
+        on while input keeps coming, since the answer may be in what is queued, for at most
+        ``max(timeout_s, ANSWER_GRACE_S)`` past its deadline.
         """
         deadline = self.now() + max(0.0, timeout_s)
+        last_look = deadline if until is None else deadline + max(timeout_s, ANSWER_GRACE_S)
         while True:
             self._heartbeat_if_due()
             read = 0
@@ -337,8 +344,8 @@ class Link:
                 read += 1
                 if read % PUMP_BURST == 0:  # input faster than we read: the GCS heartbeat on
                     self._heartbeat_if_due()  # time, and a plain pump ends at its deadline (a
-                    if until is None and self.now() >= deadline:  # wait for an answer reads on:
-                        return None  # the answer may be in what is queued)
+                    if self.now() >= last_look:  # wait for an answer reads on a while: the
+                        return None  # answer may be in what is queued)
             remaining = deadline - self.now()
             if remaining <= 0:
                 return None
