@@ -9,6 +9,8 @@
    Reported: wall time, runs per wall minute, and runs per CPU minute (the CPU time of every
    process of the run, from ``getrusage(RUSAGE_CHILDREN)``: the command, its workers, the
    cluster's processes). Goal: 1000 runs in <= 10 min on this machine (>= 100 runs/min).
+   ``CAMPAIGN_POOLS`` (default ``one,two,dask``) picks among the three: the 1000-run figure is
+   ``CAMPAIGN_RUNS=1000 CAMPAIGN_POOLS=two`` (about 9 minutes on two free cores).
 3. Memory per worker: ``CAMPAIGN_RSS_RUNS`` (default 200) short runs (the ground hop, 30 s of
    sim, data-sheet sensors, one seed each) through the worker's own function
    (``amsim.campaign.run.run_one``) in this process: its resident set size after the first,
@@ -172,18 +174,21 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="amsim-bench-campaign-") as tmp:
         folder = Path(tmp)
         spec = _spec(folder, runs)
-        results = {
-            "local, 1 worker": _campaign(spec, folder / "one", "--workers", "1"),
-            "local, 2 workers": _campaign(spec, folder / "two", "--workers", "2"),
-            "dask scheduler + 2 workers": _dask_cluster(spec, folder / "dask", folder),
+        pools = {
+            "one": ("local, 1 worker", lambda: _campaign(spec, folder / "one", "--workers", "1")),
+            "two": ("local, 2 workers", lambda: _campaign(spec, folder / "two", "--workers", "2")),
+            "dask": ("dask scheduler + 2 workers", lambda: _dask_cluster(spec, folder / "dask", folder)),
         }
-        same = ((folder / "one" / "results.csv").read_text() == (folder / "two" / "results.csv").read_text()
-                == (folder / "dask" / "results.csv").read_text())
+        chosen = os.environ.get("CAMPAIGN_POOLS", "one,two,dask").split(",")
+        results = {pools[k][0]: pools[k][1]() for k in chosen}
+        csvs = {(folder / k / "results.csv").read_text() for k in chosen}
+        same = len(csvs) == 1
     for name, (wall, cpu) in results.items():
         print(f"campaign  {runs} headline runs, {name:27} {wall:6.1f} s wall, "
               f"{60 * runs / wall:6.1f} runs/min, {60 * runs / cpu:6.1f} runs per CPU minute")
     best = max(60 * runs / wall for wall, _ in results.values())
-    print(f"campaign  rows equal on all three: {same}; 1000 runs at the best rate: {1000 / best:.1f} min"
+    print(f"campaign  rows equal on all {len(chosen)}: {same}; 1000 runs at the best rate: "
+          f"{1000 / best:.1f} min"
           f"   goal <= 10 min: {'ok' if 1000 / best <= 10 else 'BELOW GOAL'}")
 
 
