@@ -166,12 +166,16 @@ def test_fly_json_summary_into_an_rrd(fresh, tmp_path):
 
 
 def test_fly_at_full_speed_into_an_rrd_as_make_demo_does(tmp_path):
-    """``amsim run --speedup 0`` outpaces the ground: messages get dropped, the flight still ends."""
+    """``amsim run --speedup 0`` outpaces the ground: messages get dropped, the flight still ends.
+    A COMMAND_ACK is dropped like any datagram (about 150x real time here: the ground reads
+    some 40 % of what is sent, less on a loaded machine), so the commands get the re-sends
+    docs/amgcs.md advises at that speed (``--retries 20``; 7 tries lost all three in CI)."""
     pytest.importorskip("amgcs.view")
     sitl = start_sitl(speedup=0)
     try:
         rrd = tmp_path / "demo.rrd"
-        out = ok(amgcs("--timeout", "30", "fly", str(PLAN), "--save", str(rrd), sitl=sitl))
+        out = ok(amgcs("--timeout", "30", "--retries", "20", "fly", str(PLAN), "--save", str(rrd),
+                       sitl=sitl))
         assert "mission complete" in out and rrd.stat().st_size > 0
     finally:
         stop_sitl(sitl)

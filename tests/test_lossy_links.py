@@ -244,21 +244,29 @@ def test_timed_out_upload_leaves_the_old_mission(rig):
 
 def test_vehicle_flies_the_old_mission_until_the_new_one_is_complete(seed=1):
     """In AUTO on the ground, a 200-item upload through loss: MISSION_CURRENT's total is
-    the old count until the final ACK, the new count after, never anything between."""
+    the old count until the final ACK, the new count after, never anything between.
+    MISSION_CURRENT is asked at 50 Hz (every control period: an upload of any length has
+    samples; at the default 1 Hz a quick upload on a starved vehicle had none, in CI), and
+    the samples after are waited for on the vehicle's messages, not on a wall-clock sleep."""
     rig = start_rig(speedup=5.0, seed=seed)
     try:
         gcs = rig.gcs()
         old = [MissionItem(i, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_CMD_NAV_WAYPOINT,
                            x=LAT + 2000 * (i + 1), y=LON, z=0.0) for i in range(5)]
         assert gcs.upload(old) == M.MAV_MISSION_ACCEPTED
+        assert gcs.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_MISSION_CURRENT,
+                           20_000) == M.MAV_RESULT_ACCEPTED
         assert gcs.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
         assert gcs.command(M.MAV_CMD_MISSION_START, 0, 0) == M.MAV_RESULT_ACCEPTED
         rig.monitor.messages()
         new = make_mission(seed)
         assert gcs.upload(new) == M.MAV_MISSION_ACCEPTED
         during = rig.monitor.messages()
-        time.sleep(0.5)
-        after = rig.monitor.messages()
+        after: list = []
+        deadline = time.monotonic() + 60.0  # a hang's bound only: ends at the 5th sample
+        while len(totals_seen(after)) < 5 and time.monotonic() < deadline:
+            after.extend(rig.monitor.messages())
+            time.sleep(0.01)
         totals = totals_seen(during)
         assert totals and set(totals) <= {len(old), len(new)}
         if len(new) in totals:  # once replaced, never the old one again
