@@ -15,11 +15,10 @@
    sim, data-sheet sensors, one seed each) through the worker's own function
    (``amsim.campaign.run.run_one``) in this process: its resident set size after the first,
    after the last and the largest (``/proc/self/statm``); goal: flat.
-4. Full size (``CAMPAIGN_FULL=1``, or ``make bench`` with it set): both shipped specs,
+4. Full size (in ``make bench``; ``CAMPAIGN_FULL=0`` leaves it out): both shipped specs,
    ``missions/campaigns/headline.toml`` (200 runs) and ``sail_gains.toml`` (45), on a local pool of
    2 workers: success rate with its Wilson interval, the slowest run, runs per CPU minute. About
-   17 CPU minutes for the headline at 5 CPU s a run: ~9 min on two free cores, so not in the
-   default ``make bench``.
+   4 CPU minutes in all (~2 min on two free cores; RESULTS §17).
 The machine is shared: the load average is printed with the figures.
 """
 
@@ -169,7 +168,7 @@ def main() -> None:
     print(f"campaign: load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     headless()
     memory(int(os.environ.get("CAMPAIGN_RSS_RUNS", "200")))
-    if os.environ.get("CAMPAIGN_FULL", "0") == "1":
+    if os.environ.get("CAMPAIGN_FULL", "1") == "1":
         full_size()
     with tempfile.TemporaryDirectory(prefix="amsim-bench-campaign-") as tmp:
         folder = Path(tmp)
