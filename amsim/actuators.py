@@ -13,6 +13,7 @@ servo pulse widths for SERVO_OUTPUT_RAW: 1000–2000 us for rotors and pumps (10
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from enum import IntEnum
 
 import numpy as np
@@ -38,32 +39,21 @@ ACTIVE: dict[Environment, tuple[int, ...]] = {
 }
 
 
-def normalised(env: Environment, commands: np.ndarray, params: Params) -> np.ndarray:
+def normalised(env: Environment, commands: Sequence[float], params: Params) -> np.ndarray:
     """The A–H vector (8) for ``env``'s own ``commands``; every other actuator is 0.
 
     ``commands`` are rotor speeds (rad/s, 4) in the air, wheel speeds (rad/s, 2: left,
-    right) on the ground, pump thrusts (N, 2: port, starboard) on water.
+    right) on the ground, pump thrusts (N, 2: port, starboard) on water: floats (a list from
+    ``tolist()`` on the plant's hot path) or an array, divided one by one (the same bits).
     """
     out = np.zeros(8)
     if env is Environment.AIR:
-        out[0:4] = np.asarray(commands) / params.air.rotor_speed_max_rad_s
+        scale = params.air.rotor_speed_max_rad_s
     elif env is Environment.GROUND:
-        out[4:6] = np.asarray(commands) / params.ground.wheel_speed_max_rad_s
+        scale = params.ground.wheel_speed_max_rad_s
     else:
-        out[6:8] = np.asarray(commands) / params.water.pump_thrust_max_N
-    return out
-
-
-def normalised_floats(env: Environment, commands: tuple[float, ...] | list[float],
-                      params: Params) -> np.ndarray:
-    """:func:`normalised` of ``env``'s commands given as floats (the same divisions)."""
-    out = np.zeros(8)
-    if env is Environment.AIR:
-        scale, first = params.air.rotor_speed_max_rad_s, 0
-    elif env is Environment.GROUND:
-        scale, first = params.ground.wheel_speed_max_rad_s, 4
-    else:
-        scale, first = params.water.pump_thrust_max_N, 6
+        scale = params.water.pump_thrust_max_N
+    first = ACTIVE[env][0]
     for i, c in enumerate(commands):
         out[first + i] = c / scale
     return out

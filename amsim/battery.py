@@ -92,7 +92,7 @@ class Battery:
 
     @property
     def voltage_v(self) -> float:
-        f = max(0.0, 100.0 * (1.0 - self.used_ah / self.capacity_ah)) / 100.0 * 10.0  # remaining_pct
+        f = self.remaining_pct / 100.0 * 10.0
         i = min(int(f), 9)
         return _CURVE_V[i] + (_CURVE_V[i + 1] - _CURVE_V[i]) * (f - i)
 

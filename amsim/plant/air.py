@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from amsim import closed_loop
-from amsim.actuators import Environment, normalised_floats
+from amsim.actuators import Environment, normalised
 from amsim.battery import air_effort
 from amsim.control import fly as fly_ctl
 from amsim.physics import state as ix
@@ -29,7 +29,7 @@ def advance(plant, sp: Setpoint, estimate: np.ndarray, armed: bool, ticks: int,
     plant.x = x_new
     cmd = last[0, ix.N_STATE:ix.N_STATE + 4].copy()  # rotor commands of the last step (0 disarmed)
     plant.commands[0:4] = cmd
-    plant.actuators = normalised_floats(Environment.AIR, cmd.tolist(), params)
+    plant.actuators = normalised(Environment.AIR, cmd.tolist(), params)
     plant.last_touchdown_speed_m_s = max(plant.last_touchdown_speed_m_s, impact)
     plant.battery.drain(Environment.AIR, air_effort(cmd, params), ticks * dt)
     x = plant.x

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from amsim import closed_loop
-from amsim.actuators import Environment, normalised_floats
+from amsim.actuators import Environment, normalised
 from amsim.battery import ground_effort
 from amsim.plant import contact
 from amsim.plant.core import PlantStep, Setpoint
@@ -33,7 +33,7 @@ def advance(plant, sp: Setpoint, estimate: np.ndarray, armed: bool, ticks: int,
         return PlantStep(shoreline=shore, stopped=True)
     plant.run(closed_loop.settle, plant.x, x3, float(surf_d), u, 0.0, r)
     # at a crossing the wheels stop and the pumps take over from the next update
-    plant.actuators = (normalised_floats(Environment.GROUND, wheels, params)
+    plant.actuators = (normalised(Environment.GROUND, wheels, params)
                        if plant.env is Environment.GROUND else np.zeros(8))
     plant.battery.drain(Environment.GROUND, ground_effort(u, params), ticks * dt)
     return _NOTHING if shore is None else PlantStep(shoreline=shore)

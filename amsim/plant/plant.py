@@ -199,5 +199,5 @@ class Plant:
         """Current, wind and wave forces on the hull now (``World.water_disturbance``) for
         the live parameters: the mass a PARAM_SET gave, the added masses, the air density."""
         x = self.x
-        return np.array(self.world.hull_floats(self.time_s, float(x[ix.YAW]), float(x[ix.N]),
-                                               float(x[ix.E]), self.params))
+        return self.world.water_disturbance(self.time_s, float(x[ix.YAW]), float(x[ix.N]),
+                                            float(x[ix.E]), params=self.params)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from amsim import closed_loop
-from amsim.actuators import Environment, normalised_floats
+from amsim.actuators import Environment, normalised
 from amsim.battery import water_effort
 from amsim.plant import contact
 from amsim.plant.core import PlantStep, Setpoint
@@ -35,7 +35,7 @@ def advance(plant, sp: Setpoint, estimate: np.ndarray, armed: bool, ticks: int,
         return PlantStep(shoreline=shore, stopped=True)
     plant.run(closed_loop.settle, plant.x, work[6], float(surf_d), u, v, r)
     contact.heave(plant, ticks * dt, dt)
-    plant.actuators = (normalised_floats(_WATER, (fp, fs), params)
+    plant.actuators = (normalised(_WATER, (fp, fs), params)
                        if plant.env is _WATER else np.zeros(8))
     plant.battery.drain(_WATER, water_effort(fp + fs), ticks * dt)
     return _NOTHING if shore is None else PlantStep(shoreline=shore)
